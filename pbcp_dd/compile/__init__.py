@@ -1,0 +1,40 @@
+"""Compilers from an LPMLN program to the POMDP of Definition 1.
+
+* ``enumerate``: every stable model of D0, D1 and D_init ∪ D0 (the reference oracle);
+* ``compositional``: enumeration per group of actions with only the pf constants that matter.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from ..errors import UsageError
+from ..lang.program import LpmlnProgram
+from ..model.flat import FlatPomdp
+from ..progress import QUIET, Progress
+
+METHODS = ("enumerate", "compositional")
+DEFAULT_METHOD = "enumerate"
+
+
+def compile_flat(
+    program: LpmlnProgram,
+    discount: float,
+    method: str = DEFAULT_METHOD,
+    *,
+    progress: Progress = QUIET,
+    deadline: float | None = None,
+    statistics: Callable[[str, int], None] | None = None,
+) -> FlatPomdp:
+    """The flat POMDP of `program` by the chosen method."""
+    if not 0.0 <= discount <= 1.0:
+        raise UsageError(f"the discount {discount} is not in [0, 1]")
+    if method == "enumerate":
+        from .enumerate import compile_enumerate
+
+        return compile_enumerate(program, discount, progress=progress, deadline=deadline, statistics=statistics)
+    if method == "compositional":
+        from .compositional import compile_compositional
+
+        return compile_compositional(program, discount, progress=progress, deadline=deadline, statistics=statistics)
+    raise UsageError(f"unknown method {method!r}", notes=["choose one of " + ", ".join(METHODS)])

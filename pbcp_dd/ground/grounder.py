@@ -1,0 +1,143 @@
+"""Ground D0, D1 and D_init ∪ D0 with clingo's Python API and read back the ground program.
+
+The ground program is read through `Control.register_observer`, exactly as clingo passes
+it to its solver; symbols come from `Control.symbolic_atoms`, so `#show` directives do not
+matter.  :class:`Grounding` keeps the clingo control, so that the enumeration methods can
+solve the very program the symbolic method compiles.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+
+import clingo
+from clingo.symbol import Symbol
+
+from ..errors import GroundingError, SourceLocation, UnsupportedError
+from ..lang.lpmln import clingo_constant_arguments
+from ..lang.program import BASE_PART, INIT_PART, LpmlnProgram
+from .program import GroundProgram, GroundRule, GroundWeightRule
+
+_MESSAGE = re.compile(
+    r"^(?P<path>.+?):(?P<line>\d+):(?P<column>\d+)(?:-\d+(?::\d+)?)?: "
+    r"(?P<kind>error|warning|info): (?P<text>.*)$",
+    re.S,
+)
+
+
+class _Observer:
+    """Collects the ground program clingo produces."""
+
+    def __init__(self) -> None:
+        self.rules: list[GroundRule] = []
+        self.weight_rules: list[GroundWeightRule] = []
+        self.free_externals: set[int] = set()
+        self.facts: set[int] = set()
+        self.unsupported: list[str] = []
+
+    def rule(self, choice: bool, head: Sequence[int], body: Sequence[int]) -> None:
+        if not choice and len(head) == 1 and not body:
+            self.facts.add(head[0])
+        self.rules.append(GroundRule(bool(choice), tuple(head), tuple(body)))
+
+    def weight_rule(
+        self, choice: bool, head: Sequence[int], lower_bound: int, body: Sequence[tuple[int, int]]
+    ) -> None:
+        self.weight_rules.append(
+            GroundWeightRule(bool(choice), tuple(head), int(lower_bound), tuple((int(lit), int(w)) for lit, w in body))
+        )
+
+    def external(self, atom: int, value: clingo.TruthValue) -> None:
+        if value == clingo.TruthValue.Free:
+            self.free_externals.add(atom)
+        elif value == clingo.TruthValue.True_:
+            self.facts.add(atom)
+            self.rules.append(GroundRule(False, (atom,), ()))
+
+    def minimize(self, priority: int, literals: Sequence[tuple[int, int]]) -> None:
+        if literals:
+            self.unsupported.append("a weak constraint or #minimize statement")
+
+    def theory_atom(self, *args: object) -> None:
+        self.unsupported.append("a theory atom")
+
+    def theory_atom_with_guard(self, *args: object) -> None:
+        self.unsupported.append("a theory atom")
+
+
+class Grounding:
+    """A program grounded by clingo at one horizon; owns the clingo control."""
+
+    def __init__(
+        self,
+        program: LpmlnProgram,
+        horizon: int,
+        *,
+        with_init: bool = False,
+        extra_arguments: Sequence[str] = (),
+    ) -> None:
+        self.source = program
+        self.horizon = horizon
+        self.messages: list[str] = []
+        arguments = ["-c", f"m={horizon}", *clingo_constant_arguments(program.constants), *extra_arguments]
+        self.control = clingo.Control(arguments, logger=self._log, message_limit=100)
+        observer = _Observer()
+        self.control.register_observer(observer)  # type: ignore[arg-type]
+        try:
+            with clingo.ast.ProgramBuilder(self.control) as builder:
+                for statement in program.statements:
+                    builder.add(statement)
+            parts: list[tuple[str, list[clingo.Symbol]]] = [(BASE_PART, [])]
+            if with_init and program.has_init:
+                parts.append((INIT_PART, []))
+            self.control.ground(parts)
+        except RuntimeError as error:
+            raise self._error(str(error)) from None
+        if observer.unsupported:
+            raise UnsupportedError(
+                f"the ground program contains {observer.unsupported[0]}",
+                notes=["LPMLN programs have plain rules, choice rules, aggregates and weights"],
+            )
+        symbols: dict[int, Symbol] = {}
+        for symbolic_atom in self.control.symbolic_atoms:
+            literal = symbolic_atom.literal
+            if literal > 0:
+                symbols[literal] = symbolic_atom.symbol
+        atom_count = max(
+            [0, *symbols,
+             *(abs(lit) for r in observer.rules for lit in (*r.head, *r.body)),
+             *(abs(lit) for r in observer.weight_rules for lit in (*r.head, *(b for b, _ in r.body))),
+             *observer.free_externals],
+        )
+        self.program = GroundProgram(
+            horizon=horizon,
+            rules=tuple(observer.rules),
+            weight_rules=tuple(observer.weight_rules),
+            symbols=symbols,
+            atom_count=atom_count,
+            free_externals=frozenset(observer.free_externals),
+            facts=frozenset(observer.facts),
+            messages=tuple(self.messages),
+        )
+
+    def _log(self, code: clingo.MessageCode, message: str) -> None:
+        self.messages.append(message.strip())
+
+    def _error(self, fallback: str) -> GroundingError:
+        for message in self.messages:
+            match = _MESSAGE.match(message)
+            if match and match.group("kind") == "error":
+                location = SourceLocation(match.group("path"), int(match.group("line")), int(match.group("column")))
+                text = match.group("text").strip()
+                notes = [f"clingo could not ground the program (with m = {self.horizon})"]
+                if "unsafe variables" in text:
+                    notes.append("every variable of a rule must occur in a positive body literal")
+                return GroundingError(" ".join(text.split()), location, notes)
+        detail = "; ".join(self.messages) or fallback
+        return GroundingError(f"clingo could not ground the program: {detail}")
+
+
+def ground(program: LpmlnProgram, horizon: int, *, with_init: bool = False) -> GroundProgram:
+    """Ground `program` with `m = horizon` (and its `init` part if `with_init`)."""
+    return Grounding(program, horizon, with_init=with_init).program

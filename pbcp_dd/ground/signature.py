@@ -1,0 +1,271 @@
+"""Read the pBC+ signature off the ground atoms: constants, their values and time steps.
+
+The prototype's naming convention (the paper's appendix):
+
+* predicate prefixes ``fl_`` (fluent), ``act_`` (action), ``obs_`` (observation constant),
+  ``pf_`` (pf constant) and ``initpf_`` (initpf constant);
+* the last argument is the time step and the one before it the value, the other
+  arguments name the constant: ``fl_TigerPosition(t1, left, 0)`` is constant
+  ``TigerPosition(t1)`` with value ``left`` at step 0;
+* a predicate with the time argument only is a Boolean constant, true when the atom holds
+  (``act_Listen(0)``);
+* ``utility(V, T, ...)`` atoms carry the reward ``V`` of the transition into step ``T``.
+
+Everything else is an auxiliary atom.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections import defaultdict
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+from clingo.symbol import Function, Symbol, SymbolType
+
+from ..errors import InputError, SourceLocation
+from ..lang.program import UNSAT_PREDICATE, LpmlnProgram
+from .program import Atom, GroundProgram
+
+
+class Kind(enum.Enum):
+    """The kinds of pBC+ constants, in the order they are listed."""
+
+    FLUENT = "fl"
+    ACTION = "act"
+    OBSERVATION = "obs"
+    PF = "pf"
+    INITPF = "initpf"
+
+    @property
+    def prefix(self) -> str:
+        return self.value + "_"
+
+    @property
+    def description(self) -> str:
+        return _DESCRIPTIONS[self]
+
+
+_DESCRIPTIONS = {
+    Kind.FLUENT: "fluent",
+    Kind.ACTION: "action",
+    Kind.OBSERVATION: "observation constant",
+    Kind.PF: "pf constant",
+    Kind.INITPF: "initpf constant",
+}
+_KIND_RANK = {kind: rank for rank, kind in enumerate(Kind)}
+_PREFIXES = sorted(((kind.prefix, kind) for kind in Kind), key=lambda item: -len(item[0]))
+
+TRUE = Function("true")
+FALSE = Function("false")
+UTILITY_PREDICATE = "utility"
+
+
+@dataclass(frozen=True)
+class Constant:
+    """A pBC+ constant such as ``TigerPosition(t1)``."""
+
+    kind: Kind
+    name: str
+    arguments: tuple[Symbol, ...] = ()
+    by_presence: bool = False
+    """A Boolean constant written as an atom with the time step only (true when it holds)."""
+
+    def __str__(self) -> str:
+        if not self.arguments:
+            return self.name
+        return f"{self.name}({','.join(str(a) for a in self.arguments)})"
+
+    @property
+    def sort_key(self) -> tuple[int, str, tuple[Symbol, ...]]:
+        return (_KIND_RANK[self.kind], self.name, self.arguments)
+
+    def predicate(self) -> tuple[str, int]:
+        """The predicate signature of this constant's atoms."""
+        return (self.kind.prefix + self.name, len(self.arguments) + (1 if self.by_presence else 2))
+
+
+@dataclass(frozen=True)
+class ConstantAtom:
+    """Atom ``step:constant=value``."""
+
+    constant: Constant
+    value: Symbol
+    step: int
+
+
+@dataclass(frozen=True)
+class UtilityAtom:
+    """Atom ``utility(value, step, ...)``."""
+
+    value: Fraction
+    step: int
+
+
+@dataclass(frozen=True)
+class SoftAtom:
+    """The ``__pbcp_unsat`` atom of a ground instance of soft rule `rule`."""
+
+    rule: int
+
+
+Role = ConstantAtom | UtilityAtom | SoftAtom
+
+
+@dataclass(frozen=True)
+class Signature:
+    """The classified atoms of one grounding.
+
+    `roles` gives the role of every atom that is not auxiliary; `atoms` maps
+    ``(constant, step)`` to the atom of each value (for a constant `by_presence`, only the
+    value ``true`` has an atom); `domains` lists each constant's values, sorted.
+    """
+
+    program: GroundProgram
+    constants: tuple[Constant, ...]
+    domains: Mapping[Constant, tuple[Symbol, ...]]
+    roles: Mapping[Atom, Role]
+    atoms: Mapping[tuple[Constant, int], Mapping[Symbol, Atom]]
+    warnings: tuple[str, ...] = field(default=(), compare=False)
+
+    def of_kind(self, kind: Kind) -> tuple[Constant, ...]:
+        """The constants of one kind, sorted."""
+        return tuple(c for c in self.constants if c.kind == kind)
+
+    def constant_atoms(self, constant: Constant, step: int) -> Mapping[Symbol, Atom]:
+        """Value -> atom at `step` (values without an atom at that step are absent)."""
+        return self.atoms.get((constant, step), {})
+
+    def utility_atoms(self, step: int) -> dict[Atom, Fraction]:
+        """The utility atoms of a step with their values."""
+        return {a: r.value for a, r in self.roles.items() if isinstance(r, UtilityAtom) and r.step == step}
+
+    def soft_atoms(self) -> dict[Atom, int]:
+        """The `__pbcp_unsat` atoms with the index of their soft rule."""
+        return {a: r.rule for a, r in self.roles.items() if isinstance(r, SoftAtom)}
+
+
+def sort_values(values: Iterable[Symbol]) -> tuple[Symbol, ...]:
+    """Canonical order of a constant's values: clingo's symbol order (false before true)."""
+    return tuple(sorted(set(values)))
+
+
+def classify(program: GroundProgram, source: LpmlnProgram) -> Signature:
+    """Classify the atoms of a ground program by the naming convention.
+
+    Raises :class:`InputError` for atoms that use a prefix but are ill-formed (no integer
+    time step, a step outside 0..m, a non-Boolean action, a conflicting arity).
+    """
+    horizon = program.horizon
+    roles: dict[Atom, Role] = {}
+    atoms: dict[tuple[Constant, int], dict[Symbol, Atom]] = defaultdict(dict)
+    values: dict[Constant, set[Symbol]] = defaultdict(set)
+    shapes: dict[tuple[Kind, str, tuple[Symbol, ...]], tuple[bool, Symbol]] = {}
+    outside: dict[str, int] = defaultdict(int)
+
+    for atom, symbol in sorted(program.symbols.items()):
+        if symbol.type != SymbolType.Function or symbol.negative:
+            continue
+        name = symbol.name
+        if name == UTILITY_PREDICATE:
+            roles[atom] = _utility(symbol, source)
+            continue
+        if name == UNSAT_PREDICATE:
+            roles[atom] = SoftAtom(symbol.arguments[0].number)
+            continue
+        kind = _kind_of(name)
+        if kind is None:
+            continue
+        constant_name = name[len(kind.prefix):]
+        arguments = symbol.arguments
+        where = source.location_of(name, len(arguments))
+        if not arguments or arguments[-1].type != SymbolType.Number:
+            raise InputError(
+                f"atom {symbol} has no time step: the last argument of a {kind.prefix} atom must be an integer",
+                where,
+                notes=[f"{kind.prefix} atoms read {kind.prefix}Name(arguments..., value, step)"
+                       f" or {kind.prefix}Name(step) for a Boolean {kind.description}"],
+            )
+        step = arguments[-1].number
+        by_presence = len(arguments) == 1
+        constant = Constant(kind, constant_name, tuple(arguments[:-2]) if not by_presence else (), by_presence)
+        value = TRUE if by_presence else arguments[-2]
+        key = (kind, constant_name, constant.arguments)
+        previous = shapes.setdefault(key, (by_presence, symbol))
+        if previous[0] != by_presence:
+            raise InputError(
+                f"{kind.description} {constant} is written both as {previous[1]} and as {symbol}",
+                where,
+                notes=["a Boolean constant is either an atom with the step only (true when it holds)"
+                       " or has the values t and f; use one form throughout"],
+            )
+        if kind == Kind.ACTION and not by_presence and str(value) not in ("t", "f"):
+            raise InputError(
+                f"action {constant} has the value {value} in {symbol}; actions are Boolean",
+                where, notes=["write act_Name(..., t, I) and act_Name(..., f, I), or act_Name(..., I)"],
+            )
+        if step < 0 or step > horizon:
+            raise InputError(
+                f"atom {symbol} is at step {step}, outside 0..m (m = {horizon})", where,
+                notes=["generate time steps from the constant m, e.g. step(0..m) and astep(0..m-1)"],
+            )
+        if kind in (Kind.ACTION, Kind.PF) and step >= horizon:
+            outside[kind.description] += 1
+            continue  # outside D_m's signature: an auxiliary atom
+        if kind == Kind.INITPF and step != 0:
+            raise InputError(f"initpf atom {symbol} is not at step 0", where,
+                             notes=["initpf constants belong to D_init and exist at step 0 only"])
+        roles[atom] = ConstantAtom(constant, value, step)
+        atoms[(constant, step)][value] = atom
+        values[constant].add(value)
+
+    domains: dict[Constant, tuple[Symbol, ...]] = {}
+    for constant, seen in values.items():
+        domains[constant] = (FALSE, TRUE) if constant.by_presence else sort_values(seen)
+    constants = tuple(sorted(domains, key=lambda c: c.sort_key))
+    warnings = tuple(
+        f"{count} {what} atom(s) at step m = {horizon} lie outside D{horizon}'s signature "
+        f"(actions and pf constants exist at steps 0..m-1) and are treated as auxiliary atoms"
+        for what, count in sorted(outside.items())
+    )
+    return Signature(program, constants, domains, roles, {k: dict(v) for k, v in atoms.items()}, warnings)
+
+
+def _kind_of(name: str) -> Kind | None:
+    for prefix, kind in _PREFIXES:
+        if name.startswith(prefix) and len(name) > len(prefix):
+            return kind
+    return None
+
+
+def _utility(symbol: Symbol, source: LpmlnProgram) -> UtilityAtom:
+    where: SourceLocation | None = source.location_of(symbol.name, len(symbol.arguments))
+    arguments = symbol.arguments
+    if len(arguments) < 2:
+        raise InputError(
+            f"utility atom {symbol} needs a value and a time step", where,
+            notes=["write utility(V, T, ...) with V the reward and T the step it is received at"],
+        )
+    value = utility_value(arguments[0])
+    if value is None:
+        raise InputError(
+            f"the reward {arguments[0]} of {symbol} is not a number", where,
+            notes=['write an integer or a string holding a decimal or fraction, e.g. utility("2.5", I+1, id)'],
+        )
+    if arguments[1].type != SymbolType.Number:
+        raise InputError(f"the time step {arguments[1]} of {symbol} is not an integer", where,
+                         notes=["the second argument of utility(V, T, ...) is the step T"])
+    return UtilityAtom(value, arguments[1].number)
+
+
+def utility_value(symbol: Symbol) -> Fraction | None:
+    """The number a utility value stands for: an integer or a numeric string."""
+    if symbol.type == SymbolType.Number:
+        return Fraction(symbol.number)
+    if symbol.type == SymbolType.String:
+        try:
+            return Fraction(symbol.string.replace(" ", ""))
+        except (ValueError, ZeroDivisionError):
+            return None
+    return None
