@@ -42,7 +42,7 @@ def check_model(model: FlatPomdp, tolerance: float = ROW_TOLERANCE) -> None:
             a, s = (int(x) for x in bad[0])
             raise ModelError(
                 f"the {name} row of action {model.actions[a]} in {state_role} "
-                f"{{{model.state_name(s)}}} sums to {sums[a, s]!r}, not 1",
+                f"{{{model.state_name(s)}}} sums to {float(sums[a, s])!r}, not 1",
                 notes=[f"{len(bad)} row(s) of {name} are off by more than {tolerance}"],
             )
 
@@ -51,7 +51,7 @@ def check_model(model: FlatPomdp, tolerance: float = ROW_TOLERANCE) -> None:
         raise ModelError(f"the initial belief has shape {initial.shape}, expected ({n_s},)")
     if not np.all(np.isfinite(initial)) or np.any(initial < 0):
         s = int(np.argmax(~np.isfinite(initial) | (initial < 0)))
-        raise ModelError(f"the initial belief of state {{{model.state_name(s)}}} is {initial[s]!r}")
+        raise ModelError(f"the initial belief of state {{{model.state_name(s)}}} is {float(initial[s])!r}")
     total = float(initial.sum())
     if abs(total - 1.0) > tolerance:
         raise ModelError(f"the initial belief sums to {total!r}, not 1")
@@ -78,8 +78,9 @@ def _check_tensor(
         i = int(np.argmax(bad))
         a, s, t = (int(x) for x in index[i])
         what = "state" if name != "O" else "next state"
+        last = model.observation_name(t) if name == "O" else model.state_name(t)
         raise ModelError(
-            f"{name}[{model.actions[a]}, {{{model.state_name(s)}}}, {t}] = {values[i]!r} "
+            f"{name}[{model.actions[a]}, {{{model.state_name(s)}}}, {{{last}}}] = {float(values[i])!r} "
             + ("is not a probability" if probabilities else "is not finite"),
             notes=[f"action {model.actions[a]}, {what} {{{model.state_name(s)}}}"],
         )

@@ -1,0 +1,115 @@
+"""The command line: outputs, and every user error as one paragraph with exit status 1."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from pbcp_dd.cli import main
+from pbcp_dd.io.cassandra import load_cassandra
+from tests.conftest import DIALOG, TIGER
+
+
+def run(capsys: pytest.CaptureFixture[str], *arguments: str) -> tuple[int, str, str]:
+    code = main([str(a) for a in arguments])
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def test_compile_pomdp_and_json(tmp_path: Path, capsys) -> None:
+    target = tmp_path / "tiger.pomdp"
+    code, _, err = run(capsys, "compile", TIGER, "-o", target, "--discount", "0.9")
+    assert code == 0 and "wrote" in err and "2 states, 3 actions, 3 observations" in err
+    assert load_cassandra(target).discount == 0.9
+    code, _, _ = run(capsys, "compile", TIGER, "-o", tmp_path / "tiger.json", "--method", "compositional", "-q")
+    assert code == 0 and json.loads((tmp_path / "tiger.json").read_text())["actions"][0] == "Listen"
+
+
+def test_compile_to_stdout(capsys) -> None:
+    code, out, _ = run(capsys, "compile", TIGER, "-o", "-", "--format", "json", "-q")
+    assert code == 0 and json.loads(out)["discount"] == 0.95
+
+
+def test_constants_on_the_command_line(tmp_path: Path, capsys) -> None:
+    target = tmp_path / "d.json"
+    code, _, err = run(capsys, "compile", DIALOG, "-c", "n_items=3", "-c", "item_accuracy=0.6",
+                       "--method", "compositional", "-o", target)
+    assert code == 0 and "24 states" in err
+    data = json.loads(target.read_text())
+    which = data["actions"].index("WhichItem")
+    correct = [p for a, s2, o, p in data["O"] if a == "WhichItem" and data["observations"][o]["ItemObs"] == data["states"][s2]["ItemReq"]]
+    assert which >= 0 and correct and all(abs(p - 0.6) < 1e-12 for p in correct)
+
+
+def test_info(capsys) -> None:
+    code, out, _ = run(capsys, "info", TIGER)
+    assert code == 0
+    assert "states |S| = 2, actions |A| = 3, observations |Ω| = 3" in out
+    assert "answer sets of D1: 72" in out
+    assert "pf constant Listen: {f, t}" in out
+
+
+ERRORS = [
+    (["compile", "missing.lpmln", "-o", "x.pomdp"], "error: cannot open 'missing.lpmln': no such file"),
+    (["compile", "notes.txt", "-o", "x.pomdp"], "error: cannot tell the input language of 'notes.txt' from its extension"),
+    (["compile", TIGER, "-o", "x.txt"], "error: cannot tell the output format from 'x.txt'"),
+    (["compile", TIGER, "-o", "-"], "error: writing to stdout needs --format"),
+    (["compile", TIGER, "-o", "x.pomdp", "-c", "3x=1"], "error: cannot read constant definition '3x=1'"),
+    (["compile", TIGER, "-o", "x.pomdp", "-c", "m=3"], "error: the constant m is the maximum time step and is set by pbcp-dd itself"),
+    (["compile", TIGER, "-o", "x.pomdp", "--discount", "1.5"], "error: --discount 1.5 is not in [0, 1]"),
+    (["compile", TIGER, "-o", "x.pomdp", "--method", "magic"], "error: unknown method 'magic'"),
+    (["compile", TIGER, "-o", "no/such/dir/x.pomdp"], "error: cannot write 'no/such/dir/x.pomdp': the directory 'no/such/dir' does not exist"),
+]
+
+
+@pytest.mark.parametrize(("arguments", "message"), ERRORS)
+def test_user_errors(arguments: list[str], message: str, capsys, tmp_path: Path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "notes.txt").write_text("hello")
+    code, _, err = run(capsys, *arguments)
+    assert code == 1
+    assert err.splitlines()[0] == message
+    assert "Traceback" not in err
+
+
+def test_input_errors_have_locations(tmp_path: Path, capsys) -> None:
+    source = tmp_path / "bad.lpmln"
+    source.write_text("a.\nb :- a,, c.\n")
+    code, _, err = run(capsys, "compile", source, "-o", tmp_path / "x.pomdp")
+    assert code == 1
+    assert err.startswith(f"{source}:2:8: error: syntax error")
+    assert not (tmp_path / "x.pomdp").exists()
+
+
+def test_assumption_violations_exit_with_status_one(tmp_path: Path, capsys) -> None:
+    source = tmp_path / "concurrent.lpmln"
+    source.write_text(TIGER.read_text().replace(":- not 1 { act_Listen", "% :- not 1 { act_Listen"))
+    code, _, err = run(capsys, "compile", source, "-o", tmp_path / "x.pomdp")
+    assert code == 1
+    assert err.startswith("error: Assumption 1 violated: actions Listen and Open(left) are executed together")
+
+
+def test_no_partial_output_on_error(tmp_path: Path, capsys) -> None:
+    target = tmp_path / "x.json"
+    target.write_text("old")
+    source = tmp_path / "bad.lpmln"
+    source.write_text("fl_X(a).")
+    assert run(capsys, "compile", source, "-o", target)[0] == 1
+    assert target.read_text() == "old"
+
+
+def test_module_entry_point_prints_no_traceback(tmp_path: Path) -> None:
+    result = subprocess.run([sys.executable, "-m", "pbcp_dd", "compile", str(tmp_path / "none.lpmln"), "-o", "x.json"],
+                            capture_output=True, text=True)
+    assert result.returncode == 1
+    assert result.stderr.startswith("error: cannot open")
+    assert "Traceback" not in result.stderr
+
+
+def test_no_command_prints_help(capsys) -> None:
+    assert main([]) == 1
+    assert "usage: pbcp-dd" in capsys.readouterr().err
