@@ -1,5 +1,6 @@
 """Compilers from an LPMLN program to the POMDP of Definition 1.
 
+* ``symbolic`` (the default): weighted counting on the BDDs of the answer sets;
 * ``enumerate``: every stable model of D0, D1 and D_init ∪ D0 (the reference oracle);
 * ``compositional``: enumeration per group of actions with only the pf constants that matter.
 """
@@ -13,8 +14,8 @@ from ..lang.program import LpmlnProgram
 from ..model.flat import FlatPomdp
 from ..progress import QUIET, Progress
 
-METHODS = ("enumerate", "compositional")
-DEFAULT_METHOD = "enumerate"
+METHODS = ("symbolic", "enumerate", "compositional")
+DEFAULT_METHOD = "symbolic"
 
 
 def compile_flat(
@@ -37,4 +38,8 @@ def compile_flat(
         from .compositional import compile_compositional
 
         return compile_compositional(program, discount, progress=progress, deadline=deadline, statistics=statistics)
+    if method == "symbolic":
+        from .symbolic import compile_symbolic
+
+        return compile_symbolic(program, discount, progress=progress, statistics=statistics)
     raise UsageError(f"unknown method {method!r}", notes=["choose one of " + ", ".join(METHODS)])

@@ -39,6 +39,7 @@ from ..ground.signature import (
 from ..lang.program import LpmlnProgram
 from ..model.flat import FlatPomdp
 from ..progress import QUIET, Progress
+from .canonical import concurrency_violation
 from .definition import assemble
 from .engine import (
     O1,
@@ -48,7 +49,6 @@ from .engine import (
     ConstantSlots,
     D1Accumulator,
     Decoder,
-    model_symbols,
     solve_models,
     symbol_rep,
 )
@@ -269,71 +269,44 @@ def check_no_concurrency(grounding: Grounding, actions: Sequence[ActionAtoms], f
                          decoder: Decoder, states: Sequence[ValueTuple]) -> None:
     """Assumption 1 on the full D1: is there a stable model with two actions true?
 
-    One solver call answers; if there is one, the canonical pair (the first action in
-    canonical order that has a partner, and its first partner) is found with at most two
-    calls per action.
+    One solver call answers; if there is one, the canonical pair is searched for (see
+    :func:`pbcp_dd.compile.canonical.concurrency_violation`).
     """
     true_atoms = [(x.constant, x.true) for x in actions if x.true is not None]
     if len(true_atoms) < 2:
         return
     program = grounding.program
-    named = set(program.symbols)
+    mapping: dict[int, int] = {}
+    state_atoms = [a for (slot, _, _), a in decoder.atoms.items() if slot == S0]
 
     def at_least_two(backend: clingo.Backend, atom: Callable[[int], int]) -> None:
         auxiliary = backend.add_atom()
         backend.add_weight_rule([auxiliary], 2, [(atom(a), 1) for _, a in true_atoms])
         backend.add_rule([], [-auxiliary])
-
-    mapping: dict[int, int] = {}
-    state_atoms = [a for (slot, _, _), a in decoder.atoms.items() if slot == S0]
-
-    def remember(backend: clingo.Backend, atom: Callable[[int], int]) -> None:
-        at_least_two(backend, atom)
         for a in [*(a for _, a in true_atoms), *state_atoms]:
             mapping[a] = atom(a)
 
-    def mapping_of(a: int) -> int:
-        return mapping[a]
+    control = _rebuild(program, program.all_rules(), set(program.symbols), at_least_two)
 
-    control = _rebuild(program, program.all_rules(), named, remember)
-
-    def model_with(assumptions: list[int]) -> list[int] | None:
+    def satisfiable_with_two(literals: list[int]) -> bool:
         control.configuration.solve.models = 1  # type: ignore[union-attr]
-        with control.solve(yield_=True, assumptions=assumptions) as handle:
-            for model in handle:
-                return model_symbols(model)
-        return None
+        mapped = [mapping[lit] if lit > 0 else -mapping[-lit] for lit in literals]
+        return bool(control.solve(assumptions=mapped).satisfiable)
 
-    if model_with([]) is None:
-        return
-    for i, (first, first_atom) in enumerate(true_atoms):
-        if model_with([mapping[first_atom]]) is None:
-            continue
-        for second, second_atom in true_atoms[i + 1:]:
-            pair = [mapping[first_atom], mapping[second_atom]]
-            if model_with(pair) is None:
-                continue
-            state = next(s for s in states if model_with(pair + _state_assumptions(s, decoder, mapping_of)) is not None)
-            raise AssumptionViolation(
-                1,
-                f"actions {first} and {second} are executed together in a stable model of D1 "
-                f"(in state {{{fluents.describe(state)}}})",
-                notes=["at most one action may be true at a time: add a constraint such as "
-                       ":- act_A(t, I), act_B(t, I)."],
-            )
+    violation = concurrency_violation(true_atoms, states, lambda s: _state_assumptions(s, decoder),
+                                      satisfiable_with_two, fluents)
+    if violation is not None:
+        raise violation
 
 
-def _state_assumptions(state: ValueTuple, decoder: Decoder, atom: Callable[[int], int]) -> list[int]:
-    """Assumptions that fix the step-0 fluents to `state`."""
+def _state_assumptions(state: ValueTuple, decoder: Decoder) -> list[int]:
+    """Program literals that fix the step-0 fluents to `state`."""
     literals = []
     for position, value in enumerate(state):
-        constant = decoder.fluents.constants[position]
         for v in range(len(decoder.fluents.domains[position])):
             program_atom = decoder.atoms.get((S0, position, v))
-            if program_atom is None:
-                continue
-            literals.append(atom(program_atom) if v == value else -atom(program_atom))
-        del constant
+            if program_atom is not None:
+                literals.append(program_atom if v == value else -program_atom)
     return literals
 
 

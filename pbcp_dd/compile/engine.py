@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import itertools
 import time
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 
@@ -300,50 +300,53 @@ def _constants(signature: Signature, kind: Kind) -> tuple[tuple[Constant, ...], 
     return constants, tuple(signature.domains[c] for c in constants)
 
 
-def explain(problem: DecodeProblem, decoder: Decoder, control: clingo.Control) -> InputError:
-    """The canonical InputError for a decoding problem: the first constant (and values) in
-    canonical order for which some stable model shows the problem, found by solving with
-    assumptions."""
+def clingo_satisfiable(control: clingo.Control) -> Callable[[list[int]], bool]:
+    """Whether the program of `control` has a stable model with the given literals true."""
 
     def satisfiable(assumptions: list[int]) -> bool:
         control.configuration.solve.models = 1  # type: ignore[union-attr]
         return bool(control.solve(assumptions=assumptions).satisfiable)
 
+    return satisfiable
+
+
+def canonical_input_error(decoder: Decoder, satisfiable: Callable[[list[int]], bool]) -> InputError | None:
+    """The first problem in canonical order that some stable model shows, or None.
+
+    First a value outside the vocabulary (by message), then, slot by slot and constant by
+    constant in canonical order, two values (the first pair of values) or no value.  The
+    same search answers for every method, whatever order the models come in.
+    """
     name = decoder.program_name
-    if problem.kind == "unknown":
-        for message, atom in sorted(decoder.unknown.values()):
-            if satisfiable([atom]):
-                return InputError(message, notes=[
-                    "the states and observations are the assignments of the stable models of D0; "
-                    "every value a constant takes later must be possible at step 0"])
-        return InputError(decoder.unknown[problem.rep][0])
-    for slot in sorted(decoder.required_slots | {problem.slot}):
+    for message, atom in sorted(decoder.unknown.values()):
+        if satisfiable([atom]):
+            return InputError(message, notes=[
+                "the states and observations are the assignments of the stable models of D0; "
+                "every value a constant takes later must be possible at step 0"])
+    for slot in sorted(decoder.required_slots):
         slots = decoder.slots(slot)
         what, step = _SLOT_NAMES[slot]
         for position, constant in enumerate(slots.constants):
-            if constant.by_presence:
+            if constant.by_presence or (slot == PF and position in decoder.optional_pfs):
                 continue
             atoms = [decoder.atoms.get((slot, position, v)) for v in range(len(slots.domains[position]))]
             prefix = f"{constant.kind.prefix}{constant.name}"
-            if problem.kind == "two values":
-                present = [(i, a) for i, a in enumerate(atoms) if a is not None]
-                for (i, a), (j, b) in itertools.combinations(present, 2):
-                    if satisfiable([a, b]):
-                        return InputError(
-                            f"a stable model of {name} gives {what} {constant} two values at step {step}: "
-                            f"{slots.domains[position][i]} and {slots.domains[position][j]}",
-                            notes=["every constant has exactly one value: add the uniqueness constraint, e.g. "
-                                   f":- {prefix}(..., X1, I), {prefix}(..., X2, I), X1 != X2."],
-                        )
-            elif slot in decoder.required_slots and satisfiable([-a for a in atoms if a]):
+            present = [(i, a) for i, a in enumerate(atoms) if a is not None]
+            for (i, a), (j, b) in itertools.combinations(present, 2):
+                if satisfiable([a, b]):
+                    return InputError(
+                        f"a stable model of {name} gives {what} {constant} two values at step {step}: "
+                        f"{slots.domains[position][i]} and {slots.domains[position][j]}",
+                        notes=["every constant has exactly one value: add the uniqueness constraint, e.g. "
+                               f":- {prefix}(..., X1, I), {prefix}(..., X2, I), X1 != X2."],
+                    )
+            if satisfiable([-a for _, a in present]):
                 return InputError(
                     f"a stable model of {name} gives {what} {constant} no value at step {step}",
                     notes=["every constant has exactly one value: add the existence constraint, e.g. "
                            f":- not {prefix}(..., v1, I), ..., not {prefix}(..., vn, I), step(I)."],
                 )
-    what, step = _SLOT_NAMES[problem.slot]
-    constant = decoder.slots(problem.slot).constants[problem.position]
-    return InputError(f"a stable model of {name} gives {what} {constant} {problem.kind} at step {step}")
+    return None
 
 
 def solve_models(
@@ -383,7 +386,12 @@ def decode_all(decoder: Decoder, control: clingo.Control, models: Iterator[list[
         if close is not None:
             close()
     if problem is not None:
-        raise explain(problem, decoder, control) from None
+        error = canonical_input_error(decoder, clingo_satisfiable(control))
+        if error is None:  # the full program never shows what one model did: should not happen
+            what, step = _SLOT_NAMES.get(problem.slot, ("constant", 0))
+            error = InputError(f"a stable model of {decoder.program_name} breaks the uniqueness or "
+                               f"existence of a value ({problem.kind}, {what} at step {step})")
+        raise error from None
 
 
 # ---------------------------------------------------------------------------------------

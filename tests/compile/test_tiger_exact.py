@@ -35,7 +35,7 @@ EXPECTED_R = {
 }
 
 
-@pytest.fixture(scope="module", params=["enumerate", "compositional"])
+@pytest.fixture(scope="module", params=["enumerate", "compositional", "symbolic"])
 def tiger(request: pytest.FixtureRequest):
     return compile_flat(load_lpmln([TIGER]), 0.95, request.param)
 

@@ -1,0 +1,390 @@
+"""The answer sets of a ground program as a BDD (CUDD through `dd`).
+
+The BDD is the conjunction of
+
+* Clark's completion: for every atom a, (forcing bodies → a) and (a → some support), where
+  a normal rule ``a :- B`` forces and supports a, a choice rule ``{a} :- B`` only supports
+  it, and a (head-cycle-free) disjunction ``a ; b :- B`` is shifted into ``a :- B, not b``;
+  bodies may be weight constraints (clingo's aggregates), built as threshold BDDs;
+* the constraints ``:- B`` as ``¬B``;
+* for each non-trivial strongly connected component C of the positive dependency graph
+  (networkx), the condition that every true atom of C is derivable: the least fixpoint
+  d = T_C(d) of the reduct's immediate consequences inside C, computed symbolically as BDDs
+  over the interpretation (atoms outside C read from it), and ∧_{a ∈ C} (a → d_a).
+
+The last part replaces loop formulas: it is exact for any number of loops (a supported model
+is an answer set iff no subset of a component is unfounded) and needs at most |C| rounds.
+Facts are the constant true and atoms without rules the constant false, so neither gets a
+variable.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import networkx as nx
+from dd import cudd
+
+from ..errors import UnsupportedError
+from ..ground.program import Atom, GroundProgram, GroundRule, GroundWeightRule
+from .order import VariableOrder
+
+Function = cudd.Function
+Rule = GroundRule | GroundWeightRule
+
+
+def variable_name(atom: Atom) -> str:
+    return f"a{atom}"
+
+
+@dataclass
+class AnswerSetBdd:
+    """A BDD manager with one variable per atom (in `order`) and the answer-set function."""
+
+    bdd: cudd.BDD
+    order: VariableOrder
+    root: Function
+    fixed: Mapping[Atom, bool]
+    level_of: dict[Atom, int] = field(default_factory=dict)
+    build_seconds: float = 0.0
+    components: int = 0
+
+    def var(self, atom: Atom) -> Function:
+        """The BDD of an atom (a constant for facts and atoms without rules)."""
+        value = self.fixed.get(atom)
+        if value is not None:
+            return self.bdd.true if value else self.bdd.false
+        return self.bdd.var(variable_name(atom))
+
+    def literal(self, literal: int) -> Function:
+        return self.var(literal) if literal > 0 else ~self.var(-literal)
+
+    def cube(self, literals: Iterable[int]) -> Function:
+        """The conjunction of literals (false if they contradict each other or a fixed atom)."""
+        values: dict[str, bool] = {}
+        for literal in literals:
+            atom = abs(literal)
+            fixed = self.fixed.get(atom)
+            if fixed is not None:
+                if fixed != (literal > 0):
+                    return self.bdd.false
+                continue
+            name = variable_name(atom)
+            if values.setdefault(name, literal > 0) != (literal > 0):
+                return self.bdd.false
+        return self.bdd.cube(values) if values else self.bdd.true
+
+    def satisfiable(self, literals: Iterable[int] = ()) -> bool:
+        """Whether some answer set makes all `literals` true."""
+        return (self.root & self.cube(literals)) != self.bdd.false
+
+    def count(self) -> int:
+        """The number of answer sets (over all atoms with a variable)."""
+        return int(self.bdd.count(self.root, nvars=len(self.level_of)))
+
+    @property
+    def node_count(self) -> int:
+        return len(self.root)
+
+
+def build_answer_sets(
+    program: GroundProgram,
+    order: VariableOrder,
+    *,
+    excluded: Iterable[Atom] = (),
+    care: Iterable[Atom] = (),
+    deadline: Callable[[], None] | None = None,
+) -> AnswerSetBdd:
+    """Compile the answer sets of `program` (without the rules of `excluded` atoms).
+
+    `care` names atoms (the actions) whose own subprogram -- the rules that mention only
+    them and the auxiliary atoms defined from them -- is conjoined into every rule that
+    mentions them before the big conjunction.  This is exact (the subprogram is part of the
+    program) and keeps, for instance, the completion of an observation that many actions
+    cause linear instead of exponential in the number of actions: the subprogram says
+    that at most one action is true.
+    """
+    started = time.perf_counter()
+    skip = set(excluded)
+    rules = [r for r in program.all_rules() if not (r.head and all(h in skip for h in r.head))]
+    heads: dict[Atom, list[Rule]] = defaultdict(list)
+    for rule in rules:
+        for head in rule.head:
+            heads[head].append(rule)
+    fixed: dict[Atom, bool] = {}
+    for atom in program.atoms():
+        if atom in skip:
+            continue
+        if atom in program.facts:
+            fixed[atom] = True
+        elif atom not in heads and atom not in program.free_externals:
+            fixed[atom] = False
+
+    bdd = cudd.BDD()
+    bdd.configure(reordering=False)
+    variables = [a for a in order.atoms if a not in fixed and a not in skip]
+    missing = {a for a in heads if a not in fixed} | set(program.free_externals)
+    missing -= set(variables) | skip
+    variables.extend(sorted(missing))
+    bdd.declare(*(variable_name(a) for a in variables))
+    result = AnswerSetBdd(bdd, order, bdd.true, fixed, {a: i for i, a in enumerate(variables)})
+
+    builder = _Builder(result, program.free_externals)
+    rule_atoms = {id(rule): frozenset(a for a in _atoms_of(rule) if a not in fixed) for rule in rules}
+    closure = _care_closure(set(care) - set(fixed), heads, rule_atoms)
+    builder.closure = closure
+    builder.rule_atoms = rule_atoms
+    parts: list[Function] = []
+    # the subprogram of the care atoms
+    local_parts = [builder.completion(atom, heads.get(atom, [])) for atom in variables if atom in closure]
+    local_parts += [builder.rule_constraint(rule) for rule in rules if rule_atoms[id(rule)] <= closure]
+    local = _conjoin(bdd, local_parts, deadline)
+    builder.care = local if closure else None
+    parts.append(local)
+    for atom in variables:
+        if atom not in closure:
+            parts.append(builder.completion(atom, heads.get(atom, [])))
+    for rule in rules:
+        if not rule_atoms[id(rule)] <= closure:
+            parts.append(builder.rule_constraint(rule))
+    components = _positive_components(rules, fixed)
+    _check_head_cycle_free(rules, components)
+    for component in components:
+        parts.append(builder.founded(component, heads))
+        if deadline is not None:
+            deadline()
+    result.root = _conjoin(bdd, parts, deadline)
+    result.components = len(components)
+    result.build_seconds = time.perf_counter() - started
+    return result
+
+
+def _atoms_of(rule: Rule) -> set[Atom]:
+    if isinstance(rule, GroundRule):
+        return {*rule.head, *(abs(lit) for lit in rule.body)}
+    return {*rule.head, *(abs(lit) for lit, _ in rule.body)}
+
+
+def _care_closure(care: set[Atom], heads: Mapping[Atom, Sequence[Rule]],
+                  rule_atoms: Mapping[int, frozenset[Atom]]) -> set[Atom]:
+    """The care atoms and the atoms all of whose rules mention only care (or closure) atoms."""
+    if not care:
+        return set()
+    closure = set(care)
+    candidates = [a for a, rules in heads.items() if a not in closure and rules and a in _unfixed(rules, rule_atoms)]
+    changed = True
+    while changed:
+        changed = False
+        for atom in candidates:
+            if atom in closure:
+                continue
+            if all(rule_atoms[id(rule)] - {atom} <= closure for rule in heads[atom]):
+                closure.add(atom)
+                changed = True
+    return closure
+
+
+def _unfixed(rules: Sequence[Rule], rule_atoms: Mapping[int, frozenset[Atom]]) -> frozenset[Atom]:
+    return frozenset().union(*(rule_atoms[id(rule)] for rule in rules))
+
+
+class _Builder:
+    def __init__(self, target: AnswerSetBdd, free: Iterable[Atom]) -> None:
+        self.t = target
+        self.bdd = target.bdd
+        self.free = frozenset(free)
+        self._bodies: dict[int, Function] = {}
+        self.care: Function | None = None
+        self.closure: set[Atom] = set()
+        self.rule_atoms: Mapping[int, frozenset[Atom]] = {}
+
+    def _mentions_care(self, rule: Rule) -> bool:
+        return self.care is not None and not self.rule_atoms[id(rule)].isdisjoint(self.closure)
+
+    def rule_constraint(self, rule: Rule) -> Function:
+        """What a rule says besides the completion: `¬B` for a constraint, `B → ∨ heads` for a
+        disjunction; true otherwise."""
+        if not rule.head and not rule.choice:
+            if self._mentions_care(rule):
+                assert self.care is not None
+                return self.care & ~self.body(rule)
+            return ~self.body(rule)
+        if not rule.choice and len(rule.head) > 1:
+            return ~self.body(rule) | self.disjunction(rule.head)
+        return self.bdd.true
+
+    def body(self, rule: Rule, replace: Mapping[Atom, Function] | None = None) -> Function:
+        """The body as a BDD; positive atoms in `replace` are read from there instead."""
+        if replace is None:
+            key = id(rule)
+            cached = self._bodies.get(key)
+            if cached is not None:
+                return cached
+        if isinstance(rule, GroundRule):
+            result = self.bdd.true
+            for literal in sorted(rule.body, key=self._rank, reverse=True):
+                if literal > 0 and replace is not None and literal in replace:
+                    result &= replace[literal]
+                else:
+                    result &= self.t.literal(literal)
+        else:
+            terms = [(replace[lit] if lit > 0 and replace is not None and lit in replace else self.t.literal(lit), w)
+                     for lit, w in rule.body]
+            result = threshold(self.bdd, terms, rule.lower_bound, self._level_key)
+        if replace is None:
+            self._bodies[id(rule)] = result
+        return result
+
+    def _rank(self, literal: int) -> int:
+        return self.t.level_of.get(abs(literal), -1)
+
+    def _level_key(self, function: Function) -> int:
+        return function.level if function.var is not None else 1 << 30
+
+    def disjunction(self, atoms: Sequence[Atom]) -> Function:
+        result = self.bdd.false
+        for atom in atoms:
+            result |= self.t.var(atom)
+        return result
+
+    def support(self, atom: Atom, rule: Rule, replace: Mapping[Atom, Function] | None = None) -> Function:
+        """When `rule` supports `atom`: its body, and for a disjunction the other heads false."""
+        body = self.body(rule, replace)
+        if not rule.choice and len(rule.head) > 1:
+            for other in rule.head:
+                if other != atom:
+                    body &= ~self.t.var(other)
+        return body
+
+    def completion(self, atom: Atom, rules: Sequence[Rule]) -> Function:
+        """(forcing bodies → atom) ∧ (atom → some support)."""
+        a = self.t.var(atom)
+        supports = self.bdd.true if atom in self.free else self.bdd.false
+        forcing = self.bdd.false
+        restricted = False
+        for rule in rules:
+            body = self.support(atom, rule)
+            if self._mentions_care(rule):
+                assert self.care is not None
+                body &= self.care
+                restricted = True
+            supports |= body
+            if not rule.choice and len(rule.head) == 1:
+                forcing |= body
+        part = (~forcing | a) & (~a | supports)
+        if restricted:
+            assert self.care is not None
+            part &= self.care
+        return part
+
+    def founded(self, component: frozenset[Atom], heads: Mapping[Atom, Sequence[Rule]]) -> Function:
+        """∧_{a ∈ C} (a → d_a), d the least fixpoint of derivations inside the component."""
+        derived = {a: self.bdd.false for a in component}
+        for _ in range(len(component) + 1):
+            updated = {}
+            for atom in component:
+                reachable = self.bdd.false
+                for rule in heads.get(atom, []):
+                    reachable |= self.support(atom, rule, derived)
+                updated[atom] = self.t.var(atom) & reachable
+            if all(updated[a] == derived[a] for a in component):
+                break
+            derived = updated
+        result = self.bdd.true
+        for atom in component:
+            result &= ~self.t.var(atom) | derived[atom]
+        return result
+
+
+def threshold(
+    bdd: cudd.BDD, terms: Sequence[tuple[Function, int]], bound: int, level: Callable[[Function], int]
+) -> Function:
+    """The BDD of Σ w_i [f_i] ≥ bound for non-negative weights w_i.
+
+    Built bottom up over the terms sorted by the level of their top variable: row i holds,
+    for every still-needed amount, the function of the terms i, i+1, ... (no recursion, so
+    a bound over thousands of atoms is fine).
+    """
+    if bound <= 0:
+        return bdd.true
+    items = sorted(((f, w) for f, w in terms if w > 0 and f != bdd.false), key=lambda t: level(t[0]))
+    constant = sum(w for f, w in items if f == bdd.true)
+    items = [(f, w) for f, w in items if f != bdd.true]
+    need_total = bound - constant
+    if need_total <= 0:
+        return bdd.true
+    if sum(w for _, w in items) < need_total:
+        return bdd.false
+    # row[need] for need in 0..need_total, from the last term up
+    row = [bdd.true] + [bdd.false] * need_total
+    for function, weight in reversed(items):
+        row = [row[0]] + [bdd.ite(function, row[max(0, need - weight)], row[need]) for need in range(1, need_total + 1)]
+    return row[need_total]
+
+
+def _positive_components(rules: Sequence[Rule], fixed: Mapping[Atom, bool]) -> list[frozenset[Atom]]:
+    """Non-trivial strongly connected components of the positive dependency graph."""
+    graph = nx.DiGraph()
+    for rule in rules:
+        if isinstance(rule, GroundRule):
+            positives = [lit for lit in rule.body if lit > 0 and lit not in fixed]
+        else:
+            positives = [lit for lit, _ in rule.body if lit > 0 and lit not in fixed]
+        for head in rule.head:
+            if head in fixed:
+                continue
+            for atom in positives:
+                graph.add_edge(head, atom)
+    components = []
+    for component in nx.strongly_connected_components(graph):
+        if len(component) > 1 or any(graph.has_edge(a, a) for a in component):
+            components.append(frozenset(component))
+    return sorted(components, key=min)
+
+
+def _check_head_cycle_free(rules: Sequence[Rule], components: Sequence[frozenset[Atom]]) -> None:
+    member = {a: i for i, c in enumerate(components) for a in c}
+    for rule in rules:
+        if rule.choice or len(rule.head) < 2:
+            continue
+        seen: dict[int, Atom] = {}
+        for head in rule.head:
+            index = member.get(head)
+            if index is None:
+                continue
+            if index in seen:
+                raise UnsupportedError(
+                    "the program has a disjunctive rule whose head atoms depend positively on each other "
+                    "(it is not head-cycle-free)",
+                    notes=["pbcp-dd compiles head-cycle-free disjunction; use the enumerate method for this "
+                           "program or rewrite the disjunction as a choice with a constraint"],
+                )
+            seen[index] = head
+
+
+def _conjoin(bdd: cudd.BDD, parts: list[Function], deadline: Callable[[], None] | None) -> Function:
+    """Conjoin as a balanced tree over the parts sorted by their top variable (deepest first).
+
+    Neighbouring parts share variables, so the pairs stay small, and no intermediate result
+    carries all the others along (a sequential conjunction was 5 to 15 times slower on the
+    dialog domains).
+    """
+    items = sorted(parts, key=lambda f: -(f.level if f.var is not None else 1 << 30))
+    if not items:
+        return bdd.true
+    while len(items) > 1:
+        merged = []
+        for i in range(0, len(items) - 1, 2):
+            conjunction = items[i] & items[i + 1]
+            if conjunction == bdd.false:
+                return conjunction
+            merged.append(conjunction)
+        if len(items) % 2:
+            merged.append(items[-1])
+        items = merged
+        if deadline is not None:
+            deadline()
+    return items[0]

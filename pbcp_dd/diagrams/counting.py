@@ -1,0 +1,344 @@
+"""Weighted counting on the answer-set BDD: from a BDD over atoms to an ADD over constants.
+
+:func:`weighted_count` walks the BDD once, bottom up.  Levels of *kept* blocks become one
+multi-valued ADD variable each (the value cubes say which atoms are true for each value);
+every other level is *summed out* with its literal weights ``(w_false, w_true)``, so the
+result is, for each assignment of the kept variables,
+
+    W = Σ over the answer sets extending it of Π_atoms w(atom),
+    V = Σ over those answer sets of (Π_atoms w(atom)) · U,   U = Σ of the utility values of the true atoms
+
+(an expectation semiring: V / W is the expected utility).  An atom the BDD does not test
+(a "don't care") counts with both values, (w_false + w_true) times.  No model is listed.
+"""
+
+from __future__ import annotations
+
+import bisect
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+from dd import cudd
+
+from .add import AddManager, Node
+
+Function = cudd.Function
+_TERMINAL_LEVEL = 1 << 30
+
+
+@dataclass(frozen=True)
+class KeptBlock:
+    """BDD levels that become one ADD variable.
+
+    `cubes[v][i]` is the truth of `levels[i]` for value v; a value whose cube is None is
+    impossible (an atom fixed by the grounding contradicts it) and gets weight 0.
+    """
+
+    variable: int
+    levels: tuple[int, ...]
+    cubes: tuple[tuple[bool, ...] | None, ...]
+    base: tuple[bool, ...] | None = None
+    """The cube most values agree with (computed if not given), see `_BlockWalker`."""
+
+
+class FlatBdd:
+    """A BDD copied into arrays: node i has `level[i]`, edges `low[i]`, `high[i]`.
+
+    Edges are ``2 * node + complemented``; node 0 is the terminal `true`, so edge 1 is
+    `false`.  Copying once makes the passes pure Python list lookups.
+    """
+
+    def __init__(self, root: Function) -> None:
+        self.level: list[int] = [_TERMINAL_LEVEL]
+        self.low: list[int] = [0]
+        self.high: list[int] = [0]
+        index: dict[int, int] = {}
+        regular = ~root if root.negated else root
+        self.root = self._edge(regular, index, root.negated)
+
+    def _edge(self, regular_root: Function, index: dict[int, int], negated: bool) -> int:
+        if regular_root.var is None:
+            return 0 | (1 if negated else 0)
+        stack: list[tuple[Function, bool]] = [(regular_root, False)]
+        while stack:
+            node, expanded = stack.pop()
+            key = int(node)
+            if key in index and not expanded:
+                continue
+            children = []
+            for child in (node.low, node.high):
+                child_regular = ~child if child.negated else child
+                children.append((child_regular, child.negated))
+            if not expanded:
+                stack.append((node, True))
+                for child_regular, _ in children:
+                    if child_regular.var is not None and int(child_regular) not in index:
+                        stack.append((child_regular, False))
+                continue
+            if key in index:
+                continue
+            codes = []
+            for child_regular, child_negated in children:
+                if child_regular.var is None:
+                    codes.append(1 if child_negated else 0)
+                else:
+                    codes.append(2 * index[int(child_regular)] + (1 if child_negated else 0))
+            index[key] = len(self.level)
+            self.level.append(node.level)
+            self.low.append(codes[0])
+            self.high.append(codes[1])
+        return 2 * index[int(regular_root)] + (1 if negated else 0)
+
+    def __len__(self) -> int:
+        return len(self.level)
+
+    def edge_level(self, edge: int) -> int:
+        return self.level[edge >> 1]
+
+    def child(self, edge: int, value: bool) -> int:
+        """The cofactor edge for the top variable of `edge` set to `value`."""
+        node = edge >> 1
+        code = self.high[node] if value else self.low[node]
+        return code ^ (edge & 1)
+
+    def is_false(self, edge: int) -> bool:
+        return edge == 1
+
+
+def weighted_count(
+    flat: FlatBdd,
+    manager: AddManager,
+    kept: Sequence[KeptBlock],
+    weights: Mapping[int, tuple[float, float]],
+    utilities: Mapping[int, float] | None = None,
+    *,
+    level_count: int,
+) -> tuple[Node, Node]:
+    """(W, V) as ADDs over the kept variables (see the module docstring).
+
+    `weights` maps a level to its (false, true) weights (default (1, 1)); `utilities`
+    maps a level to the utility of its atom being true.  `level_count` is the number of
+    BDD levels (levels from 0 to level_count - 1 are summed unless kept).
+    """
+    utilities = utilities or {}
+    block_at: dict[int, KeptBlock] = {}
+    for block in kept:
+        if list(block.levels) != list(range(block.levels[0], block.levels[0] + len(block.levels))):
+            raise ValueError("the levels of a kept block must be contiguous")
+        for level in block.levels:
+            block_at[level] = block
+    block_end = {id(b): max(b.levels) + 1 for b in kept}
+    kept_levels = set(block_at)
+
+    step_w = [1.0] * (level_count + 1)
+    step_q = [0.0] * (level_count + 1)
+    for level in range(level_count):
+        if level in kept_levels:
+            continue
+        w0, w1 = weights.get(level, (1.0, 1.0))
+        step_w[level] = w0 + w1
+        step_q[level] = utilities.get(level, 0.0) * w1
+    segments: dict[tuple[int, int], tuple[float, float]] = {}
+
+    def segment(start: int, stop: int) -> tuple[float, float]:
+        """(P, Q) of the summed levels in [start, stop): (W, V) -> (P W, P V + Q W)."""
+        key = (start, stop)
+        cached = segments.get(key)
+        if cached is not None:
+            return cached
+        p, q = 1.0, 0.0
+        for level in range(min(stop, level_count) - 1, start - 1, -1):
+            s = step_w[level]
+            q = s * q + step_q[level] * p
+            p = s * p
+        segments[key] = (p, q)
+        return p, q
+
+    zero, one = manager.zero, manager.one
+    results: dict[int, tuple[Node, Node]] = {0: (one, zero), 1: (zero, zero)}
+
+    def lifted(edge: int, start: int) -> tuple[Node, Node]:
+        """F(edge, start): the result for `edge` with the levels from `start` down."""
+        w, v = results[edge]
+        p, q = segment(start, flat.edge_level(edge))
+        if p == 1.0 and q == 0.0:
+            return w, v
+        scaled_w = manager.scale(w, p)
+        scaled_v = manager.scale(v, p)
+        if q != 0.0:
+            scaled_v = manager.add(scaled_v, manager.scale(w, q))
+        return scaled_w, scaled_v
+
+    walkers = {id(b): _BlockWalker(flat, b) for b in kept}
+    dependencies: dict[int, list[int]] = {}
+
+    def needs(edge: int) -> list[int]:
+        deps = dependencies.get(edge)
+        if deps is None:
+            level = flat.edge_level(edge)
+            block = block_at.get(level)
+            if block is not None:
+                deps = walkers[id(block)].endpoints(edge)
+            else:
+                deps = [flat.child(edge, False), flat.child(edge, True)]
+            dependencies[edge] = deps
+        return deps
+
+    stack = [flat.root]
+    while stack:
+        edge = stack[-1]
+        if edge in results:
+            stack.pop()
+            continue
+        deps = needs(edge)
+        missing = [d for d in deps if d not in results]
+        if missing:
+            stack.extend(missing)
+            continue
+        stack.pop()
+        level = flat.edge_level(edge)
+        block = block_at.get(level)
+        if block is not None:
+            end = block_end[id(block)]
+            parts = [lifted(d, end) for d in deps]
+            w = manager.node(block.variable, [p[0] for p in parts])
+            v = manager.node(block.variable, [p[1] for p in parts])
+        else:
+            w0, w1 = weights.get(level, (1.0, 1.0))
+            u = utilities.get(level, 0.0)
+            (lw, lv), (hw, hv) = lifted(deps[0], level + 1), lifted(deps[1], level + 1)
+            w = manager.add(manager.scale(lw, w0), manager.scale(hw, w1))
+            v = manager.add(manager.scale(lv, w0), manager.scale(hv, w1))
+            if u != 0.0:
+                v = manager.add(v, manager.scale(hw, u * w1))
+        results[edge] = (w, v)
+
+    return lifted(flat.root, 0)
+
+
+class _BlockWalker:
+    """The edges reached from an entry edge by following each value's cube through a block.
+
+    Value cubes usually differ from one *base* cube (each level's most common value) in a
+    few levels (an action assignment sets one action true); the walker follows the base
+    path once, finds where each value leaves it by bisection and rejoins it after its last
+    differing level, so a block of n levels and k values costs O(n + k log n), not O(n k).
+    """
+
+    def __init__(self, flat: FlatBdd, block: KeptBlock) -> None:
+        self.flat = flat
+        self.first = block.levels[0]
+        self.end = self.first + len(block.levels)
+        cubes = [c for c in block.cubes if c is not None]
+        width = len(block.levels)
+        if block.base is not None:
+            self.base = block.base
+        else:
+            self.base = tuple(sum(c[i] for c in cubes) * 2 > len(cubes) for i in range(width)) if cubes else ()
+        self.flips: list[tuple[int, ...] | None] = [
+            None if c is None else tuple(i for i in range(width) if c[i] != self.base[i]) for c in block.cubes
+        ]
+        self.cubes = block.cubes
+        self.base_end: dict[int, int] = {}
+
+    def _follow(self, edge: int, cube: tuple[bool, ...], stop: int) -> int:
+        flat, first = self.flat, self.first
+        level = flat.edge_level(edge)
+        while first <= level < stop:
+            edge = flat.child(edge, cube[level - first])
+            level = flat.edge_level(edge)
+        return edge
+
+    def _base_end(self, edge: int) -> int:
+        """Where the base cube leads from `edge` (memoized along the path)."""
+        flat, first, end = self.flat, self.first, self.end
+        path = []
+        while first <= flat.edge_level(edge) < end:
+            known = self.base_end.get(edge)
+            if known is not None:
+                edge = known
+                break
+            path.append(edge)
+            edge = flat.child(edge, self.base[flat.edge_level(edge) - first])
+        for visited in path:
+            self.base_end[visited] = edge
+        return edge
+
+    def endpoints(self, entry: int) -> list[int]:
+        flat, first = self.flat, self.first
+        path: list[int] = []
+        levels: list[int] = []
+        edge = entry
+        while first <= flat.edge_level(edge) < self.end:
+            path.append(edge)
+            levels.append(flat.edge_level(edge))
+            edge = flat.child(edge, self.base[flat.edge_level(edge) - first])
+        for visited in path:
+            self.base_end[visited] = edge
+        base_end = edge
+        result = []
+        for cube, flips in zip(self.cubes, self.flips, strict=True):
+            if cube is None or flips is None:
+                result.append(1)
+                continue
+            if not flips:
+                result.append(base_end)
+                continue
+            k = bisect.bisect_left(levels, first + flips[0])
+            if k == len(path):
+                result.append(base_end)
+                continue
+            reached = self._follow(path[k], cube, first + flips[-1] + 1)
+            result.append(self._base_end(reached))
+        return result
+
+
+def add_to_bdd(
+    manager: AddManager,
+    f: Node,
+    bdd: cudd.BDD,
+    cubes: Mapping[int, Sequence[Function]],
+) -> Function:
+    """The BDD of {x : f(x) != 0} over the variables of `cubes`.
+
+    Each ADD variable's value v becomes the BDD `cubes[var][v]`; a variable `f` does not
+    test may take any of its values (the disjunction of its cubes), never an invalid code.
+    `f` must not depend on variables outside `cubes`.
+    """
+    variables = sorted(cubes)
+    any_value = {v: _disjunction(bdd, cubes[v]) for v in variables}
+    memo: dict[tuple[Node, int], Function] = {}
+
+    def build(g: Node, i: int) -> Function:
+        key = (g, i)
+        cached = memo.get(key)
+        if cached is not None:
+            return cached
+        top = manager.top(g)
+        if i == len(variables):
+            if top is not None:
+                raise ValueError(f"the diagram depends on {manager.names[top]}, which has no cubes")
+            result = bdd.false if manager.value(g) == 0.0 else bdd.true
+        elif g == manager.zero:
+            result = bdd.false
+        else:
+            variable = variables[i]
+            if top == variable:
+                result = bdd.false
+                for value, child in enumerate(manager.children(g)):
+                    sub = build(child, i + 1)
+                    if sub != bdd.false:
+                        result |= cubes[variable][value] & sub
+            else:
+                result = any_value[variable] & build(g, i + 1)
+        memo[key] = result
+        return result
+
+    return build(f, 0)
+
+
+def _disjunction(bdd: cudd.BDD, functions: Sequence[Function]) -> Function:
+    result = bdd.false
+    for function in functions:
+        result |= function
+    return result
