@@ -11,14 +11,15 @@ import os
 import sys
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TextIO
 
 from . import __version__
 from .errors import PbcpError, UsageError
 from .progress import Progress
 
-OUTPUT_FORMATS = {".pomdp": "pomdp", ".json": "json"}
+OUTPUT_FORMATS = {".pomdp": "pomdp", ".json": "json", ".pomdpx": "pomdpx"}
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -40,17 +41,18 @@ def _parser() -> argparse.ArgumentParser:
     compile_cmd = commands.add_parser("compile", help="compile an action description into a POMDP file")
     common(compile_cmd)
     compile_cmd.add_argument("-o", "--output", required=True, metavar="OUT",
-                             help="output file; the format follows the extension (.pomdp, .json), or - for stdout")
+                             help="output file; the format follows the extension (.pomdpx, .pomdp, .json), or - for stdout")
     compile_cmd.add_argument("--format", choices=sorted(set(OUTPUT_FORMATS.values())),
                              help="output format (default: from the extension of OUT)")
-    compile_cmd.add_argument("--method", default=None,
-                             help="enumerate (reference oracle) or compositional")
+    compile_cmd.add_argument("--factored", action="store_true",
+                             help="write the factored model (state and observation variables, CPTs) as POMDPX")
+    compile_cmd.add_argument("--method", default=None, choices=["symbolic", "enumerate", "compositional"],
+                             help="symbolic (decision diagrams, the default), enumerate (the reference oracle) "
+                             "or compositional (enumeration per group of actions)")
     compile_cmd.add_argument("--discount", type=float, default=0.95, metavar="G", help="discount factor (default 0.95)")
 
-    info_cmd = commands.add_parser("info", help="sizes of S, A, Ω, the groundings and the answer sets of D1")
+    info_cmd = commands.add_parser("info", help="sizes of S, A, Ω, the groundings, their answer sets and diagrams")
     common(info_cmd)
-    info_cmd.add_argument("--count-seconds", type=float, default=10.0, metavar="S",
-                          help="time budget for counting the answer sets of D1 (default 10)")
     return parser
 
 
@@ -97,7 +99,8 @@ def _output_format(arguments: argparse.Namespace) -> str:
     if suffix not in OUTPUT_FORMATS:
         raise UsageError(
             f"cannot tell the output format from {arguments.output!r}",
-            notes=["use the extension .pomdp (Cassandra) or .json (model dump), or give --format"],
+            notes=["use the extension .pomdpx (factored, SARSOP), .pomdp (Cassandra) or .json (model dump), "
+                   "or give --format"],
         )
     return OUTPUT_FORMATS[suffix]
 
@@ -107,23 +110,51 @@ def _compile(arguments: argparse.Namespace) -> int:
     from .frontend import load_program
 
     output_format = _output_format(arguments)
+    factored = arguments.factored or output_format == "pomdpx"
+    if factored and output_format != "pomdpx":
+        raise UsageError(
+            f"the factored model is written as POMDPX, not as {output_format}",
+            notes=["use -o MODEL.pomdpx with --factored, or leave out --factored for a flat .pomdp or .json"],
+        )
+    method = arguments.method or DEFAULT_METHOD
+    if factored and method != "symbolic":
+        raise UsageError(f"the factored model comes from the symbolic compiler, not from --method {method}",
+                         notes=["leave out --method, or write a flat model (.pomdp, .json)"])
     if not 0.0 <= arguments.discount <= 1.0:
         raise UsageError(f"--discount {arguments.discount} is not in [0, 1]")
     progress = Progress(enabled=not arguments.quiet)
     started = time.perf_counter()
     program = load_program(arguments.inputs, _constants(arguments))
-    model = compile_flat(program, arguments.discount, arguments.method or DEFAULT_METHOD, progress=progress)
-    _write(model, output_format, arguments.output, source=" ".join(arguments.inputs))
+    source = " ".join(arguments.inputs)
+    target = "stdout" if arguments.output == "-" else arguments.output
+    if factored:
+        from .compile.factor import factored_model
+        from .compile.symbolic import SymbolicCompilation
+        from .io.pomdpx import write_pomdpx
+        from .model.factored import check_factored
+
+        compilation = SymbolicCompilation(program, progress=progress)
+        model = factored_model(compilation, arguments.discount)
+        check_factored(model)
+        _write_file(lambda out: write_pomdpx(model, out, source=source), arguments.output, "ISO-8859-1")
+        notes = model.notes
+        summary = (f"{len(model.state_variables)} state variables ({model.state_space_size} states), "
+                   f"{len(model.actions)} actions, {len(model.observation_variables)} observation variables")
+        filled = 0
+    else:
+        flat = compile_flat(program, arguments.discount, method, progress=progress)
+        _write(flat, output_format, arguments.output, source=source)
+        notes = flat.notes
+        n_s, n_a, n_o = flat.sizes
+        summary = f"{n_s} states, {n_a} actions, {n_o} observations"
+        filled = len(flat.filled_observation_rows)
     if arguments.verbose:
-        for note in model.notes:
+        for note in notes:
             print(f"note: {note}", file=sys.stderr)
     if not arguments.quiet:
-        n_s, n_a, n_o = model.sizes
-        target = "stdout" if arguments.output == "-" else arguments.output
-        print(f"wrote {target}: {n_s} states, {n_a} actions, {n_o} observations "
-              f"({time.perf_counter() - started:.2f} s)", file=sys.stderr)
-        if model.filled_observation_rows:
-            print(f"note: {len(model.filled_observation_rows)} observation row(s) left undefined by Definition 1 "
+        print(f"wrote {target}: {summary} ({time.perf_counter() - started:.2f} s)", file=sys.stderr)
+        if filled:
+            print(f"note: {filled} observation row(s) left undefined by Definition 1 "
                   "were given the all-NA observation", file=sys.stderr)
     return 0
 
@@ -136,8 +167,15 @@ def _write(model: object, output_format: str, output: str, *, source: str) -> No
 
     assert isinstance(model, FlatPomdp)
     check_model(model)
+    if output_format == "pomdpx":
+        raise UsageError("POMDPX holds the factored model", notes=["add --factored"])
     writer = {"pomdp": lambda out: write_cassandra(model, out, source=source),
               "json": lambda out: write_json(model, out)}[output_format]
+    _write_file(writer, output, "utf-8")
+
+
+def _write_file(writer: Callable[[TextIO], None], output: str, encoding: str) -> None:
+    """Write through a temporary file renamed at the end: no partial output on errors."""
     if output == "-":
         writer(sys.stdout)
         return
@@ -147,8 +185,11 @@ def _write(model: object, output_format: str, output: str, *, source: str) -> No
         raise UsageError(f"cannot write {output!r}: the directory {str(directory)!r} does not exist")
     handle, temporary = tempfile.mkstemp(prefix=f".{target.name}.", dir=directory)
     try:
-        with os.fdopen(handle, "w", encoding="utf-8") as out:
+        with os.fdopen(handle, "w", encoding=encoding, errors="xmlcharrefreplace") as out:
             writer(out)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(temporary, 0o666 & ~umask)
         os.replace(temporary, target)
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
@@ -160,17 +201,33 @@ def _info(arguments: argparse.Namespace) -> int:
     from .frontend import load_program
 
     program = load_program(arguments.inputs, _constants(arguments))
-    info = describe(program, count_seconds=arguments.count_seconds, progress=Progress(not arguments.quiet))
+    info = describe(program, progress=Progress(not arguments.quiet))
     print(f"states |S| = {info.states}, actions |A| = {info.actions}, observations |Ω| = {info.observations}")
     for size in info.groundings:
-        print(f"{size.name}: {size.atoms} ground atoms, {size.rules} ground rules")
-    bound = "" if info.d1_count_complete else f"at least (counting stopped after {arguments.count_seconds:g} s) "
-    print(f"answer sets of D1: {bound}{info.d1_answer_sets}")
-    print(f"soft rules: {info.soft_rules}")
+        print(f"{size.name}: {size.atoms} ground atoms, {size.rules} ground rules, {size.answer_sets} answer sets; "
+              f"BDD of {size.bdd_nodes} nodes over {size.bdd_variables} variables")
+        print(f"  variable order: {size.order}")
+    print(f"soft rules: {info.soft_rules}; utility atoms kept out of the BDD of D1: {info.direct_utilities}")
     print("constants:")
-    for kind, constant, values in info.constants:
-        print(f"  {kind} {constant}: {{{', '.join(values)}}}")
+    for line in _constant_lines(info.constants):
+        print("  " + line)
     return 0
+
+
+def _constant_lines(constants: Sequence[tuple[str, str, tuple[str, ...]]], limit: int = 6) -> list[str]:
+    """One line per constant, or per family (same kind and name) when a family is large."""
+    families: dict[tuple[str, str], list[tuple[str, tuple[str, ...]]]] = {}
+    for kind, constant, values in constants:
+        families.setdefault((kind, constant.split("(")[0]), []).append((constant, values))
+    lines = []
+    for (kind, name), members in families.items():
+        if len(members) <= limit:
+            lines.extend(f"{kind} {constant}: {{{', '.join(values)}}}" for constant, values in members)
+            continue
+        domains = {values for _, values in members}
+        shown = f"{{{', '.join(members[0][1])}}}" if len(domains) == 1 else "various values"
+        lines.append(f"{kind} {name}: {len(members)} constants ({members[0][0]}, ..., {members[-1][0]}), {shown}")
+    return lines
 
 
 if __name__ == "__main__":

@@ -49,7 +49,8 @@ def test_info(capsys) -> None:
     code, out, _ = run(capsys, "info", TIGER)
     assert code == 0
     assert "states |S| = 2, actions |A| = 3, observations |Ω| = 3" in out
-    assert "answer sets of D1: 72" in out
+    assert "D1: 36 ground atoms, 81 ground rules, 72 answer sets" in out
+    assert "variable order: actions(6)" in out
     assert "pf constant Listen: {f, t}" in out
 
 

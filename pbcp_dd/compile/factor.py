@@ -1,0 +1,401 @@
+"""The factored model, read off the diagrams of the symbolic compilation.
+
+* State variables: the fluents, merged into the fewest compound variables such that the
+  next-state variables are independent given (s, a).  Independence is decided exactly on
+  the ADDs: the joint T(a, s, ·) must equal the product of the group marginals (within
+  1e-12), first pairwise to find the candidate groups, then for the whole partition.
+* Parents: a CPT keeps a parent only if it depends on it for some valid state (states
+  outside S are don't-cares); the action is a parent only if the table depends on it.
+* Observation variables: the observation constants, merged the same way given (a, s'),
+  with the rows Definition 1 leaves undefined filled with NA (as in the flat model).
+* Rewards: one term per set of variables the utility laws read; utility atoms that depend
+  on pf constants or auxiliary atoms add a term computed as an expectation on the diagram.
+* The initial belief: one table per state variable, conditioned on the earlier ones only
+  where D_init correlates them.
+
+Statically determined fluents are kept as state variables (a function of the others); they
+never need a parent in their own slice, because merging puts correlated next values into one
+compound variable.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from ..diagrams.add import AddManager, Node
+from ..model.factored import ACTION_PARENT, FactoredPomdp, Parent, Table, Variable
+from .symbolic import Diagrams, SymbolicCompilation
+from .vocabulary import NA, action_name
+
+TOLERANCE = 1e-12
+_BIG = 1e30
+
+
+@dataclass(frozen=True)
+class _Group:
+    """State (or observation) variable: fluent positions and their ADD variables per slice."""
+
+    members: tuple[int, ...]
+    now: tuple[int, ...]
+    nxt: tuple[int, ...]
+    combos: tuple[tuple[int, ...], ...]  # valid value combinations of the members
+
+
+def _union_find_groups(n: int, dependent: Sequence[tuple[int, int]]) -> list[list[int]]:
+    parent = list(range(n))
+
+    def find(x: int) -> int:
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    for i, j in dependent:
+        parent[find(i)] = find(j)
+    groups: dict[int, list[int]] = {}
+    for i in range(n):
+        groups.setdefault(find(i), []).append(i)
+    return sorted(groups.values())
+
+
+def independent_groups(manager: AddManager, joint: Node, variables: Sequence[int]) -> list[list[int]]:
+    """The finest partition of `variables` (positions) whose marginals multiply to `joint`.
+
+    `joint` is a conditional distribution over the ADD variables `variables` (given the
+    others); pairwise dependence gives the candidate groups, and the product of the group
+    marginals is then compared with the joint; groups that fail are merged.
+    """
+    n = len(variables)
+    if n <= 1:
+        return [list(range(n))]
+
+    def marginal(keep: Sequence[int]) -> Node:
+        return manager.sum_out(joint, [variables[i] for i in range(n) if i not in keep])
+
+    singles = [marginal([i]) for i in range(n)]
+    dependent = []
+    for i, j in itertools.combinations(range(n), 2):
+        pair = marginal([i, j])
+        if manager.max_abs_difference(pair, manager.multiply(singles[i], singles[j])) > TOLERANCE:
+            dependent.append((i, j))
+    groups = _union_find_groups(n, dependent)
+    while len(groups) > 1:
+        product = manager.one
+        for group in groups:
+            product = manager.multiply(product, marginal(group))
+        if manager.max_abs_difference(product, joint) <= TOLERANCE:
+            break
+        # not mutually independent although pairwise so: merge the first two that fail
+        merged = False
+        for a, b in itertools.combinations(range(len(groups)), 2):
+            both = groups[a] + groups[b]
+            if manager.max_abs_difference(marginal(both), manager.multiply(marginal(groups[a]), marginal(groups[b]))) > TOLERANCE:
+                groups = [g for k, g in enumerate(groups) if k not in (a, b)] + [sorted(both)]
+                merged = True
+                break
+        if not merged:
+            groups = [sorted(itertools.chain.from_iterable(groups))]
+        groups.sort()
+    return groups
+
+
+def reduce_parents(
+    manager: AddManager, f: Node, mask: Node, candidates: Sequence[tuple[int, ...]]
+) -> tuple[list[int], Node]:
+    """Drop the candidate parents (each a tuple of ADD variables) `f` does not depend on
+    where `mask` is 1; return the indices of the kept candidates and the reduced function
+    (the common value where several values of a dropped parent are valid)."""
+    kept = []
+    for index, variables in enumerate(candidates):
+        support = manager.support(f)
+        if not support.intersection(variables):
+            mask = manager.threshold(manager.sum_out(mask, list(variables)))
+            continue
+        valid = manager.multiply(f, mask)
+        invalid = manager.subtract(manager.one, mask)
+        upper = manager.add(valid, manager.scale(invalid, -_BIG))
+        lower = manager.add(valid, manager.scale(invalid, _BIG))
+        spread = manager.subtract(manager.max_out(upper, list(variables)),
+                                  manager.scale(manager.max_out(manager.scale(lower, -1.0), list(variables)), -1.0))
+        if manager.max_value(spread) <= TOLERANCE:
+            count = manager.sum_out(mask, list(variables))
+            f = manager.divide(manager.sum_out(valid, list(variables)), count)
+            mask = manager.threshold(count)
+        else:
+            kept.append(index)
+    return kept, f
+
+
+class _Factoring:
+    def __init__(self, compilation: SymbolicCompilation, discount: float) -> None:
+        self.c = compilation
+        self.d: Diagrams = compilation.diagrams()
+        self.m = self.d.manager
+        self.discount = discount
+
+    # --- variables ----------------------------------------------------------------------
+
+    def _combos(self, mask_now: Node, members: Sequence[int]) -> tuple[tuple[int, ...], ...]:
+        d, m = self.d, self.m
+        others = [d.fluent_now[i] for i in range(len(d.fluent_now)) if i not in members]
+        projected = m.threshold(m.sum_out(mask_now, others))
+        variables = sorted(d.fluent_now[i] for i in members)
+        order = [variables.index(d.fluent_now[i]) for i in members]
+        return tuple(tuple(key[k] for k in order) for key, _ in m.items(projected, variables))
+
+    def state_groups(self) -> list[_Group]:
+        d = self.d
+        positions = independent_groups(self.m, d.transition, list(d.fluent_next))
+        groups = []
+        for members in positions:
+            combos = self._combos(d.states, members)
+            groups.append(_Group(tuple(members), tuple(d.fluent_now[i] for i in members),
+                                 tuple(d.fluent_next[i] for i in members), combos))
+        return groups
+
+    def _variable(self, members: Sequence[int], combos: Sequence[tuple[int, ...]], constants: Sequence[object],
+                  domains: Sequence[Sequence[object]]) -> Variable:
+        names = tuple(str(constants[i]) for i in members)
+        assignments = tuple(tuple(str(domains[i][v]) for i, v in zip(members, combo, strict=True)) for combo in combos)
+        values = tuple("|".join(a) for a in assignments)
+        return Variable("*".join(names), values, names, assignments)
+
+    # --- tables -------------------------------------------------------------------------
+
+    def _table(self, f: Node, parents: Sequence[tuple[Parent, tuple[int, ...], Sequence[tuple[int, ...]]]],
+               child: tuple[tuple[int, ...], Sequence[tuple[int, ...]]] | None) -> npt.NDArray[np.float64]:
+        """Dense array of `f` over the parents (and child); compound axes indexed by combos."""
+        m = self.m
+        axes = [(variables, combos) for _, variables, combos in parents]
+        if child is not None:
+            axes.append(child)
+        flat_vars = sorted(v for variables, _ in axes for v in variables)
+        dense = m.to_array(f, flat_vars)
+        position = {v: i for i, v in enumerate(flat_vars)}
+        index_arrays = []
+        for k, (variables, combos) in enumerate(axes):
+            shape = [1] * len(axes)
+            shape[k] = len(combos)
+            for member, variable in enumerate(variables):
+                column = np.array([combo[member] for combo in combos], dtype=np.int64).reshape(shape)
+                index_arrays.append((position[variable], column))
+        index = [None] * len(flat_vars)
+        for pos, column in index_arrays:
+            index[pos] = column  # type: ignore[call-overload]
+        result = dense[tuple(index)] if flat_vars else dense.reshape(())
+        return np.array(result, dtype=np.float64).reshape([len(c) for _, c in axes])
+
+    def _cpt(self, joint: Node, child_vars: tuple[int, ...], child_combos: Sequence[tuple[int, ...]], mask: Node,
+             candidates: Sequence[tuple[Parent, tuple[int, ...], Sequence[tuple[int, ...]]]], fill: str,
+             na_value: int | None = None) -> Table:
+        """A CPT: marginal of the child, parents reduced under `mask`, empty rows filled."""
+        m = self.m
+        kept, reduced = reduce_parents(m, joint, mask, [variables for _, variables, _ in candidates])
+        parents = [candidates[i] for i in kept]
+        values = self._table(reduced, parents, (child_vars, child_combos))
+        sums = values.sum(axis=-1)
+        empty = np.abs(sums) <= TOLERANCE
+        if np.any(empty):
+            if fill == "uniform":
+                values[empty] = 1.0 / values.shape[-1]
+            else:
+                assert na_value is not None
+                values[empty] = 0.0
+                values[(*np.nonzero(empty), np.full(int(empty.sum()), na_value))] = 1.0
+        child_name = None
+        return Table(tuple(p for p, _, _ in parents), values, child_name)
+
+    # --- the model ----------------------------------------------------------------------
+
+    def model(self) -> FactoredPomdp:
+        c, d, m = self.c, self.d, self.m
+        fluents, observation_slots = c.fluents, c.observations_slots
+        groups = self.state_groups()
+        variables = [self._variable(g.members, g.combos, fluents.constants, fluents.domains) for g in groups]
+        action_candidate = (ACTION_PARENT, (d.action,), [(a,) for a in range(len(c.actions))])
+        state_candidates = [(Parent("state", v.name), g.now, g.combos) for g, v in zip(groups, variables, strict=True)]
+        next_candidates = [(Parent("next", v.name), g.nxt, g.combos) for g, v in zip(groups, variables, strict=True)]
+
+        # transitions
+        transitions = []
+        for group, variable in zip(groups, variables, strict=True):
+            others = [v for v in d.fluent_next if v not in group.nxt]
+            marginal = m.sum_out(d.transition, others)
+            table = self._cpt(marginal, group.nxt, group.combos, d.states,
+                              [action_candidate, *state_candidates], "uniform")
+            transitions.append(Table(table.parents, table.values, variable.name))
+
+        # observations (rows left undefined by Definition 1 are NA)
+        defined = m.threshold(d.observation_weight)
+        na = m.one
+        for var, constant, domain in zip(d.observation_next, observation_slots.constants, observation_slots.domains, strict=True):
+            target = 0 if constant.by_presence else (domain.index(NA) if NA in domain else None)
+            if target is None:
+                na = None  # type: ignore[assignment]
+                break
+            na = m.multiply(na, m.indicator(var, target))
+        full = d.observation
+        if na is not None:
+            full = m.add(m.multiply(full, defined), m.multiply(na, m.subtract(m.one, defined)))
+        next_mask = _rename(m, d.states, dict(zip(d.fluent_now, d.fluent_next, strict=True)))
+        obs_positions = independent_groups(m, full, list(d.observation_next)) if d.observation_next else []
+        observation_variables, observations = [], []
+        for members in obs_positions:
+            obs_vars = tuple(d.observation_next[i] for i in members)
+            combos = self._observation_combos(members)
+            variable = self._variable(members, combos, observation_slots.constants, observation_slots.domains)
+            others = [v for v in d.observation_next if v not in obs_vars]
+            marginal = m.sum_out(full, others)
+            na_combo = self._na_combo(members, combos)
+            table = self._cpt(marginal, obs_vars, combos, next_mask, [action_candidate, *next_candidates],
+                              "na" if na_combo is not None else "uniform", na_combo)
+            observation_variables.append(variable)
+            observations.append(Table(table.parents, table.values, variable.name))
+
+        rewards = self._rewards(groups, variables, action_candidate)
+        initial = self._initial(groups, variables)
+        notes = []
+        compound = [v.name for v in variables if v.is_compound]
+        if compound:
+            notes.append("merged fluents whose next values are correlated: " + ", ".join(compound))
+        return FactoredPomdp(
+            discount=self.discount,
+            actions=tuple(action_name(a) for a in c.actions),
+            state_variables=tuple(variables),
+            observation_variables=tuple(observation_variables),
+            initial=tuple(initial),
+            transitions=tuple(transitions),
+            observations=tuple(observations),
+            rewards=tuple(rewards),
+            notes=tuple(notes),
+        )
+
+    def _observation_combos(self, members: Sequence[int]) -> tuple[tuple[int, ...], ...]:
+        d, m = self.d, self.m
+        others = [d.observation_now[i] for i in range(len(d.observation_now)) if i not in members]
+        projected = m.threshold(m.sum_out(d.observations, others))
+        variables = sorted(d.observation_now[i] for i in members)
+        order = [variables.index(d.observation_now[i]) for i in members]
+        combos = [tuple(key[k] for k in order) for key, _ in m.items(projected, variables)]
+        na = self._na_values(members)
+        if na is not None and na not in combos:
+            combos.append(na)
+        return tuple(sorted(combos))
+
+    def _na_values(self, members: Sequence[int]) -> tuple[int, ...] | None:
+        slots = self.c.observations_slots
+        values = []
+        for i in members:
+            constant, domain = slots.constants[i], slots.domains[i]
+            if constant.by_presence:
+                values.append(0)
+            elif NA in domain:
+                values.append(domain.index(NA))
+            else:
+                return None
+        return tuple(values)
+
+    def _na_combo(self, members: Sequence[int], combos: Sequence[tuple[int, ...]]) -> int | None:
+        na = self._na_values(members)
+        return None if na is None or na not in combos else list(combos).index(na)
+
+    def _rewards(self, groups: Sequence[_Group], variables: Sequence[Variable],
+                 action_candidate: tuple[Parent, tuple[int, ...], Sequence[tuple[int, ...]]]) -> list[Table]:
+        d, m = self.d, self.m
+        group_of_now = {v: k for k, g in enumerate(groups) for v in g.now}
+        group_of_next = {v: k for k, g in enumerate(groups) for v in g.nxt}
+        terms: dict[tuple[Parent, ...], npt.NDArray[np.float64]] = {}
+
+        def add_term(parents: list[tuple[Parent, tuple[int, ...], Sequence[tuple[int, ...]]]], f: Node) -> None:
+            values = self._table(f, parents, None)
+            key = tuple(p for p, _, _ in parents)
+            if key in terms:
+                terms[key] = terms[key] + values
+            else:
+                terms[key] = values
+
+        for support, table in d.reward_terms:
+            if not np.any(table):
+                continue
+            f = m.from_array(list(support), table) if support else m.constant(float(table))
+            parents: list[tuple[Parent, tuple[int, ...], Sequence[tuple[int, ...]]]] = []
+            if d.action in support:
+                parents.append(action_candidate)
+            for k in sorted({group_of_now[v] for v in support if v in group_of_now}):
+                parents.append((Parent("state", variables[k].name), groups[k].now, groups[k].combos))
+            for k in sorted({group_of_next[v] for v in support if v in group_of_next}):
+                parents.append((Parent("next", variables[k].name), groups[k].nxt, groups[k].combos))
+            add_term(parents, f)
+        if m.max_abs_difference(d.indirect_reward, m.zero) > 0.0:
+            mask = m.threshold(d.transition)
+            candidates = [action_candidate,
+                          *[(Parent("state", v.name), g.now, g.combos) for g, v in zip(groups, variables, strict=True)],
+                          *[(Parent("next", v.name), g.nxt, g.combos) for g, v in zip(groups, variables, strict=True)]]
+            kept, reduced = reduce_parents(m, d.indirect_reward, mask, [c[1] for c in candidates])
+            add_term([candidates[i] for i in kept], reduced)
+        return [Table(parents, values) for parents, values in sorted(terms.items(), key=lambda t: [str(p) for p in t[0]])]
+
+    def _initial(self, groups: Sequence[_Group], variables: Sequence[Variable]) -> list[Table]:
+        d, m = self.d, self.m
+        total = m.sum_out(d.initial, list(d.fluent_now))
+        belief = m.divide(d.initial, total)
+        # independent if the product of the group marginals is the joint
+        marginals = []
+        for group in groups:
+            others = [v for v in d.fluent_now if v not in group.now]
+            marginals.append(m.sum_out(belief, others))
+        product = m.one
+        for marginal in marginals:
+            product = m.multiply(product, marginal)
+        tables = []
+        if m.max_abs_difference(product, belief) <= TOLERANCE:
+            for group, variable, marginal in zip(groups, variables, marginals, strict=True):
+                values = self._table(marginal, [], (group.now, group.combos))
+                tables.append(Table((), values, variable.name))
+            return tables
+        # chain rule: P(X_k | X_1..X_{k-1}), parents reduced where P(X_1..X_{k-1}) > 0
+        for k, (group, variable) in enumerate(zip(groups, variables, strict=True)):
+            later = [v for g in groups[k + 1:] for v in g.now]
+            joint = m.sum_out(belief, later)
+            earlier = [v for g in groups[:k] for v in g.now]
+            condition = m.sum_out(joint, list(group.now))
+            conditional = m.divide(joint, condition)
+            candidates = [(Parent("state", variables[j].name), groups[j].now, groups[j].combos) for j in range(k)]
+            kept, reduced = reduce_parents(m, conditional, m.threshold(condition), [c[1] for c in candidates])
+            parents = [candidates[i] for i in kept]
+            values = self._table(reduced, parents, (group.now, group.combos))
+            sums = values.sum(axis=-1)
+            empty = np.abs(sums) <= TOLERANCE
+            if np.any(empty):
+                values[empty] = 1.0 / values.shape[-1]
+            tables.append(Table(tuple(p for p, _, _ in parents), values, variable.name))
+            del earlier
+        return tables
+
+
+def _rename(manager: AddManager, f: Node, mapping: dict[int, int]) -> Node:
+    """`f` with variables renamed (the renaming must keep the order of `f`'s variables)."""
+    memo: dict[Node, Node] = {}
+
+    def walk(g: Node) -> Node:
+        cached = memo.get(g)
+        if cached is not None:
+            return cached
+        top = manager.top(g)
+        if top is None:
+            return g
+        result = manager.node(mapping.get(top, top), [walk(child) for child in manager.children(g)])
+        memo[g] = result
+        return result
+
+    return walk(f)
+
+
+def factored_model(compilation: SymbolicCompilation, discount: float) -> FactoredPomdp:
+    """The factored POMDP of a symbolic compilation (see the module docstring)."""
+    return _Factoring(compilation, discount).model()

@@ -1,0 +1,346 @@
+"""SARSOP's factored POMDPX format: writer and reader.
+
+The writer follows the rules of SARSOP's parser (read from its source and checked by
+running `pomdpsol` on what pbcp-dd writes):
+
+* parameters are TBL tables; `-` enumerates a variable's values (the first `-` varies
+  slowest), `*` stands for all of them, and a later entry overwrites an earlier one, which
+  the writer uses for a default row per action and the actions that differ;
+* a hidden next-state variable has no parent in its own slice (compound variables take
+  care of correlated next values), observations depend on the action and next-state
+  variables, rewards (several functions, summed) on the action, current and next state;
+* every action variable and every previous-state variable is a parent of some transition
+  table (SARSOP aborts otherwise), so a table gets such a parent, replicated, if needed;
+* the initial belief has one table per state variable, conditioned on other state
+  variables where the belief is correlated; its entries never overlap (SARSOP sums those).
+
+The reader accepts the same constructs (and `identity`, `uniform`) and gives a factored
+model; :func:`pbcp_dd.model.factored.flatten` turns it into a flat one.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from collections import Counter
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TextIO
+from xml.sax.saxutils import escape
+
+import numpy as np
+import numpy.typing as npt
+
+from .. import __version__
+from ..errors import FormatError
+from ..model.factored import ACTION, ACTION_PARENT, FactoredPomdp, Parent, Table, Variable, check_factored
+from .cassandra import format_number
+from .names import unique_identifiers
+
+_DENSE_LIMIT = 4096
+
+
+class _Names:
+    """POMDPX identifiers for variables, values and actions."""
+
+    def __init__(self, model: FactoredPomdp) -> None:
+        reserved = frozenset({"action", "null", "identity", "uniform"})
+        state_names = unique_identifiers((v.name for v in model.state_variables), "s", reserved)
+        used = frozenset(state_names) | reserved
+        obs_names = unique_identifiers((v.name for v in model.observation_variables), "o", used)
+        self.state = {v.name: n for v, n in zip(model.state_variables, state_names, strict=True)}
+        self.observation = {v.name: n for v, n in zip(model.observation_variables, obs_names, strict=True)}
+        self.values: dict[str, list[str]] = {}
+        for variable in (*model.state_variables, *model.observation_variables):
+            self.values[variable.name] = unique_identifiers(variable.values, "v", frozenset({"null"}))
+        self.actions = unique_identifiers(model.actions, "a", frozenset({"null"}))
+
+    def parent(self, parent: Parent) -> str:
+        if parent.slice == ACTION:
+            return ACTION
+        return f"{self.state[parent.variable]}_{0 if parent.slice == 'state' else 1}"
+
+    def parent_values(self, model: FactoredPomdp, parent: Parent) -> list[str]:
+        return self.actions if parent.slice == ACTION else self.values[parent.variable]
+
+
+def _with_required_parents(model: FactoredPomdp) -> list[Table]:
+    """The transition tables, with the action and each previous-state variable made a
+    parent of some table (replicated along the new axis) as SARSOP requires."""
+    tables = list(model.transitions)
+    if tables and not any(ACTION_PARENT in t.parents for t in tables):
+        first = tables[0]
+        values = np.broadcast_to(first.values, (len(model.actions), *first.values.shape)).copy()
+        tables[0] = Table((ACTION_PARENT, *first.parents), values, first.child)
+    for variable in model.state_variables:
+        needed = Parent("state", variable.name)
+        if any(needed in t.parents for t in tables):
+            continue
+        k = next(i for i, t in enumerate(tables) if t.child == variable.name)
+        table = tables[k]
+        values = np.broadcast_to(table.values[..., None, :], (*table.values.shape[:-1], variable.size, table.values.shape[-1])).copy()
+        tables[k] = Table((*table.parents, needed), values, table.child)
+    return tables
+
+
+def write_pomdpx(model: FactoredPomdp, out: TextIO, *, source: str | None = None) -> None:
+    """Write `model` as POMDPX (after :func:`check_factored`)."""
+    check_factored(model)
+    names = _Names(model)
+    write = out.write
+    write('<?xml version="1.0" encoding="ISO-8859-1"?>\n')
+    write('<pomdpx version="1.0" id="pbcp-dd" xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" '
+          'xsi:noNamespaceSchemaLocation="pomdpx.xsd">\n')
+    description = f"POMDP of Definition 1 (Wang, Zhang and Lee 2019), written by pbcp-dd {__version__}"
+    if source:
+        description += f" from {source}"
+    write(f"<Description>{escape(description)}</Description>\n")
+    write(f"<Discount>{format_number(model.discount)}</Discount>\n")
+    write("<Variable>\n")
+    for variable in model.state_variables:
+        prev, curr = names.parent(Parent("state", variable.name)), names.parent(Parent("next", variable.name))
+        write(f'<StateVar vnamePrev="{prev}" vnameCurr="{curr}" fullyObs="{str(variable.fully_observable).lower()}">'
+              f"<ValueEnum>{' '.join(names.values[variable.name])}</ValueEnum></StateVar>\n")
+        write(f"<!-- {escape(variable.name)}: {escape(', '.join(f'{n}={v}' for n, v in zip(names.values[variable.name], variable.values, strict=True)))} -->\n")
+    for variable in model.observation_variables:
+        write(f'<ObsVar vname="{names.observation[variable.name]}"><ValueEnum>{" ".join(names.values[variable.name])}'
+              f"</ValueEnum></ObsVar>\n")
+    write(f'<ActionVar vname="{ACTION}"><ValueEnum>{" ".join(names.actions)}</ValueEnum></ActionVar>\n')
+    for index in range(len(model.rewards)):
+        write(f'<RewardVar vname="reward_{index}"/>\n')
+    write("</Variable>\n")
+
+    write("<InitialStateBelief>\n")
+    for table in model.initial:
+        assert table.child is not None
+        _write_cpt(write, model, names, table, names.parent(Parent("state", table.child)), overlap=False)
+    write("</InitialStateBelief>\n")
+    write("<StateTransitionFunction>\n")
+    for table in _with_required_parents(model):
+        assert table.child is not None
+        _write_cpt(write, model, names, table, names.parent(Parent("next", table.child)), overlap=True)
+    write("</StateTransitionFunction>\n")
+    if model.observation_variables:
+        write("<ObsFunction>\n")
+        for table in model.observations:
+            assert table.child is not None
+            _write_cpt(write, model, names, table, names.observation[table.child], overlap=True)
+        write("</ObsFunction>\n")
+    if model.rewards:
+        write("<RewardFunction>\n")
+        for index, table in enumerate(model.rewards):
+            _write_reward(write, model, names, table, f"reward_{index}")
+        write("</RewardFunction>\n")
+    write("</pomdpx>\n")
+
+
+def save_pomdpx(model: FactoredPomdp, path: str | Path, *, source: str | None = None) -> None:
+    check_factored(model)
+    with open(path, "w", encoding="ISO-8859-1", errors="xmlcharrefreplace") as out:
+        write_pomdpx(model, out, source=source)
+
+
+def _numbers(values: npt.NDArray[np.float64]) -> str:
+    return " ".join(format_number(float(x)) for x in values.reshape(-1))
+
+
+def _write_cpt(write: object, model: FactoredPomdp, names: _Names, table: Table, var: str, *, overlap: bool) -> None:
+    out = write  # a callable
+    parents = " ".join(names.parent(p) for p in table.parents) or "null"
+    out(f"<CondProb><Var>{var}</Var><Parent>{parents}</Parent><Parameter type=\"TBL\">\n")  # type: ignore[operator]
+    values = table.values
+    k = len(table.parents)
+    if overlap and k and table.parents[0] == ACTION_PARENT and values.size > _DENSE_LIMIT:
+        # a default row block for all actions, then the actions that differ (later entries win)
+        blocks = [values[a] for a in range(values.shape[0])]
+        keys = [b.tobytes() for b in blocks]
+        common_key, _ = Counter(keys).most_common(1)[0]
+        common = blocks[keys.index(common_key)]
+        dashes = " ".join(["-"] * k)
+        out(f"<Entry><Instance>* {dashes}</Instance><ProbTable>{_numbers(common)}</ProbTable></Entry>\n")  # type: ignore[operator]
+        for a, (block, key) in enumerate(zip(blocks, keys, strict=True)):
+            if key != common_key:
+                out(f"<Entry><Instance>{names.actions[a]} {dashes}</Instance>"  # type: ignore[operator]
+                    f"<ProbTable>{_numbers(block)}</ProbTable></Entry>\n")
+    else:
+        dashes = " ".join(["-"] * (k + 1))
+        out(f"<Entry><Instance>{dashes}</Instance><ProbTable>{_numbers(values)}</ProbTable></Entry>\n")  # type: ignore[operator]
+    out("</Parameter></CondProb>\n")  # type: ignore[operator]
+
+
+def _write_reward(write: object, model: FactoredPomdp, names: _Names, table: Table, var: str) -> None:
+    out = write
+    parents = " ".join(names.parent(p) for p in table.parents)
+    out(f"<Func><Var>{var}</Var><Parent>{parents or 'null'}</Parent><Parameter type=\"TBL\">\n")  # type: ignore[operator]
+    values = table.values
+    nonzero = np.argwhere(values != 0.0)
+    if not table.parents:
+        out(f"<Entry><Instance>-</Instance><ValueTable>{format_number(float(values))}</ValueTable></Entry>\n")  # type: ignore[operator]
+    elif values.size <= _DENSE_LIMIT or len(nonzero) * (len(table.parents) + 1) > values.size:
+        dashes = " ".join(["-"] * len(table.parents))
+        out(f"<Entry><Instance>{dashes}</Instance><ValueTable>{_numbers(values)}</ValueTable></Entry>\n")  # type: ignore[operator]
+    else:
+        value_names = [names.parent_values(model, p) for p in table.parents]
+        for index in nonzero:
+            instance = " ".join(value_names[i][int(v)] for i, v in enumerate(index))
+            out(f"<Entry><Instance>{instance}</Instance>"  # type: ignore[operator]
+                f"<ValueTable>{format_number(float(values[tuple(index)]))}</ValueTable></Entry>\n")
+    out("</Parameter></Func>\n")  # type: ignore[operator]
+
+
+# ---------------------------------------------------------------------------------------
+# Reader
+# ---------------------------------------------------------------------------------------
+
+
+def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
+    """Parse POMDPX into a factored model (checked with :func:`check_factored`)."""
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as error:
+        line, column = error.position
+        raise FormatError(f"{path}:{line}:{column + 1}: not well-formed XML ({error.msg if hasattr(error, 'msg') else error})") from None
+    if root.tag != "pomdpx":
+        raise FormatError(f"{path}: the root element is <{root.tag}>, not <pomdpx>")
+
+    def need(parent: ET.Element, tag: str) -> ET.Element:
+        found = parent.find(tag)
+        if found is None:
+            raise FormatError(f"{path}: missing <{tag}>")
+        return found
+
+    discount = float((need(root, "Discount").text or "").strip())
+    variable_element = need(root, "Variable")
+    state_vars: list[Variable] = []
+    prev_name: dict[str, str] = {}
+    curr_name: dict[str, str] = {}
+    for element in variable_element.findall("StateVar"):
+        values = _values(element, path)
+        name = element.get("vnamePrev", "")
+        prev_name[name] = name
+        curr_name[element.get("vnameCurr", "")] = name
+        state_vars.append(Variable(name, tuple(values), (name,), tuple((v,) for v in values),
+                                   element.get("fullyObs") == "true"))
+    obs_vars = [Variable(e.get("vname", ""), tuple(_values(e, path)), (e.get("vname", ""),),
+                         tuple((v,) for v in _values(e, path))) for e in variable_element.findall("ObsVar")]
+    action_elements = variable_element.findall("ActionVar")
+    if len(action_elements) != 1:
+        raise FormatError(f"{path}: pbcp-dd reads models with exactly one action variable")
+    action_var = action_elements[0].get("vname", "")
+    actions = tuple(_values(action_elements[0], path))
+    domains: dict[str, tuple[str, ...]] = {action_var: actions}
+    for v in state_vars:
+        domains[v.name] = v.values
+    for v in obs_vars:
+        domains[v.name] = v.values
+    for name, target in list(curr_name.items()):
+        domains[name] = domains[target]
+
+    def parent_of(token: str) -> Parent:
+        if token == action_var:
+            return ACTION_PARENT
+        if token in prev_name:
+            return Parent("state", prev_name[token])
+        if token in curr_name:
+            return Parent("next", curr_name[token])
+        raise FormatError(f"{path}: unknown parent variable {token!r}")
+
+    def tables(section: str, tag: str, value_tag: str, child_kind: str) -> list[Table]:
+        element = root.find(section)
+        if element is None:
+            return []
+        result = []
+        for item in element.findall(tag):
+            var = (need(item, "Var").text or "").strip()
+            parent_tokens = [t for t in (need(item, "Parent").text or "").split() if t != "null"]
+            parents = tuple(parent_of(t) for t in parent_tokens)
+            child_values: tuple[str, ...] | None
+            if child_kind == "reward":
+                child, child_values = None, None
+            else:
+                child = curr_name.get(var, prev_name.get(var, var))
+                child_values = domains.get(var, domains.get(child))
+                if child_values is None:
+                    raise FormatError(f"{path}: unknown variable {var!r} in <{section}>")
+            axes = [domains[t] for t in parent_tokens] + ([list(child_values)] if child_values is not None else [])
+            values = np.zeros([len(a) for a in axes], dtype=np.float64)
+            for entry in need(item, "Parameter").findall("Entry"):
+                instance = (need(entry, "Instance").text or "").split()
+                table_text = (need(entry, value_tag).text or "").split()
+                _fill(values, axes, instance, table_text, path, var)
+            result.append(Table(parents, values, child))
+        return result
+
+    model = FactoredPomdp(
+        discount=discount,
+        actions=actions,
+        state_variables=tuple(state_vars),
+        observation_variables=tuple(obs_vars),
+        initial=tuple(tables("InitialStateBelief", "CondProb", "ProbTable", "state")),
+        transitions=tuple(tables("StateTransitionFunction", "CondProb", "ProbTable", "state")),
+        observations=tuple(tables("ObsFunction", "CondProb", "ProbTable", "observation")),
+        rewards=tuple(tables("RewardFunction", "Func", "ValueTable", "reward")),
+    )
+    check_factored(model, tolerance=1e-6)
+    return model
+
+
+def _values(element: ET.Element, path: str) -> list[str]:
+    enum = element.find("ValueEnum")
+    if enum is not None:
+        return (enum.text or "").split()
+    count = element.find("NumValues")
+    if count is not None:
+        return [f"s{i}" for i in range(int((count.text or "0").strip()))]
+    raise FormatError(f"{path}: variable {element.get('vname') or element.get('vnamePrev')} has no values")
+
+
+def _fill(values: npt.NDArray[np.float64], axes: Sequence[Sequence[str]], instance: Sequence[str],
+          table: Sequence[str], path: str, var: str) -> None:
+    if len(instance) != len(axes):
+        raise FormatError(f"{path}: the instance {' '.join(instance)!r} of {var} does not match its parents")
+    index: list[object] = []
+    enumerated = []
+    for k, (token, domain) in enumerate(zip(instance, axes, strict=True)):
+        if token == "-":
+            index.append(slice(None))
+            enumerated.append(len(domain))
+        elif token == "*":
+            index.append(slice(None))
+        else:
+            if token not in domain:
+                raise FormatError(f"{path}: {token!r} is not a value of the parent {k + 1} of {var}")
+            index.append(list(domain).index(token))
+    target = values[tuple(index)]
+    if len(table) == 1 and table[0].lower() in ("identity", "uniform"):
+        keyword = table[0].lower()
+        if keyword == "uniform":
+            block = np.full(target.shape, 1.0 / values.shape[-1])
+        else:
+            if len(enumerated) != 2 or enumerated[0] != enumerated[1]:
+                raise FormatError(f"{path}: identity needs two enumerated variables of the same size in {var}")
+            block = np.broadcast_to(np.eye(enumerated[0]), target.shape)
+        values[tuple(index)] = block
+        return
+    try:
+        numbers = np.array([float(x) for x in table], dtype=np.float64)
+    except ValueError:
+        raise FormatError(f"{path}: a table of {var} holds something that is not a number") from None
+    expected = int(np.prod(enumerated)) if enumerated else 1
+    if numbers.size != expected:
+        raise FormatError(f"{path}: a table of {var} has {numbers.size} entries, expected {expected}")
+    shape = []
+    for token, domain in zip(instance, axes, strict=True):
+        if token == "-":
+            shape.append(len(domain))
+        elif token == "*":
+            shape.append(1)
+    block = numbers.reshape(shape) if shape else numbers.reshape(())
+    values[tuple(index)] = np.broadcast_to(block, target.shape) if target.shape else block
+
+
+def load_pomdpx(path: str | Path) -> FactoredPomdp:
+    try:
+        text = Path(path).read_text(encoding="ISO-8859-1")
+    except OSError as error:
+        raise FormatError(f"cannot read {str(path)!r}: {error.strerror or error}") from None
+    return read_pomdpx(text, str(path))

@@ -1,0 +1,288 @@
+"""The factored POMDP: state and observation variables with conditional probability tables.
+
+A state variable is a fluent constant, or several fluents merged into one *compound*
+variable when their next values are correlated given the state and the action (they share
+a pf constant or a joint constraint): then no CPT needs a parent in its own time slice,
+which SARSOP forbids for hidden variables.  Each CPT lists only the parents it really
+depends on.  The reward is a sum of terms, each over its own parents.
+
+Parents name a slice: ``Parent("action")``, ``Parent("state", v)`` (the current value of
+state variable v) or ``Parent("next", v)`` (its next value).  A table's array has one axis
+per parent, in order, and for CPTs a last axis over the child's values.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from ..errors import ModelError
+from .check import ROW_TOLERANCE, check_model
+from .flat import Assignment, FlatPomdp
+from .sparse import SparseTensor3
+
+ACTION = "action"
+
+
+@dataclass(frozen=True)
+class Variable:
+    """A state or observation variable: one constant, or a compound of several.
+
+    `assignments[i]` gives, for value i, the value of each constant in `constants`.
+    """
+
+    name: str
+    values: tuple[str, ...]
+    constants: tuple[str, ...]
+    assignments: tuple[tuple[str, ...], ...]
+    fully_observable: bool = False
+
+    @property
+    def size(self) -> int:
+        return len(self.values)
+
+    @property
+    def is_compound(self) -> bool:
+        return len(self.constants) > 1
+
+
+@dataclass(frozen=True)
+class Parent:
+    """A parent of a table: the action, or a state variable now (`state`) or next (`next`)."""
+
+    slice: str
+    variable: str = ACTION
+
+    def __str__(self) -> str:
+        return ACTION if self.slice == ACTION else f"{self.variable}@{0 if self.slice == 'state' else 1}"
+
+
+ACTION_PARENT = Parent(ACTION)
+
+
+@dataclass(frozen=True, eq=False)
+class Table:
+    """A CPT (`child` set, last axis over its values) or a reward term (`child` None)."""
+
+    parents: tuple[Parent, ...]
+    values: npt.NDArray[np.float64]
+    child: str | None = None
+
+    def __post_init__(self) -> None:
+        self.values.flags.writeable = False
+
+
+@dataclass(frozen=True, eq=False)
+class FactoredPomdp:
+    """A POMDP given by CPTs over state variables, observation variables and reward terms."""
+
+    discount: float
+    actions: tuple[str, ...]
+    state_variables: tuple[Variable, ...]
+    observation_variables: tuple[Variable, ...]
+    initial: tuple[Table, ...]
+    transitions: tuple[Table, ...]
+    observations: tuple[Table, ...]
+    rewards: tuple[Table, ...]
+    notes: tuple[str, ...] = field(default=(), compare=False)
+
+    def state_variable(self, name: str) -> Variable:
+        return next(v for v in self.state_variables if v.name == name)
+
+    def observation_variable(self, name: str) -> Variable:
+        return next(v for v in self.observation_variables if v.name == name)
+
+    def size(self, parent: Parent) -> int:
+        if parent.slice == ACTION:
+            return len(self.actions)
+        return self.state_variable(parent.variable).size
+
+    @property
+    def state_space_size(self) -> int:
+        return int(np.prod([v.size for v in self.state_variables], dtype=np.float64))
+
+    def table_entries(self) -> int:
+        """The number of cells in all tables."""
+        return sum(t.values.size for t in (*self.initial, *self.transitions, *self.observations, *self.rewards))
+
+
+def check_factored(model: FactoredPomdp, tolerance: float = ROW_TOLERANCE) -> None:
+    """Raise ModelError unless shapes, parents and distributions are consistent."""
+    states = {v.name: v for v in model.state_variables}
+    observations = {v.name: v for v in model.observation_variables}
+    if not model.actions:
+        raise ModelError("the factored model has no actions")
+
+    def check_table(table: Table, kind: str, allowed: set[str], children: dict[str, Variable] | None) -> None:
+        for parent in table.parents:
+            if parent.slice not in allowed:
+                raise ModelError(f"the {kind} table of {table.child} has a parent {parent} in a slice it may not use")
+            if parent.slice != ACTION and parent.variable not in states:
+                raise ModelError(f"unknown state variable {parent.variable} among the parents of {table.child}")
+        shape = tuple(model.size(p) for p in table.parents)
+        if children is not None:
+            if table.child not in children:
+                raise ModelError(f"unknown variable {table.child} in the {kind} function")
+            shape = (*shape, children[table.child].size)
+        if table.values.shape != shape:
+            raise ModelError(f"the {kind} table of {table.child} has shape {table.values.shape}, expected {shape}")
+        if not np.all(np.isfinite(table.values)):
+            raise ModelError(f"the {kind} table of {table.child} has a value that is not finite")
+        if children is not None:
+            if np.any(table.values < 0):
+                raise ModelError(f"the {kind} table of {table.child} has a negative probability")
+            sums = table.values.sum(axis=-1)
+            bad = np.argwhere(np.abs(sums - 1.0) > tolerance)
+            if len(bad):
+                index = tuple(int(i) for i in bad[0])
+                where = ", ".join(f"{p}={_parent_value(model, p, i)}" for p, i in zip(table.parents, index, strict=True))
+                raise ModelError(f"the {kind} row of {table.child} for {{{where}}} sums to {float(sums[index])!r}, not 1")
+
+    for kind, tables, allowed, children in (
+        ("initial", model.initial, {"state"}, states),
+        ("transition", model.transitions, {ACTION, "state"}, states),
+        ("observation", model.observations, {ACTION, "next"}, observations),
+    ):
+        seen = [t.child for t in tables]
+        if sorted(seen) != sorted(children):  # type: ignore[type-var]
+            raise ModelError(f"the {kind} function needs exactly one table per variable")
+        for table in tables:
+            check_table(table, kind, allowed, children)
+    for table in model.rewards:
+        check_table(table, "reward", {ACTION, "state", "next"}, None)
+
+
+def _parent_value(model: FactoredPomdp, parent: Parent, index: int) -> str:
+    if parent.slice == ACTION:
+        return model.actions[index]
+    return model.state_variable(parent.variable).values[index]
+
+
+# ---------------------------------------------------------------------------------------
+# Flattening
+# ---------------------------------------------------------------------------------------
+
+
+def flatten(
+    model: FactoredPomdp,
+    states: Sequence[Assignment] | None = None,
+    observations: Sequence[Assignment] | None = None,
+    filled_observation_rows: Sequence[tuple[int, int]] = (),
+) -> FlatPomdp:
+    """The flat POMDP of a factored one.
+
+    `states` and `observations` (assignments to the constants) restrict the product spaces,
+    for instance to the S and Ω of Definition 1; by default every combination is a state.
+    """
+    state_names = [v.name for v in model.state_variables]
+    if states is None:
+        state_values = list(itertools.product(*(range(v.size) for v in model.state_variables)))
+        states = [_assignment(model.state_variables, values) for values in state_values]
+    else:
+        state_values = [_values_of(model.state_variables, s) for s in states]
+    if observations is None:
+        observation_values = list(itertools.product(*(range(v.size) for v in model.observation_variables)))
+        observations = [_assignment(model.observation_variables, values) for values in observation_values]
+    else:
+        observation_values = [_values_of(model.observation_variables, o) for o in observations]
+    state_index = {values: i for i, values in enumerate(state_values)}
+    observation_index = {values: i for i, values in enumerate(observation_values)}
+    position = {name: i for i, name in enumerate(state_names)}
+    n_s, n_a, n_o = len(states), len(model.actions), len(observations)
+
+    def lookup(table: Table, action: int, now: Sequence[int] | None, nxt: Sequence[int] | None) -> npt.NDArray[np.float64]:
+        index = []
+        for parent in table.parents:
+            if parent.slice == ACTION:
+                index.append(action)
+            elif parent.slice == "state":
+                assert now is not None
+                index.append(now[position[parent.variable]])
+            else:
+                assert nxt is not None
+                index.append(nxt[position[parent.variable]])
+        return table.values[tuple(index)]
+
+    by_child = {t.child: t for t in model.transitions}
+    transition_tables = [by_child[name] for name in state_names]
+    trans: dict[tuple[int, int, int], float] = {}
+    for a in range(n_a):
+        for s, now in enumerate(state_values):
+            rows = [lookup(t, a, now, None) for t in transition_tables]
+            supports = [np.nonzero(row)[0] for row in rows]
+            for nxt in itertools.product(*supports):
+                p = float(np.prod([row[v] for row, v in zip(rows, nxt, strict=True)]))
+                target = state_index.get(tuple(int(v) for v in nxt))
+                if target is None:
+                    if p > ROW_TOLERANCE:
+                        raise ModelError(f"the factored transition leads outside the given states (probability {p})")
+                    continue
+                if p:
+                    trans[a, s, target] = p
+    reward: dict[tuple[int, int, int], float] = {}
+    for (a, s, s2) in trans:
+        total = sum(float(lookup(t, a, state_values[s], state_values[s2])) for t in model.rewards)
+        if total:
+            reward[a, s, s2] = total
+    by_observation = {t.child: t for t in model.observations}
+    observation_tables = [by_observation[v.name] for v in model.observation_variables]
+    obs: dict[tuple[int, int, int], float] = {}
+    for a in range(n_a):
+        for s2, nxt in enumerate(state_values):
+            rows = [lookup(t, a, None, nxt) for t in observation_tables]
+            supports = [np.nonzero(row)[0] for row in rows]
+            for values in itertools.product(*supports):
+                p = float(np.prod([row[v] for row, v in zip(rows, values, strict=True)]))
+                target = observation_index.get(tuple(int(v) for v in values))
+                if target is None:
+                    if p > ROW_TOLERANCE:
+                        raise ModelError(f"the factored observation function leaves the given observations (probability {p})")
+                    continue
+                if p:
+                    obs[a, s2, target] = p
+    by_initial = {t.child: t for t in model.initial}
+    initial = np.zeros(n_s, dtype=np.float64)
+    for s, now in enumerate(state_values):
+        p = 1.0
+        for name in state_names:
+            table = by_initial[name]
+            p *= float(lookup(table, 0, now, None)[now[position[name]]])
+        initial[s] = p
+    flat = FlatPomdp(
+        discount=model.discount,
+        states=tuple(states),
+        actions=model.actions,
+        observations=tuple(observations),
+        initial=initial,
+        trans_a_s_s2=SparseTensor3.from_entries((n_a, n_s, n_s), trans),
+        obs_a_s2_o=SparseTensor3.from_entries((n_a, n_s, n_o), obs),
+        reward_a_s_s2=SparseTensor3.from_entries((n_a, n_s, n_s), reward),
+        filled_observation_rows=tuple(filled_observation_rows),
+        state_constants=tuple(c for v in model.state_variables for c in v.constants),
+        observation_constants=tuple(c for v in model.observation_variables for c in v.constants),
+    )
+    check_model(flat)
+    return flat
+
+
+def _assignment(variables: Sequence[Variable], values: Sequence[int]) -> Assignment:
+    pairs = []
+    for variable, value in zip(variables, values, strict=True):
+        pairs.extend(zip(variable.constants, variable.assignments[value], strict=True))
+    return tuple(pairs)
+
+
+def _values_of(variables: Sequence[Variable], assignment: Assignment) -> tuple[int, ...]:
+    lookup = dict(assignment)
+    values = []
+    for variable in variables:
+        wanted = tuple(lookup[c] for c in variable.constants)
+        try:
+            values.append(variable.assignments.index(wanted))
+        except ValueError:
+            raise ModelError(f"{variable.name} has no value for {dict(zip(variable.constants, wanted, strict=True))}") from None
+    return tuple(values)
