@@ -13,7 +13,7 @@ import tempfile
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TextIO
+from typing import NoReturn, TextIO
 
 from . import __version__
 from .errors import PbcpError, UsageError
@@ -22,8 +22,15 @@ from .progress import Progress
 OUTPUT_FORMATS = {".pomdp": "pomdp", ".json": "json", ".pomdpx": "pomdpx"}
 
 
+class _ArgumentParser(argparse.ArgumentParser):
+    """argparse that reports a wrong command line as a UsageError (status 1, one paragraph)."""
+
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(message, notes=[f"run `{self.prog} --help` for the options"])
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _ArgumentParser(
         prog="pbcp-dd",
         description="Compile pBC+ action descriptions (or LPMLN programs in the style of "
         "pbcplus2pomdp) into POMDPs.",
@@ -59,7 +66,11 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `pbcp-dd` command."""
     parser = _parser()
-    arguments = parser.parse_args(argv)
+    try:
+        arguments = parser.parse_args(argv)
+    except UsageError as error:
+        print(error.render(), file=sys.stderr)
+        return 1
     if arguments.command is None:
         parser.print_help(sys.stderr)
         return 1
@@ -219,7 +230,7 @@ def _constant_lines(constants: Sequence[tuple[str, str, tuple[str, ...]]], limit
     families: dict[tuple[str, str], list[tuple[str, tuple[str, ...]]]] = {}
     for kind, constant, values in constants:
         families.setdefault((kind, constant.split("(")[0]), []).append((constant, values))
-    lines = []
+    lines: list[str] = []
     for (kind, name), members in families.items():
         if len(members) <= limit:
             lines.extend(f"{kind} {constant}: {{{', '.join(values)}}}" for constant, values in members)

@@ -206,7 +206,9 @@ class _Factoring:
             else:
                 assert na_value is not None
                 values[empty] = 0.0
-                values[(*np.nonzero(empty), np.full(int(empty.sum()), na_value))] = 1.0
+                rows = np.nonzero(empty)
+                cells = (*rows, np.full(len(rows[0]), na_value))
+                values[cells] = 1.0
         child_name = None
         return Table(tuple(p for p, _, _ in parents), values, child_name)
 

@@ -42,8 +42,8 @@ def describe(program: LpmlnProgram, *, progress: Progress = QUIET) -> ProgramInf
     compilation = SymbolicCompilation(program, progress=progress)
     diagrams = compilation.diagrams()
     manager = diagrams.manager
-    states = int(round(manager.value(manager.sum_out(diagrams.states, list(diagrams.fluent_now)))))
-    observations = int(round(manager.value(manager.sum_out(diagrams.observations, list(diagrams.observation_now)))))
+    states = round(manager.value(manager.sum_out(diagrams.states, list(diagrams.fluent_now))))
+    observations = round(manager.value(manager.sum_out(diagrams.observations, list(diagrams.observation_now))))
     sizes = []
     for compiled in (compilation.d0, compilation.init, compilation.d1):
         if compiled is None:

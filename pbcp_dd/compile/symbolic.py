@@ -28,25 +28,38 @@ from fractions import Fraction
 import numpy as np
 from clingo.symbol import Symbol
 from dd import cudd
+from dd.cudd import Function
 
-from ..errors import AssumptionViolation, InputError
+from ..diagrams.add import AddManager, Node
+from ..diagrams.answer_sets import (
+    AnswerSetBdd,
+    build_answer_sets,
+    conjoin,
+    threshold,
+    variable_name,
+)
+from ..diagrams.counting import BlockWalker, FlatBdd, KeptBlock, add_to_bdd, weighted_count
+from ..diagrams.order import VariableOrder, choose_order
+from ..errors import AssumptionViolation, InputError, ModelError
 from ..ground.grounder import Grounding
-from ..ground.program import Atom, GroundProgram, GroundRule
-from ..ground.signature import TRUE, Constant, ConstantAtom, Kind, Signature, SoftAtom, UtilityAtom, classify
+from ..ground.program import Atom, GroundProgram, GroundRule, GroundWeightRule
+from ..ground.signature import (
+    TRUE,
+    Constant,
+    ConstantAtom,
+    Kind,
+    Signature,
+    SoftAtom,
+    UtilityAtom,
+    classify,
+)
 from ..lang.program import LpmlnProgram
 from ..model.flat import FlatPomdp
 from ..model.sparse import SparseTensor3
 from ..progress import QUIET, Progress
-from ..diagrams.add import AddManager, Node
-from ..diagrams.answer_sets import AnswerSetBdd, build_answer_sets
-from ..diagrams.counting import FlatBdd, KeptBlock, add_to_bdd, weighted_count
-from ..diagrams.order import VariableOrder, choose_order
 from .canonical import concurrency_violation, lexmin, value_cubes
 from .engine import INITPF, O0, O1, PF, S0, S1, ConstantSlots, Decoder, canonical_input_error
 from .vocabulary import NA, Action, ValueTuple, Vocabulary, action_name, domains_of, sort_actions
-
-Function = cudd.Function
-
 
 # ---------------------------------------------------------------------------------------
 # One grounding compiled to a BDD
@@ -119,7 +132,7 @@ class CompiledProgram:
         allowed = []
         cubes: list[tuple[bool, ...] | None] = []
         for cube in literal_cubes:
-            truth = {abs(l): l > 0 for l in cube}
+            truth = {abs(lit): lit > 0 for lit in cube}
             possible = all(fixed[a] == v for a, v in truth.items() if a in fixed)
             allowed.append(possible)
             cubes.append(tuple(truth.get(a, False) for a in atoms) if possible else None)
@@ -157,12 +170,12 @@ def direct_utilities(program: GroundProgram, signature: Signature) -> dict[Atom,
     and every body literal is a fluent or step-0 action atom (or a fact).
     """
     in_body: set[Atom] = set()
-    rules_of: dict[Atom, list[object]] = {}
+    rules_of: dict[Atom, list[GroundRule | GroundWeightRule]] = {}
     for rule in program.all_rules():
         if isinstance(rule, GroundRule):
-            in_body.update(abs(l) for l in rule.body)
+            in_body.update(abs(lit) for lit in rule.body)
         else:
-            in_body.update(abs(l) for l, _ in rule.body)
+            in_body.update(abs(lit) for lit, _ in rule.body)
         for head in rule.head:
             rules_of.setdefault(head, []).append(rule)
     result: dict[Atom, DirectUtility] = {}
@@ -228,10 +241,11 @@ class SymbolicCompilation:
     """One symbolic compilation of a program (the state of the diagrams between stages)."""
 
     def __init__(self, source: LpmlnProgram, *, progress: Progress = QUIET,
-                 statistics: Callable[[str, float], None] | None = None) -> None:
+                 statistics: Callable[[str, int], None] | Callable[[str, float], None] | None = None) -> None:
         self.source = source
+        self._diagrams: Diagrams | None = None
         self.progress = progress
-        self.statistics = statistics or (lambda _key, _value: None)
+        self.statistics: Callable[[str, float], None] = statistics or (lambda _key, _value: None)  # type: ignore[assignment]
         started = time.perf_counter()
         g0 = Grounding(source, 0)
         g_init = Grounding(source, 0, with_init=True) if source.has_init else None
@@ -288,7 +302,7 @@ class SymbolicCompilation:
         cubes = [compiled.constant_cubes(c, step, d) for c, d in zip(self.fluents.constants, self.fluents.domains, strict=True)]
 
         def literals(state: ValueTuple) -> list[int]:
-            return [l for cube, value in zip(cubes, state, strict=True) for l in cube[value]]
+            return [lit for cube, value in zip(cubes, state, strict=True) for lit in cube[value]]
 
         return literals
 
@@ -296,8 +310,8 @@ class SymbolicCompilation:
 
     def diagrams(self) -> Diagrams:
         """Check the assumptions and compute all ADDs."""
-        if hasattr(self, "_diagrams"):
-            return self._diagrams  # type: ignore[has-type, no-any-return]
+        if self._diagrams is not None:
+            return self._diagrams
         started = time.perf_counter()
         source = self.source
         decoder0 = self._decoder(self.d0, {S0, O0})
@@ -336,10 +350,10 @@ class SymbolicCompilation:
         soft = self.d1.soft_weights(source)
         utilities = self._indirect_utilities()
         action_block = self._action_block(action_var)
-        trans_blocks = [action_block] + self._interleaved(self.d1, now, nxt)
+        trans_blocks = [action_block, *self._interleaved(self.d1, now, nxt)]
         weight, value = self._count(self.d1, trans_blocks, soft, utilities)
         self._check_transitions(now, nxt, states, observations, obs_next)
-        obs_blocks = [action_block] + self._fluent_blocks(self.d1, 1, nxt) + self._observation_blocks(self.d1, 1, obs_next)
+        obs_blocks = [action_block, *self._fluent_blocks(self.d1, 1, nxt), *self._observation_blocks(self.d1, 1, obs_next)]
         obs_weight = self._count(self.d1, obs_blocks, soft)[0]
 
         # the ratios of Definition 1
@@ -427,15 +441,7 @@ class SymbolicCompilation:
 
     def _action_cubes(self) -> list[tuple[Action, list[int]]]:
         """Program literals of every candidate action assignment (none, then each action)."""
-        signature = self.d1.signature
-        atoms = []
-        for constant in signature.of_kind(Kind.ACTION):
-            by_value = signature.constant_atoms(constant, 0)
-            if constant.by_presence:
-                atoms.append((constant, by_value.get(TRUE), None))
-            else:
-                atoms.append((constant, next((a for v, a in by_value.items() if str(v) == "t"), None),
-                              next((a for v, a in by_value.items() if str(v) == "f"), None)))
+        atoms = self._action_atom_triples()
         none: list[int] = []
         for _, true_atom, false_atom in atoms:
             if true_atom is not None:
@@ -462,10 +468,8 @@ class SymbolicCompilation:
         if block is None:
             found = [a for (a, _), ok in zip(self._candidates, allowed, strict=True) if ok and self.d1.satisfiable([])]
         elif block.levels[0] == 0:
-            from ..diagrams.counting import _BlockWalker
-
             flat = self.d1.flat()
-            ends = _BlockWalker(flat, block).endpoints(flat.root)
+            ends = BlockWalker(flat, block).endpoints(flat.root)
             found = [a for (a, _), end in zip(self._candidates, ends, strict=True) if not flat.is_false(end)]
         else:
             found = [a for a, literals in self._candidates if self.d1.satisfiable(literals)]
@@ -487,8 +491,6 @@ class SymbolicCompilation:
         pairs = [(c, a) for c, a in zip(decoder.actions, decoder.action_atoms, strict=True)]
         if len(pairs) < 2:
             return
-        from ..diagrams.answer_sets import threshold
-
         at_least_two = threshold(bdd, [(self.d1.answer_sets.var(a), 1) for _, a in pairs], 2,
                                  lambda f: f.level if f.var is not None else 1 << 30)
         within = self.d1.answer_sets.root & at_least_two
@@ -538,19 +540,19 @@ class SymbolicCompilation:
         for constant, domain in zip(initpfs.constants, initpfs.domains, strict=True):
             cubes = init.constant_cubes(constant, 0, domain)
             initpf_cubes.append(cubes)
-            keep_atoms |= {abs(l) for cube in cubes for l in cube}
+            keep_atoms |= {abs(lit) for cube in cubes for lit in cube}
         state_cubes = [init.constant_cubes(c, 0, d) for c, d in zip(self.fluents.constants, self.fluents.domains, strict=True)]
-        state_atoms = {abs(l) for cubes in state_cubes for cube in cubes for l in cube}
+        state_atoms = {abs(lit) for cubes in state_cubes for cube in cubes for lit in cube}
         relation = _project(init, keep_atoms | state_atoms)
         two = _branching(init, relation, state_atoms)
         if two != bdd.false:
             chosen = lexmin(lambda lits: init.satisfiable(lits, two), initpf_cubes)
             assert chosen is not None
-            literals = [l for cubes, v in zip(initpf_cubes, chosen, strict=True) for l in cubes[v]]
+            literals = [lit for cubes, v in zip(initpf_cubes, chosen, strict=True) for lit in cubes[v]]
             within = relation & init.answer_sets.cube(literals)
             first = lexmin(lambda lits: init.satisfiable(lits, within), state_cubes)
             assert first is not None
-            first_literals = [l for cubes, v in zip(state_cubes, first, strict=True) for l in cubes[v]]
+            first_literals = [lit for cubes, v in zip(state_cubes, first, strict=True) for lit in cubes[v]]
             second = lexmin(lambda lits: init.satisfiable(lits, within & ~init.answer_sets.cube(first_literals)), state_cubes)
             assert second is not None
             raise AssumptionViolation(
@@ -585,9 +587,9 @@ class SymbolicCompilation:
         pf_cubes = [d1.constant_cubes(c, 0, d) for c, d in zip(self.pfs.constants, self.pfs.domains, strict=True)]
         by_action = dict(self._candidates)
         action_cubes = [by_action[a] for a in self.actions]
-        atoms_of = lambda cubes: {abs(l) for block in cubes for cube in block for l in cube}  # noqa: E731
+        atoms_of = lambda cubes: {abs(lit) for block in cubes for cube in block for lit in cube}  # noqa: E731
         x0, x1, pf = atoms_of(state0), atoms_of(state1), atoms_of(pf_cubes)
-        act = {abs(l) for cube in action_cubes for l in cube}
+        act = {abs(lit) for cube in action_cubes for lit in cube}
         relation = _project(d1, x0 | x1 | pf | act)
 
         # two successors (the first (s, a, pf) in canonical order)
@@ -663,19 +665,13 @@ class SymbolicCompilation:
         """The BDD of the action assignments in A (no action or one, t and f atoms agreeing)."""
         d1 = self.d1
         bdd = d1.bdd
-        from ..diagrams.answer_sets import threshold
-
-        pairs = []
-        for constant, true_atom, false_atom in self._action_atom_triples():
-            pairs.append((constant, true_atom, false_atom))
-        trues = [d1.answer_sets.var(t) for _, t, _ in pairs if t is not None]
+        pairs = self._action_atom_triples()
+        var = d1.answer_sets.var
+        trues = [var(t) for _, t, _ in pairs if t is not None]
         result = ~threshold(bdd, [(f, 1) for f in trues], 2, lambda f: f.level if f.var is not None else 1 << 30)
-        agree = [d1.answer_sets.var(t) ^ d1.answer_sets.var(f) if False else
-                 (d1.answer_sets.var(t) & ~d1.answer_sets.var(f)) | (~d1.answer_sets.var(t) & d1.answer_sets.var(f))
-                 for _, t, f in pairs if t is not None and f is not None]
-        from ..diagrams.answer_sets import _conjoin
-
-        result &= _conjoin(bdd, agree, None)
+        # the t and f atoms of an action disagree
+        agree = [(var(t) & ~var(f)) | (~var(t) & var(f)) for _, t, f in pairs if t is not None and f is not None]
+        result &= conjoin(bdd, agree)
         chosen = set(self.actions)
         if None not in chosen:
             none = bdd.true
@@ -689,7 +685,7 @@ class SymbolicCompilation:
 
     def _action_atom_triples(self) -> list[tuple[Constant, int | None, int | None]]:
         signature = self.d1.signature
-        triples = []
+        triples: list[tuple[Constant, int | None, int | None]] = []
         for constant in signature.of_kind(Kind.ACTION):
             by_value = signature.constant_atoms(constant, 0)
             if constant.by_presence:
@@ -738,7 +734,7 @@ class SymbolicCompilation:
         sizes = manager.sizes
         terms: dict[tuple[int, ...], np.ndarray] = {}
         constant_reward = getattr(self, "_constant_utility", 0.0)
-        for atom, utility in sorted(self.direct.items()):
+        for _atom, utility in sorted(self.direct.items()):
             masks_per_body = []
             for body in utility.bodies:
                 masks: dict[int, np.ndarray] = {}
@@ -753,10 +749,11 @@ class SymbolicCompilation:
                             possible = False
                             break
                         variable = (now if role.step == 0 else nxt)[position]
-                        member = value_members.get((position, role.value))
-                        if member is None:
-                            member = np.array([value == role.value for value in self.fluents.domains[position]])
-                            value_members[position, role.value] = member
+                        cached = value_members.get((position, role.value))
+                        if cached is None:
+                            cached = np.array([value == role.value for value in self.fluents.domains[position]])
+                            value_members[position, role.value] = cached
+                        member = cached
                     else:
                         variable = action_var
                         chosen = action_members[constant]
@@ -857,21 +854,19 @@ class SymbolicCompilation:
         filled = []
         na = vocabulary.all_na_observation()
         for a in range(n_a):
-            for s2 in range(n_s):
-                if (a, s2) in defined:
+            for target in range(n_s):
+                if (a, target) in defined:
                     continue
                 if na is None or na not in observation_index:
-                    from ..errors import ModelError
-
                     raise ModelError(
-                        f"the observation of next state {{{vocabulary.describe_state(vocabulary.states[s2])}}} "
+                        f"the observation of next state {{{vocabulary.describe_state(vocabulary.states[target])}}} "
                         f"under action {action_name(vocabulary.actions[a])} is undefined (the state is not "
                         "reachable by the action), and the all-NA observation that fills such rows is not in Ω",
                         notes=["allow every observation constant to be NA at once in D0"],
                     )
-                entries_o.append((a, s2, observation_index[na]))
+                entries_o.append((a, target, observation_index[na]))
                 values_o.append(1.0)
-                filled.append((a, s2))
+                filled.append((a, target))
         observation = SparseTensor3.from_arrays((n_a, n_s, n_o), np.array(entries_o, dtype=np.int64).reshape(-1, 3), np.array(values_o))
         initial = np.zeros(n_s, dtype=np.float64)
         total = 0.0
@@ -902,8 +897,6 @@ class SymbolicCompilation:
 
 
 def _names(compiled: CompiledProgram, atoms: Iterable[Atom]) -> list[str]:
-    from ..diagrams.answer_sets import variable_name
-
     return [variable_name(a) for a in atoms if a in compiled.answer_sets.level_of]
 
 
@@ -937,7 +930,7 @@ def _exactly_one_each(compiled: CompiledProgram, cubes: Sequence[Sequence[Sequen
 
 
 def _literals(blocks: Sequence[Sequence[Sequence[int]]], values: Sequence[int]) -> list[int]:
-    return [l for block, v in zip(blocks, values, strict=True) for l in block[v]]
+    return [lit for block, v in zip(blocks, values, strict=True) for lit in block[v]]
 
 
 def add_lexmin(manager: AddManager, f: Node, variables: Sequence[int]) -> tuple[int, ...] | None:
@@ -960,11 +953,11 @@ def compile_symbolic(
     discount: float,
     *,
     progress: Progress = QUIET,
-    statistics: Callable[[str, float], None] | None = None,
+    statistics: Callable[[str, int], None] | Callable[[str, float], None] | None = None,
 ) -> FlatPomdp:
     """Definition 1 by weighted counting on diagrams (the flat model)."""
     compilation = SymbolicCompilation(program, progress=progress, statistics=statistics)
     return compilation.flat(discount)
 
 
-__all__ = ["SymbolicCompilation", "compile_symbolic", "NA", "O1", "PF", "S1"]
+__all__ = ["NA", "O1", "PF", "S1", "SymbolicCompilation", "compile_symbolic"]

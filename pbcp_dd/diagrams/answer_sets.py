@@ -27,12 +27,12 @@ from dataclasses import dataclass, field
 
 import networkx as nx
 from dd import cudd
+from dd.cudd import Function
 
 from ..errors import UnsupportedError
 from ..ground.program import Atom, GroundProgram, GroundRule, GroundWeightRule
 from .order import VariableOrder
 
-Function = cudd.Function
 Rule = GroundRule | GroundWeightRule
 
 
@@ -141,7 +141,7 @@ def build_answer_sets(
     # the subprogram of the care atoms
     local_parts = [builder.completion(atom, heads.get(atom, [])) for atom in variables if atom in closure]
     local_parts += [builder.rule_constraint(rule) for rule in rules if rule_atoms[id(rule)] <= closure]
-    local = _conjoin(bdd, local_parts, deadline)
+    local = conjoin(bdd, local_parts, deadline)
     builder.care = local if closure else None
     parts.append(local)
     for atom in variables:
@@ -156,7 +156,7 @@ def build_answer_sets(
         parts.append(builder.founded(component, heads))
         if deadline is not None:
             deadline()
-    result.root = _conjoin(bdd, parts, deadline)
+    result.root = conjoin(bdd, parts, deadline)
     result.components = len(components)
     result.build_seconds = time.perf_counter() - started
     return result
@@ -365,7 +365,7 @@ def _check_head_cycle_free(rules: Sequence[Rule], components: Sequence[frozenset
             seen[index] = head
 
 
-def _conjoin(bdd: cudd.BDD, parts: list[Function], deadline: Callable[[], None] | None) -> Function:
+def conjoin(bdd: cudd.BDD, parts: Sequence[Function], deadline: Callable[[], None] | None = None) -> Function:
     """Conjoin as a balanced tree over the parts sorted by their top variable (deepest first).
 
     Neighbouring parts share variables, so the pairs stay small, and no intermediate result

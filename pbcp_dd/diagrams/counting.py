@@ -19,10 +19,10 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from dd import cudd
+from dd.cudd import Function
 
 from .add import AddManager, Node
 
-Function = cudd.Function
 _TERMINAL_LEVEL = 1 << 30
 
 
@@ -38,7 +38,7 @@ class KeptBlock:
     levels: tuple[int, ...]
     cubes: tuple[tuple[bool, ...] | None, ...]
     base: tuple[bool, ...] | None = None
-    """The cube most values agree with (computed if not given), see `_BlockWalker`."""
+    """The cube most values agree with (computed if not given), see `BlockWalker`."""
 
 
 class FlatBdd:
@@ -169,7 +169,7 @@ def weighted_count(
             scaled_v = manager.add(scaled_v, manager.scale(w, q))
         return scaled_w, scaled_v
 
-    walkers = {id(b): _BlockWalker(flat, b) for b in kept}
+    walkers = {id(b): BlockWalker(flat, b) for b in kept}
     dependencies: dict[int, list[int]] = {}
 
     def needs(edge: int) -> list[int]:
@@ -197,12 +197,12 @@ def weighted_count(
             continue
         stack.pop()
         level = flat.edge_level(edge)
-        block = block_at.get(level)
-        if block is not None:
-            end = block_end[id(block)]
+        entered = block_at.get(level)
+        if entered is not None:
+            end = block_end[id(entered)]
             parts = [lifted(d, end) for d in deps]
-            w = manager.node(block.variable, [p[0] for p in parts])
-            v = manager.node(block.variable, [p[1] for p in parts])
+            w = manager.node(entered.variable, [p[0] for p in parts])
+            v = manager.node(entered.variable, [p[1] for p in parts])
         else:
             w0, w1 = weights.get(level, (1.0, 1.0))
             u = utilities.get(level, 0.0)
@@ -216,7 +216,7 @@ def weighted_count(
     return lifted(flat.root, 0)
 
 
-class _BlockWalker:
+class BlockWalker:
     """The edges reached from an entry edge by following each value's cube through a block.
 
     Value cubes usually differ from one *base* cube (each level's most common value) in a

@@ -32,7 +32,15 @@ import numpy.typing as npt
 
 from .. import __version__
 from ..errors import FormatError
-from ..model.factored import ACTION, ACTION_PARENT, FactoredPomdp, Parent, Table, Variable, check_factored
+from ..model.factored import (
+    ACTION,
+    ACTION_PARENT,
+    FactoredPomdp,
+    Parent,
+    Table,
+    Variable,
+    check_factored,
+)
 from .cassandra import format_number
 from .names import unique_identifiers
 
@@ -215,9 +223,11 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
     curr_name: dict[str, str] = {}
     for element in variable_element.findall("StateVar"):
         values = _values(element, path)
-        name = element.get("vnamePrev", "")
-        prev_name[name] = name
-        curr_name[element.get("vnameCurr", "")] = name
+        previous, current = element.get("vnamePrev", ""), element.get("vnameCurr", "")
+        # ItemReq_0 / ItemReq_1 is the state variable ItemReq
+        name = previous[:-2] if previous.endswith("_0") and current == previous[:-2] + "_1" else previous
+        prev_name[previous] = name
+        curr_name[current] = name
         state_vars.append(Variable(name, tuple(values), (name,), tuple((v,) for v in values),
                                    element.get("fullyObs") == "true"))
     obs_vars = [Variable(e.get("vname", ""), tuple(_values(e, path)), (e.get("vname", ""),),
@@ -232,8 +242,8 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
         domains[v.name] = v.values
     for v in obs_vars:
         domains[v.name] = v.values
-    for name, target in list(curr_name.items()):
-        domains[name] = domains[target]
+    for token, target in [*prev_name.items(), *curr_name.items()]:
+        domains[token] = domains[target]
 
     def parent_of(token: str) -> Parent:
         if token == action_var:
@@ -298,7 +308,7 @@ def _fill(values: npt.NDArray[np.float64], axes: Sequence[Sequence[str]], instan
           table: Sequence[str], path: str, var: str) -> None:
     if len(instance) != len(axes):
         raise FormatError(f"{path}: the instance {' '.join(instance)!r} of {var} does not match its parents")
-    index: list[object] = []
+    index: list[int | slice] = []
     enumerated = []
     for k, (token, domain) in enumerate(zip(instance, axes, strict=True)):
         if token == "-":
@@ -310,7 +320,8 @@ def _fill(values: npt.NDArray[np.float64], axes: Sequence[Sequence[str]], instan
             if token not in domain:
                 raise FormatError(f"{path}: {token!r} is not a value of the parent {k + 1} of {var}")
             index.append(list(domain).index(token))
-    target = values[tuple(index)]
+    where = tuple(index)
+    target = values[where]
     if len(table) == 1 and table[0].lower() in ("identity", "uniform"):
         keyword = table[0].lower()
         if keyword == "uniform":
@@ -319,7 +330,7 @@ def _fill(values: npt.NDArray[np.float64], axes: Sequence[Sequence[str]], instan
             if len(enumerated) != 2 or enumerated[0] != enumerated[1]:
                 raise FormatError(f"{path}: identity needs two enumerated variables of the same size in {var}")
             block = np.broadcast_to(np.eye(enumerated[0]), target.shape)
-        values[tuple(index)] = block
+        values[where] = block
         return
     try:
         numbers = np.array([float(x) for x in table], dtype=np.float64)
@@ -335,7 +346,7 @@ def _fill(values: npt.NDArray[np.float64], axes: Sequence[Sequence[str]], instan
         elif token == "*":
             shape.append(1)
     block = numbers.reshape(shape) if shape else numbers.reshape(())
-    values[tuple(index)] = np.broadcast_to(block, target.shape) if target.shape else block
+    values[where] = np.broadcast_to(block, target.shape) if target.shape else block
 
 
 def load_pomdpx(path: str | Path) -> FactoredPomdp:

@@ -73,7 +73,9 @@ class Table:
     child: str | None = None
 
     def __post_init__(self) -> None:
-        self.values.flags.writeable = False
+        values = np.array(self.values, dtype=np.float64)
+        values.flags.writeable = False
+        object.__setattr__(self, "values", values)
 
 
 @dataclass(frozen=True, eq=False)
@@ -214,9 +216,9 @@ def flatten(
         for s, now in enumerate(state_values):
             rows = [lookup(t, a, now, None) for t in transition_tables]
             supports = [np.nonzero(row)[0] for row in rows]
-            for nxt in itertools.product(*supports):
-                p = float(np.prod([row[v] for row, v in zip(rows, nxt, strict=True)]))
-                target = state_index.get(tuple(int(v) for v in nxt))
+            for choice in itertools.product(*supports):
+                p = float(np.prod([row[v] for row, v in zip(rows, choice, strict=True)]))
+                target = state_index.get(tuple(int(v) for v in choice))
                 if target is None:
                     if p > ROW_TOLERANCE:
                         raise ModelError(f"the factored transition leads outside the given states (probability {p})")
@@ -270,7 +272,7 @@ def flatten(
 
 
 def _assignment(variables: Sequence[Variable], values: Sequence[int]) -> Assignment:
-    pairs = []
+    pairs: list[tuple[str, str]] = []
     for variable, value in zip(variables, values, strict=True):
         pairs.extend(zip(variable.constants, variable.assignments[value], strict=True))
     return tuple(pairs)

@@ -62,7 +62,13 @@ ERRORS = [
     (["compile", TIGER, "-o", "x.pomdp", "-c", "3x=1"], "error: cannot read constant definition '3x=1'"),
     (["compile", TIGER, "-o", "x.pomdp", "-c", "m=3"], "error: the constant m is the maximum time step and is set by pbcp-dd itself"),
     (["compile", TIGER, "-o", "x.pomdp", "--discount", "1.5"], "error: --discount 1.5 is not in [0, 1]"),
-    (["compile", TIGER, "-o", "x.pomdp", "--method", "magic"], "error: unknown method 'magic'"),
+    (["compile", TIGER, "-o", "x.pomdp", "--method", "magic"],
+     "error: argument --method: invalid choice: 'magic'"),
+    (["compile", TIGER], "error: the following arguments are required: -o/--output"),
+    (["compile", TIGER, "-o", "x.pomdp", "--factored"], "error: the factored model is written as POMDPX, not as pomdp"),
+    (["compile", TIGER, "-o", "x.pomdpx", "--method", "enumerate"],
+     "error: the factored model comes from the symbolic compiler, not from --method enumerate"),
+    (["frobnicate"], "error: argument COMMAND: invalid choice: 'frobnicate'"),
     (["compile", TIGER, "-o", "no/such/dir/x.pomdp"], "error: cannot write 'no/such/dir/x.pomdp': the directory 'no/such/dir' does not exist"),
 ]
 
@@ -73,7 +79,9 @@ def test_user_errors(arguments: list[str], message: str, capsys, tmp_path: Path,
     (tmp_path / "notes.txt").write_text("hello")
     code, _, err = run(capsys, *arguments)
     assert code == 1
-    assert err.splitlines()[0] == message
+    first = err.splitlines()[0]
+    # argparse words its own messages differently across Python versions after the choice
+    assert first == message or (first.startswith(message) and "invalid choice" in message)
     assert "Traceback" not in err
 
 

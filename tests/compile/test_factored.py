@@ -1,0 +1,80 @@
+"""The factored model flattened equals the flat model (encodings and generated programs)."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+
+from pbcp_dd.compile.factor import factored_model
+from pbcp_dd.compile.symbolic import SymbolicCompilation
+from pbcp_dd.errors import PbcpError
+from pbcp_dd.lang.lpmln import load_lpmln, parse_lpmln
+from pbcp_dd.model.factored import Parent, check_factored, flatten
+from tests.compile.test_generated import assert_agree
+from tests.conftest import DIALOG, TIGER, TWO_TIGERS
+from tests.generators import action_descriptions
+
+
+def both(program):
+    compilation = SymbolicCompilation(program)
+    flat = compilation.flat(0.9)
+    factored = factored_model(compilation, 0.9)
+    check_factored(factored)
+    return flat, factored
+
+
+def assert_flattens_to(factored, flat) -> None:
+    back = flatten(factored, flat.states, flat.observations, flat.filled_observation_rows)
+    assert_agree(flat, back)
+
+
+@pytest.mark.parametrize("path", [TIGER, TWO_TIGERS, DIALOG])
+def test_encodings(path) -> None:
+    flat, factored = both(load_lpmln([path]))
+    assert_flattens_to(factored, flat)
+
+
+def test_dialog_structure() -> None:
+    _, factored = both(load_lpmln([DIALOG], {"n_items": "3", "n_persons": "2"}))
+    assert [v.name for v in factored.state_variables] == ["ItemReq", "PersonReq", "RoomReq", "Terminated"]
+    parents = {t.child: [str(p) for p in t.parents] for t in factored.transitions}
+    # the request never changes; delivering ends the dialog
+    assert parents == {"ItemReq": ["ItemReq@0"], "PersonReq": ["PersonReq@0"], "RoomReq": ["RoomReq@0"],
+                       "Terminated": ["action", "Terminated@0"]}
+    observation_parents = {t.child: [str(p) for p in t.parents] for t in factored.observations}
+    assert observation_parents["ItemObs"] == ["action", "ItemReq@1", "Terminated@1"]
+    reward_parents = sorted(tuple(str(p) for p in t.parents) for t in factored.rewards)
+    assert ("action",) in reward_parents
+    assert ("action", "ItemReq@0", "Terminated@0") in reward_parents
+    assert all(not t.parents for t in factored.initial)
+
+
+def test_correlated_next_values_become_one_compound_variable() -> None:
+    # one coin decides both fluents: their next values are correlated given (s, a)
+    text = """
+    step(0..m). astep(0..m-1). b(t; f).
+    :- fl_X(V1, I), fl_X(V2, I), V1 != V2.  :- not fl_X(t, I), not fl_X(f, I), step(I).
+    :- fl_Y(V1, I), fl_Y(V2, I), V1 != V2.  :- not fl_Y(t, I), not fl_Y(f, I), step(I).
+    {fl_X(V, 0)} :- b(V). {fl_Y(V, 0)} :- b(V).
+    {fl_X(V, I+1)} :- fl_X(V, I), astep(I). {fl_Y(V, I+1)} :- fl_Y(V, I), astep(I).
+    :- pf_C(V1, I), pf_C(V2, I), V1 != V2. :- not pf_C(t, I), not pf_C(f, I), astep(I).
+    @log(0.3) pf_C(t, I) :- astep(I). @log(0.7) pf_C(f, I) :- astep(I).
+    {act_Flip(I)} :- astep(I).
+    fl_X(V, I+1) :- act_Flip(I), pf_C(V, I). fl_Y(V, I+1) :- act_Flip(I), pf_C(V, I).
+    utility(1, I+1, same) :- fl_X(V, I+1), fl_Y(V, I+1), act_Flip(I).
+    """
+    flat, factored = both(parse_lpmln(text, "t.lpmln"))
+    assert [v.name for v in factored.state_variables] == ["X*Y"]
+    assert factored.state_variables[0].values == ("f|f", "f|t", "t|f", "t|t")
+    assert factored.transitions[0].parents == (Parent("action"), Parent("state", "X*Y"))
+    assert_flattens_to(factored, flat)
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(action_descriptions())
+def test_generated_programs_flatten_to_the_flat_model(text: str) -> None:
+    try:
+        flat, factored = both(parse_lpmln(text, "generated.lpmln"))
+    except PbcpError:
+        return
+    assert_flattens_to(factored, flat)

@@ -1,0 +1,138 @@
+"""POMDPX: golden file, round trips through the reader, the general constructs, SARSOP."""
+
+from __future__ import annotations
+
+import io
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pbcp_dd import __version__
+from pbcp_dd.compile.factor import factored_model
+from pbcp_dd.compile.symbolic import SymbolicCompilation
+from pbcp_dd.errors import FormatError, ModelError
+from pbcp_dd.io.cassandra import save_cassandra
+from pbcp_dd.io.pomdpx import read_pomdpx, save_pomdpx, write_pomdpx
+from pbcp_dd.lang.lpmln import load_lpmln
+from pbcp_dd.model.factored import flatten
+from tests.conftest import DIALOG, TIGER, TWO_TIGERS
+
+GOLDEN = Path(__file__).parent / "golden"
+
+
+def compiled(path: Path, **constants: str):
+    compilation = SymbolicCompilation(load_lpmln([path], constants))
+    return compilation.flat(0.95), factored_model(compilation, 0.95)
+
+
+def test_golden() -> None:
+    _, factored = compiled(TIGER)
+    out = io.StringIO()
+    write_pomdpx(factored, out, source="encodings/tiger/tiger.lpmln")
+    expected = (GOLDEN / "tiger.pomdpx").read_text().replace("pbcp-dd 0.1.0", f"pbcp-dd {__version__}")
+    assert out.getvalue() == expected
+
+
+@pytest.mark.parametrize("path", [TIGER, TWO_TIGERS, DIALOG])
+def test_read_back_and_flatten(path: Path) -> None:
+    flat, factored = compiled(path)
+    out = io.StringIO()
+    write_pomdpx(factored, out)
+    back = read_pomdpx(out.getvalue(), "x.pomdpx")
+    # the reader names values by their POMDPX tokens; compare numbers on the same state order
+    flattened = flatten(back)
+    assert len(flattened.actions) == len(flat.actions)
+    reference = flatten(factored)
+    for name in ("trans_a_s_s2", "obs_a_s2_o", "reward_a_s_s2"):
+        assert getattr(flattened, name).max_abs_difference(getattr(reference, name)) <= 1e-12, name
+    assert np.allclose(flattened.initial, reference.initial, atol=1e-12)
+
+
+def test_large_action_sets_use_defaults_and_overrides() -> None:
+    _, factored = compiled(DIALOG, n_items="6", n_persons="6", n_rooms="4")
+    out = io.StringIO()
+    write_pomdpx(factored, out)
+    text = out.getvalue()
+    assert "<Instance>* - - -</Instance>" in text  # one default row block for every action ...
+    assert "<Instance>WhichItem - - -</Instance>" in text  # ... and the action that differs
+    back = flatten(read_pomdpx(text))
+    reference = flatten(factored)
+    assert len(back.states) == len(reference.states)  # value names are POMDPX tokens: r(4) is r_4
+    for name in ("trans_a_s_s2", "obs_a_s2_o", "reward_a_s_s2"):
+        assert getattr(back, name).max_abs_difference(getattr(reference, name)) <= 1e-12, name
+
+
+GENERAL = """<?xml version="1.0" encoding="ISO-8859-1"?>
+<pomdpx version="1.0">
+<Discount>0.95</Discount>
+<Variable>
+<StateVar vnamePrev="tiger_0" vnameCurr="tiger_1" fullyObs="false"><NumValues>2</NumValues></StateVar>
+<ObsVar vname="obs"><ValueEnum>hl hr</ValueEnum></ObsVar>
+<ActionVar vname="act"><ValueEnum>listen ol or</ValueEnum></ActionVar>
+<RewardVar vname="r"/>
+</Variable>
+<InitialStateBelief><CondProb><Var>tiger_0</Var><Parent>null</Parent>
+<Parameter type="TBL"><Entry><Instance>-</Instance><ProbTable>uniform</ProbTable></Entry></Parameter></CondProb>
+</InitialStateBelief>
+<StateTransitionFunction><CondProb><Var>tiger_1</Var><Parent>act tiger_0</Parent><Parameter type="TBL">
+<Entry><Instance>* - -</Instance><ProbTable>0.5 0.5 0.5 0.5</ProbTable></Entry>
+<Entry><Instance>listen - -</Instance><ProbTable>identity</ProbTable></Entry>
+</Parameter></CondProb></StateTransitionFunction>
+<ObsFunction><CondProb><Var>obs</Var><Parent>act tiger_1</Parent><Parameter type="TBL">
+<Entry><Instance>* * -</Instance><ProbTable>0.5 0.5</ProbTable></Entry>
+<Entry><Instance>listen s0 -</Instance><ProbTable>0.85 0.15</ProbTable></Entry>
+<Entry><Instance>listen s1 -</Instance><ProbTable>0.15 0.85</ProbTable></Entry>
+</Parameter></CondProb></ObsFunction>
+<RewardFunction><Func><Var>r</Var><Parent>act tiger_0</Parent><Parameter type="TBL">
+<Entry><Instance>listen *</Instance><ValueTable>-1</ValueTable></Entry>
+<Entry><Instance>ol s0</Instance><ValueTable>-100</ValueTable></Entry>
+<Entry><Instance>ol s1</Instance><ValueTable>10</ValueTable></Entry>
+<Entry><Instance>or - </Instance><ValueTable>10 -100</ValueTable></Entry>
+</Parameter></Func></RewardFunction>
+</pomdpx>
+"""
+
+
+def test_reader_accepts_the_general_constructs() -> None:
+    model = flatten(read_pomdpx(GENERAL, "general.pomdpx"))
+    np.testing.assert_allclose(model.trans_a_s_s2.matrix(0), np.eye(2))
+    np.testing.assert_allclose(model.trans_a_s_s2.matrix(1), 0.5)
+    np.testing.assert_allclose(model.obs_a_s2_o.matrix(0), [[0.85, 0.15], [0.15, 0.85]])
+    np.testing.assert_allclose(model.expected_reward_a_s(), [[-1, -1], [-100, 10], [10, -100]])
+    np.testing.assert_allclose(model.initial, [0.5, 0.5])
+
+
+READER_ERRORS = [
+    ("<pomdpx>", FormatError, "not well-formed XML"),
+    ("<model/>", FormatError, "the root element is <model>, not <pomdpx>"),
+    (GENERAL.replace("<Discount>0.95</Discount>", ""), FormatError, "missing <Discount>"),
+    (GENERAL.replace("listen s0 -", "listen s7 -"), FormatError, "'s7' is not a value of the parent 2 of obs"),
+    (GENERAL.replace("0.85 0.15", "0.85"), FormatError, "a table of obs has 1 entries, expected 2"),
+    (GENERAL.replace("<Parent>act tiger_1</Parent>", "<Parent>act weather_1</Parent>"), FormatError,
+     "unknown parent variable 'weather_1'"),
+    (GENERAL.replace("0.5 0.5 0.5 0.5", "0.5 0.5 0.5 0.25"), ModelError, "sums to 0.75"),
+]
+
+
+@pytest.mark.parametrize(("text", "error", "message"), READER_ERRORS)
+def test_reader_errors(text: str, error: type, message: str) -> None:
+    with pytest.raises(error, match=message):
+        read_pomdpx(text, "general.pomdpx")
+
+
+@pytest.mark.skipif(shutil.which("pomdpsol") is None, reason="SARSOP's pomdpsol is not on PATH")
+def test_sarsop_gives_the_same_value_for_flat_and_factored_files(tmp_path: Path) -> None:
+    flat, factored = compiled(TIGER)
+    save_cassandra(flat, tmp_path / "tiger.pomdp")
+    save_pomdpx(factored, tmp_path / "tiger.pomdpx")
+    bounds = []
+    for name in ("tiger.pomdp", "tiger.pomdpx"):
+        output = subprocess.run(["pomdpsol", "--precision", "0.001", name, "-o", name + ".policy"],
+                                cwd=tmp_path, capture_output=True, text=True, timeout=120).stdout
+        rows = [line.split() for line in output.splitlines() if line.strip() and line.split()[0].replace(".", "").isdigit()]
+        bounds.append((float(rows[-1][3]), float(rows[-1][4])))
+    assert bounds[0] == pytest.approx(bounds[1], abs=1e-3)
+    assert 19.3 < bounds[0][0] <= 19.38 <= bounds[0][1] + 0.01
