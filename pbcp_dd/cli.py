@@ -60,6 +60,18 @@ def _parser() -> argparse.ArgumentParser:
 
     info_cmd = commands.add_parser("info", help="sizes of S, A, Ω, the groundings, their answer sets and diagrams")
     common(info_cmd)
+
+    bench_cmd = commands.add_parser("bench", help="time the symbolic compiler on the dialog family")
+    bench_cmd.add_argument("--encoding", default="encodings/dialog/dialog.lpmln",
+                           help="the dialog encoding (default: encodings/dialog/dialog.lpmln)")
+    bench_cmd.add_argument("--sizes", nargs="+", default=None, metavar="NiNpNr",
+                           help="domain sizes such as 2i2p2r 10i10p10r (default: the paper's and larger)")
+    bench_cmd.add_argument("--repeat", type=int, default=3, help="runs per measurement (the median is shown)")
+    bench_cmd.add_argument("--cap", type=float, default=600.0, help="seconds per run before giving up")
+    bench_cmd.add_argument("--enumerate-up-to", type=int, default=16, metavar="STATES",
+                           help="also run the enumeration for domains with at most this many states")
+    bench_cmd.add_argument("--compositional-up-to", type=int, default=50, metavar="STATES",
+                           help="also run the compositional enumeration up to this many states")
     return parser
 
 
@@ -79,6 +91,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _compile(arguments)
         if arguments.command == "info":
             return _info(arguments)
+        if arguments.command == "bench":
+            return _bench(arguments)
         raise UsageError(f"unknown command {arguments.command}")
     except PbcpError as error:
         print(error.render(), file=sys.stderr)
@@ -222,6 +236,26 @@ def _info(arguments: argparse.Namespace) -> int:
     print("constants:")
     for line in _constant_lines(info.constants):
         print("  " + line)
+    return 0
+
+
+def _bench(arguments: argparse.Namespace) -> int:
+    from .bench import DEFAULT_SIZES, growth, parse_size, run, table
+
+    if not Path(arguments.encoding).is_file():
+        raise UsageError(f"cannot find the dialog encoding {arguments.encoding!r}",
+                         notes=["run from the project directory or give --encoding PATH"])
+    sizes = arguments.sizes or list(DEFAULT_SIZES)
+    for size in sizes:
+        try:
+            parse_size(size)
+        except ValueError as error:
+            raise UsageError(str(error)) from None
+    rows = run(arguments.encoding, sizes, repeat=arguments.repeat, cap=arguments.cap,
+               enumerate_up_to=arguments.enumerate_up_to, compositional_up_to=arguments.compositional_up_to)
+    print(table(rows, {}))
+    print()
+    print(growth(rows))
     return 0
 
 

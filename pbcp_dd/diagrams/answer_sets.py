@@ -82,8 +82,10 @@ class AnswerSetBdd:
         return (self.root & self.cube(literals)) != self.bdd.false
 
     def count(self) -> int:
-        """The number of answer sets (over all atoms with a variable)."""
-        return int(self.bdd.count(self.root, nvars=len(self.level_of)))
+        """The exact number of answer sets (over all atoms with a variable)."""
+        from .counting import FlatBdd
+
+        return FlatBdd(self.root).model_count(len(self.level_of))
 
     @property
     def node_count(self) -> int:

@@ -92,6 +92,26 @@ class FlatBdd:
     def __len__(self) -> int:
         return len(self.level)
 
+    def model_count(self, variables: int) -> int:
+        """The exact number of satisfying assignments over the first `variables` levels.
+
+        Python integers, so that counts beyond 2^1024 (CUDD's double counts overflow, and
+        `dd` reports that as running out of memory) come out exactly.
+        """
+        counts: dict[int, int] = {0: 1, 1: 0}
+
+        def level(edge: int) -> int:
+            return min(self.level[edge >> 1], variables)
+
+        order = sorted(range(1, len(self.level)), key=lambda i: -self.level[i])
+        for node in order:
+            for negated in (0, 1):
+                edge = 2 * node + negated
+                low, high = self.child(edge, False), self.child(edge, True)
+                here = self.level[node]
+                counts[edge] = (counts[low] << (level(low) - here - 1)) + (counts[high] << (level(high) - here - 1))
+        return counts[self.root] << level(self.root)
+
     def edge_level(self, edge: int) -> int:
         return self.level[edge >> 1]
 
