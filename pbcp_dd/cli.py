@@ -1,4 +1,4 @@
-"""The `pbcp-dd` command line: compile, info (and more as the stages land).
+"""The `pbcp-dd` command line: compile, info, translate, diff, bench.
 
 User errors (:class:`pbcp_dd.errors.PbcpError`) print one paragraph and exit with status 1;
 nothing else turns errors into exit codes.
@@ -58,6 +58,27 @@ def _parser() -> argparse.ArgumentParser:
                              "or compositional (enumeration per group of actions)")
     compile_cmd.add_argument("--discount", type=float, default=0.95, metavar="G", help="discount factor (default 0.95)")
 
+    translate_cmd = commands.add_parser("translate", help="print the LPMLN program of a pBC+ description")
+    translate_cmd.add_argument("inputs", nargs="+", metavar="INPUT", help=".pbcp files (read together)")
+    translate_cmd.add_argument("-c", "--const", action="append", default=[], metavar="NAME=VALUE",
+                               help="set a parameter of the description")
+    translate_cmd.add_argument("-o", "--output", default="-", metavar="OUT", help="output file (default: stdout)")
+
+    diff_cmd = commands.add_parser(
+        "diff", help="what changes between two POMDPs: sizes, states, actions, rows of T, O, R, b0",
+        description="Compare the POMDPs of A and B (`pbcp-dd diff A B`), or of a description and the "
+        "description with an elaboration (`pbcp-dd diff dialog.pbcp -e unavailable.pbcp`).")
+    diff_cmd.add_argument("inputs", nargs="+", metavar="INPUT",
+                          help="A and B, or the files of the description elaborated with -e")
+    diff_cmd.add_argument("-e", "--elaboration", action="append", default=[], metavar="FILE",
+                          help="compare INPUT... with INPUT... plus these files")
+    diff_cmd.add_argument("-c", "--const", action="append", default=[], metavar="NAME=VALUE",
+                          help="define a constant for both models")
+    diff_cmd.add_argument("--method", default=None, choices=["symbolic", "enumerate", "compositional"],
+                          help="the compiler (default: symbolic)")
+    diff_cmd.add_argument("--limit", type=int, default=10, help="rows and names listed per kind (default 10)")
+    diff_cmd.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
+
     info_cmd = commands.add_parser("info", help="sizes of S, A, Ω, the groundings, their answer sets and diagrams")
     common(info_cmd)
 
@@ -93,6 +114,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _info(arguments)
         if arguments.command == "bench":
             return _bench(arguments)
+        if arguments.command == "translate":
+            return _translate(arguments)
+        if arguments.command == "diff":
+            return _diff(arguments)
         raise UsageError(f"unknown command {arguments.command}")
     except PbcpError as error:
         print(error.render(), file=sys.stderr)
@@ -256,6 +281,53 @@ def _bench(arguments: argparse.Namespace) -> int:
     print(table(rows, {}))
     print()
     print(growth(rows))
+    return 0
+
+
+def _require_pbcp(paths: Sequence[str]) -> None:
+    from .lang.pbcp import is_pbcp
+
+    for path in paths:
+        if not is_pbcp(path):
+            raise UsageError(f"{path!r} is not a pBC+ description (.pbcp)",
+                             notes=["translate reads .pbcp files; LPMLN programs need no translation"])
+
+
+def _translate(arguments: argparse.Namespace) -> int:
+    from .lang.pbcp import program_of, translate_files
+
+    _require_pbcp(arguments.inputs)
+    translation = translate_files(arguments.inputs, _constants(arguments))
+    program_of(translation)  # the LPMLN front end's checks, with locations in the .pbcp files
+    def write(out: TextIO) -> None:
+        out.write(translation.text)
+
+    _write_file(write, arguments.output, "utf-8")
+    return 0
+
+
+def _diff(arguments: argparse.Namespace) -> int:
+    from .compile import DEFAULT_METHOD, compile_flat
+    from .frontend import load_program
+    from .model.diff import diff_models, format_diff
+
+    if arguments.elaboration:
+        first, second = list(arguments.inputs), list(arguments.inputs) + list(arguments.elaboration)
+    elif len(arguments.inputs) == 2:
+        first, second = [arguments.inputs[0]], [arguments.inputs[1]]
+    else:
+        raise UsageError(f"diff compares two inputs, got {len(arguments.inputs)}",
+                         notes=["write `pbcp-dd diff A B`, or `pbcp-dd diff A... -e ELABORATION...` to compare a "
+                                "description with its elaboration"])
+    if arguments.limit < 0:
+        raise UsageError("--limit must be at least 0")
+    constants = _constants(arguments)
+    method = arguments.method or DEFAULT_METHOD
+    progress = Progress(enabled=not arguments.quiet)
+    model_a, model_b = (compile_flat(load_program(files, constants), 0.95, method, progress=progress)
+                        for files in (first, second))
+    diff = diff_models(model_a, model_b)
+    print(format_diff(diff, " + ".join(first), " + ".join(second), arguments.limit))
     return 0
 
 

@@ -7,17 +7,27 @@ from pathlib import Path
 
 from .errors import UsageError
 from .lang.lpmln import load_lpmln
+from .lang.pbcp import PBCP_SUFFIXES, load_pbcp
 from .lang.program import LpmlnProgram
 
 LPMLN_SUFFIXES = (".lpmln", ".lp", ".asp")
 
 
 def load_program(paths: Sequence[str | Path], constants: Mapping[str, str] | None = None) -> LpmlnProgram:
-    """Load LPMLN files (`.lpmln`, `.lp`) as one program."""
+    """Load the input files as one program: LPMLN (`.lpmln`, `.lp`) or pBC+ (`.pbcp`).
+
+    The files of one program are in one language (a pBC+ elaboration is another `.pbcp`
+    file read with the description it elaborates).
+    """
     if not paths:
         raise UsageError("no input file given", notes=["name an .lpmln or .pbcp file"])
-    for path in paths:
-        _kind(Path(path))
+    kinds = {_kind(Path(path)) for path in paths}
+    if len(kinds) > 1:
+        raise UsageError("the input files mix pBC+ (.pbcp) and LPMLN files",
+                         notes=["give the files of one language; `pbcp-dd translate F.pbcp` shows a "
+                                "description's LPMLN program, which can be saved and extended"])
+    if kinds == {"pbcp"}:
+        return load_pbcp(paths, constants)
     return load_lpmln(paths, constants)
 
 
@@ -25,7 +35,9 @@ def _kind(path: Path) -> str:
     suffix = path.suffix.lower()
     if suffix in LPMLN_SUFFIXES:
         return "lpmln"
+    if suffix in PBCP_SUFFIXES:
+        return "pbcp"
     raise UsageError(
         f"cannot tell the input language of {str(path)!r} from its extension",
-        notes=["use .lpmln (or .lp) for LPMLN programs"],
+        notes=["use .pbcp for pBC+ action descriptions and .lpmln (or .lp) for LPMLN programs"],
     )

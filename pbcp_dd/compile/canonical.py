@@ -80,7 +80,7 @@ def concurrency_violation(
             return AssumptionViolation(
                 1,
                 f"actions {first} and {second} are executed together in a stable model of D1{where}",
-                notes=["at most one action may be true at a time: add a constraint such as "
-                       ":- act_A(t, I), act_B(t, I)."],
+                notes=["at most one action may be true at a time: write `noconcurrency.` in pBC+, "
+                       "or add a constraint such as :- act_A(t, I), act_B(t, I). in LPMLN"],
             )
     return None

@@ -53,6 +53,7 @@ from .engine import (
     symbol_rep,
 )
 from .enumerate import analyse_d0, feed, initial_weights
+from .rigid import check_rigid_constants
 from .vocabulary import Action, ValueTuple, action_name, sort_actions
 
 
@@ -322,6 +323,7 @@ def compile_compositional(
     d0 = analyse_d0(program, progress, deadline)
     initial = initial_weights(program, d0, progress, deadline)
     grounding = Grounding(program, 1)
+    check_rigid_constants(grounding, "D1")
     ground = grounding.program
     signature = classify(ground, program)
     decoder = Decoder.build("D1", signature, program, d0.fluents, d0.observations,

@@ -487,8 +487,8 @@ class D1Accumulator:
                 1,
                 f"actions {c.first} and {c.second} are executed together in a stable model of D1 "
                 f"(in state {{{self.fluents.describe(c.state)}}})",
-                notes=["at most one action may be true at a time: add a constraint such as "
-                       ":- act_A(t, I), act_B(t, I)."],
+                notes=["at most one action may be true at a time: write `noconcurrency.` in pBC+, "
+                       "or add a constraint such as :- act_A(t, I), act_B(t, I). in LPMLN"],
             )
         if self.branching is not None:
             b = self.branching

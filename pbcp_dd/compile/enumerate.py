@@ -37,6 +37,7 @@ from .engine import (
     decode_all,
     solve_models,
 )
+from .rigid import check_rigid_constants
 from .vocabulary import ValueTuple, domains_of
 
 
@@ -55,6 +56,7 @@ class D0Result:
 def analyse_d0(program: LpmlnProgram, progress: Progress = QUIET, deadline: float | None = None) -> D0Result:
     """Enumerate D0 (m = 0): S, Ω and the weight of every state."""
     grounding = Grounding(program, 0)
+    check_rigid_constants(grounding, "D0")
     signature = classify(grounding.program, program)
     fluents = ConstantSlots(*domains_of(signature, Kind.FLUENT))
     observations = ConstantSlots(*domains_of(signature, Kind.OBSERVATION))
@@ -150,6 +152,7 @@ def compile_enumerate(
     d0 = analyse_d0(program, progress, deadline)
     initial = initial_weights(program, d0, progress, deadline)
     grounding = Grounding(program, 1)
+    check_rigid_constants(grounding, "D1")
     signature = classify(grounding.program, program)
     decoder = Decoder.build("D1", signature, program, d0.fluents, d0.observations,
                             required={S0, S1, O1, PF}, utility_step=1)

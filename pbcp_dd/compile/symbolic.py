@@ -59,6 +59,7 @@ from ..model.sparse import SparseTensor3
 from ..progress import QUIET, Progress
 from .canonical import concurrency_violation, lexmin, value_cubes
 from .engine import INITPF, O0, O1, PF, S0, S1, ConstantSlots, Decoder, canonical_input_error
+from .rigid import check_rigid_constants
 from .vocabulary import NA, Action, ValueTuple, Vocabulary, action_name, domains_of, sort_actions
 
 # ---------------------------------------------------------------------------------------
@@ -141,12 +142,21 @@ class CompiledProgram:
         return KeptBlock(variable, levels, tuple(cubes)), allowed
 
 
-def _compile(name: str, grounding: Grounding, source: LpmlnProgram, excluded: frozenset[Atom] = frozenset()) -> CompiledProgram:
+def determined_atoms(grounding: Grounding, values: Mapping[Symbol, bool]) -> dict[Atom, bool]:
+    """Atoms of a grounding with the same value in all its stable models (rigid constants)."""
+    if not values:
+        return {}
+    return {atom: values[symbol] for atom, symbol in grounding.program.symbols.items() if symbol in values}
+
+
+def _compile(name: str, grounding: Grounding, source: LpmlnProgram, excluded: frozenset[Atom] = frozenset(),
+             determined: Mapping[Atom, bool] | None = None) -> CompiledProgram:
     signature = classify(grounding.program, source)
     variables = [a for a in grounding.program.atoms() if a not in excluded]
     order = choose_order(grounding.program, signature, variables)
     actions = {a for a, r in signature.roles.items() if isinstance(r, ConstantAtom) and r.constant.kind == Kind.ACTION}
-    answer_sets = build_answer_sets(grounding.program, order, excluded=excluded, care=actions)
+    answer_sets = build_answer_sets(grounding.program, order, excluded=excluded, care=actions,
+                                    determined=determined or {})
     return CompiledProgram(name, grounding, signature, order, answer_sets, excluded)
 
 
@@ -163,12 +173,15 @@ class DirectUtility:
     bodies: tuple[tuple[int, ...], ...]
 
 
-def direct_utilities(program: GroundProgram, signature: Signature) -> dict[Atom, DirectUtility]:
+def direct_utilities(program: GroundProgram, signature: Signature,
+                     determined: Mapping[Atom, bool] | None = None) -> dict[Atom, DirectUtility]:
     """The utility atoms that can be left out of D1's diagram.
 
     An atom qualifies if it occurs in no body, every rule deriving it is a normal rule,
-    and every body literal is a fluent or step-0 action atom (or a fact).
+    and every body literal is a fluent or step-0 action atom (or a fact, or an atom with
+    the same value in every stable model: a rigid constant).
     """
+    determined = determined or {}
     in_body: set[Atom] = set()
     rules_of: dict[Atom, list[GroundRule | GroundWeightRule]] = {}
     for rule in program.all_rules():
@@ -192,8 +205,8 @@ def direct_utilities(program: GroundProgram, signature: Signature) -> dict[Atom,
             dead = False
             for literal in rule.body:
                 a = abs(literal)
-                if a in program.facts:
-                    if literal < 0:
+                if a in program.facts or a in determined:
+                    if (literal > 0) != (a in program.facts or determined[a]):
                         dead = True
                     continue
                 other = signature.roles.get(a)
@@ -250,17 +263,19 @@ class SymbolicCompilation:
         g0 = Grounding(source, 0)
         g_init = Grounding(source, 0, with_init=True) if source.has_init else None
         g1 = Grounding(source, 1)
+        rigid0 = determined_atoms(g0, check_rigid_constants(g0, "D0"))
+        rigid1 = determined_atoms(g1, check_rigid_constants(g1, "D1"))
         self.statistics("ground_seconds", time.perf_counter() - started)
 
         started = time.perf_counter()
-        self.d0 = _compile("D0", g0, source)
+        self.d0 = _compile("D0", g0, source, determined=rigid0)
         signature0 = self.d0.signature
         self.fluents = ConstantSlots(*domains_of(signature0, Kind.FLUENT))
         self.observations_slots = ConstantSlots(*domains_of(signature0, Kind.OBSERVATION))
         self.init = _compile("D_init ∪ D0", g_init, source) if g_init is not None else None
         signature1 = classify(g1.program, source)
-        self.direct = direct_utilities(g1.program, signature1)
-        self.d1 = _compile("D1", g1, source, frozenset(self.direct))
+        self.direct = direct_utilities(g1.program, signature1, rigid1)
+        self.d1 = _compile("D1", g1, source, frozenset(self.direct), rigid1)
         self.statistics("bdd_seconds", time.perf_counter() - started)
         for name, compiled in (("d0", self.d0), ("init", self.init), ("d1", self.d1)):
             if compiled is not None:

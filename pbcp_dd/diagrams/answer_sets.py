@@ -98,6 +98,7 @@ def build_answer_sets(
     *,
     excluded: Iterable[Atom] = (),
     care: Iterable[Atom] = (),
+    determined: Mapping[Atom, bool] | None = None,
     deadline: Callable[[], None] | None = None,
 ) -> AnswerSetBdd:
     """Compile the answer sets of `program` (without the rules of `excluded` atoms).
@@ -108,6 +109,12 @@ def build_answer_sets(
     program) and keeps, for instance, the completion of an observation that many actions
     cause linear instead of exponential in the number of actions: the subprogram says
     that at most one action is true.
+
+    `determined` gives atoms known to have the same value in every answer set (rigid
+    constants, Assumption 4).  Outside positive loops they become constants: every part is
+    restricted to that value, their completion stays as a constraint on the rest, and the
+    result is the answer-set BDD restricted the same way -- exact, since every answer set
+    agrees with them -- without a variable for each.
     """
     started = time.perf_counter()
     skip = set(excluded)
@@ -124,6 +131,14 @@ def build_answer_sets(
             fixed[atom] = True
         elif atom not in heads and atom not in program.free_externals:
             fixed[atom] = False
+    constant_completions: list[Atom] = []
+    if determined:
+        in_loops = set().union(*_positive_components(rules, fixed))
+        for atom, value in sorted(determined.items()):
+            if atom not in fixed and atom not in skip and atom not in in_loops:
+                fixed[atom] = value
+                if atom in heads:
+                    constant_completions.append(atom)
 
     bdd = cudd.BDD()
     bdd.configure(reordering=False)
@@ -149,6 +164,7 @@ def build_answer_sets(
     for atom in variables:
         if atom not in closure:
             parts.append(builder.completion(atom, heads.get(atom, [])))
+    parts.extend(builder.completion(atom, heads[atom]) for atom in constant_completions)
     for rule in rules:
         if not rule_atoms[id(rule)] <= closure:
             parts.append(builder.rule_constraint(rule))

@@ -9,7 +9,10 @@ The prototype's naming convention (the paper's appendix):
   ``TigerPosition(t1)`` with value ``left`` at step 0;
 * a predicate with the time argument only is a Boolean constant, true when the atom holds
   (``act_Listen(0)``);
-* ``utility(V, T, ...)`` atoms carry the reward ``V`` of the transition into step ``T``.
+* ``utility(V, T, ...)`` atoms carry the reward ``V`` of the transition into step ``T``;
+* ``rigid_`` atoms (``rigid_Noise(t)``, the value last, no time step) are rigid
+  constants: not part of the state, the same in every stable model (Assumption 4,
+  :mod:`pbcp_dd.compile.rigid`), so the compilers treat them as auxiliary atoms.
 
 Everything else is an auxiliary atom.
 """
@@ -60,6 +63,7 @@ _PREFIXES = sorted(((kind.prefix, kind) for kind in Kind), key=lambda item: -len
 TRUE = Function("true")
 FALSE = Function("false")
 UTILITY_PREDICATE = "utility"
+RIGID_PREFIX = "rigid_"
 
 
 @dataclass(frozen=True)

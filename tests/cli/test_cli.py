@@ -36,7 +36,7 @@ def test_compile_to_stdout(capsys) -> None:
 
 def test_constants_on_the_command_line(tmp_path: Path, capsys) -> None:
     target = tmp_path / "d.json"
-    code, _, err = run(capsys, "compile", DIALOG, "-c", "n_items=3", "-c", "item_accuracy=0.6",
+    code, _, err = run(capsys, "compile", DIALOG, "-c", "n_items=3", "-c", "item_odds=3",
                        "--method", "compositional", "-o", target)
     assert code == 0 and "24 states" in err
     data = json.loads(target.read_text())

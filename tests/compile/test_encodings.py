@@ -77,8 +77,8 @@ def test_dialog_semantics() -> None:
     heard_coffee = observations[(("Confirmed", "na"), ("ItemObs", "coffee"), ("PersonObs", "na"), ("RoomObs", "na"))]
     heard_coke = observations[(("Confirmed", "na"), ("ItemObs", "coke"), ("PersonObs", "na"), ("RoomObs", "na"))]
     o = model.obs_a_s2_o.as_dict()
-    assert o[which, start, heard_coffee] == pytest.approx(0.7, abs=1e-12)
-    assert o[which, start, heard_coke] == pytest.approx(0.3, abs=1e-12)
+    assert o[which, start, heard_coffee] == pytest.approx(7 / 8, abs=1e-12)  # odds 7 : 1
+    assert o[which, start, heard_coke] == pytest.approx(1 / 8, abs=1e-12)
     confirm = actions["ConfirmItem(coke)"]
     yes = observations[(("Confirmed", "yes"), ("ItemObs", "na"), ("PersonObs", "na"), ("RoomObs", "na"))]
     assert o[confirm, start, yes] == pytest.approx(0.2, abs=1e-12)

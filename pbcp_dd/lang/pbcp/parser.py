@@ -1,0 +1,433 @@
+"""Parse .pbcp text into the syntax tree (lark, LALR(1), positions on every node).
+
+lark is a maintained parser generator with a grammar file, exact positions and the set
+of tokens a parser state accepts, which the error messages list.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+from lark import Lark, Token, Transformer, v_args
+from lark.exceptions import (
+    UnexpectedCharacters,
+    UnexpectedEOF,
+    UnexpectedInput,
+    UnexpectedToken,
+    VisitError,
+)
+
+from ...errors import InputError, SourceLocation
+from .syntax import (
+    And,
+    Arithmetic,
+    Call,
+    Choice,
+    Comparison,
+    Condition,
+    ConstantGroup,
+    ConstantSignature,
+    Declaration,
+    Distribution,
+    Entry,
+    Interval,
+    Kind,
+    Law,
+    Literal,
+    Minus,
+    Name,
+    Not,
+    NotApplicable,
+    Number,
+    ObjectGroup,
+    ObjectItem,
+    Or,
+    Parameter,
+    Program,
+    Reference,
+    SortName,
+    Span,
+    Truth,
+    VariableGroup,
+)
+
+GRAMMAR = Path(__file__).with_name("grammar.lark")
+
+_READABLE = {
+    "NAME": "a name", "NUMBER": "a number", "DOT": "`.` (the end of the statement)", "$END": "the end of the file",
+    "COMPARE": "a comparison (!=, <, <=, >, >=)", "SUM_OP": "+ or -", "PRODUCT_OP": "* or /", "EQUALS": "`=`",
+}
+
+
+@cache
+def _parser() -> Lark:
+    return Lark(GRAMMAR.read_text(encoding="utf-8"), parser="lalr", propagate_positions=True,
+                maybe_placeholders=False)
+
+
+def _literal_text(name: str) -> str:
+    if name in _READABLE:
+        return _READABLE[name]
+    for terminal in _parser().terminals:
+        if terminal.name == name:
+            pattern = terminal.pattern
+            if pattern.type == "str":
+                return f"`{pattern.value}`"
+    return name.lower()
+
+
+def parse_pbcp(text: str, path: str = "<input>") -> Program:
+    """Parse a pBC+ action description; raise InputError with the position and what was expected."""
+    try:
+        tree = _parser().parse(text)
+    except UnexpectedInput as error:
+        raise _syntax_error(error, text, path) from None
+    try:
+        statements = _ToSyntax(path).transform(tree)
+    except VisitError as error:
+        if isinstance(error.orig_exc, InputError):
+            raise error.orig_exc from None
+        raise
+    return Program(tuple(statements), path, text)
+
+
+def load_pbcp_file(path: str | Path) -> Program:
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"cannot open {str(path)!r}: no such file", notes=["check the path"]) from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise InputError(f"cannot read {str(path)!r}: {error}") from None
+    return parse_pbcp(text, str(path))
+
+
+def _syntax_error(error: UnexpectedInput, text: str, path: str) -> InputError:
+    line, column = getattr(error, "line", 0) or 0, getattr(error, "column", 0) or 0
+    if isinstance(error, UnexpectedCharacters):
+        position = error.pos_in_stream if error.pos_in_stream is not None else -1
+        character = text[position] if 0 <= position < len(text) else "?"
+        return InputError(f"unexpected character {character!r}", SourceLocation(path, line, column),
+                          notes=["names are letters, digits, _ and '; comments start with %"])
+    accepted = getattr(error, "accepts", None) or getattr(error, "expected", None) or set()
+    expected = sorted({_literal_text(name) for name in accepted})
+    if isinstance(error, UnexpectedEOF) or (isinstance(error, UnexpectedToken) and error.token.type == "$END"):
+        lines = text.splitlines() or [""]
+        location = SourceLocation(path, len(lines), len(lines[-1]) + 1)
+        return InputError("unexpected end of the file", location,
+                          notes=[f"expected {_one_of(expected)}", "every declaration and law ends with `.`"])
+    assert isinstance(error, UnexpectedToken)
+    token = error.token
+    notes = [f"expected {_one_of(expected)}"]
+    if "`.` (the end of the statement)" in expected:
+        notes.append("is a `.` missing at the end of the previous law?")
+    if token.type == "NAME" and str(token) in ("and", "or"):
+        notes.append("write conjunction as & and disjunction as |")
+    return InputError(f"unexpected {_describe(token)}", SourceLocation(path, token.line or line, token.column or column), notes)
+
+
+def _describe(token: Token) -> str:
+    if token.type == "NAME":
+        return f"name {str(token)!r}"
+    if token.type == "NUMBER":
+        return f"number {token}"
+    return f"{str(token)!r}"
+
+
+def _one_of(options: list[str]) -> str:
+    if not options:
+        return "something else"
+    if len(options) == 1:
+        return options[0]
+    return "one of " + ", ".join(options)
+
+
+def _fraction(text: str) -> Fraction:
+    return Fraction(text)
+
+
+class _ToSyntax(Transformer):  # type: ignore[type-arg,unused-ignore]
+    """Tree -> syntax nodes; every node gets the span of its rule."""
+
+    def __init__(self, path: str) -> None:
+        super().__init__()
+        self.path = path
+
+    def _span(self, meta: Any) -> Span:
+        if getattr(meta, "empty", True):
+            return Span(self.path, 0, 0, 0, 0)
+        return Span(self.path, meta.line, meta.column, meta.end_line, meta.end_column)
+
+    @staticmethod
+    def _values(children: list[Any]) -> list[Any]:
+        return [c for c in children if not isinstance(c, Token) or c.type in ("NAME", "NUMBER", "COMPARE", "SUM_OP", "PRODUCT_OP", "EQUALS")]
+
+    def start(self, children: list[Any]) -> list[Any]:
+        return children
+
+    # --- declarations -----------------------------------------------------------------
+
+    @v_args(meta=True)
+    def sorts(self, meta: Any, children: list[Any]) -> Declaration:
+        return Declaration("sorts", tuple(c for c in children if isinstance(c, SortName)), self._span(meta))
+
+    @v_args(meta=True)
+    def sort_name(self, meta: Any, children: list[Any]) -> SortName:
+        return SortName(str(children[0]), self._span(meta))
+
+    @v_args(meta=True)
+    def objects(self, meta: Any, children: list[Any]) -> Declaration:
+        return Declaration("objects", tuple(c for c in children if isinstance(c, ObjectGroup)), self._span(meta))
+
+    @v_args(meta=True)
+    def object_group(self, meta: Any, children: list[Any]) -> ObjectGroup:
+        items = tuple(c for c in children if isinstance(c, ObjectItem))
+        sort = str([c for c in children if isinstance(c, Token) and c.type == "NAME"][-1])
+        return ObjectGroup(items, sort, self._span(meta))
+
+    @v_args(meta=True)
+    def object_item(self, meta: Any, children: list[Any]) -> ObjectItem:
+        term = children[0]
+        condition = next((c for c in children if isinstance(c, Condition)), None)
+        return ObjectItem(term, condition, self._span(meta))
+
+    @v_args(meta=True)
+    def constants(self, meta: Any, children: list[Any]) -> Declaration:
+        return Declaration("constants", tuple(c for c in children if isinstance(c, ConstantGroup)), self._span(meta))
+
+    @v_args(meta=True)
+    def constant_group(self, meta: Any, children: list[Any]) -> ConstantGroup:
+        signatures = tuple(c for c in children if isinstance(c, ConstantSignature))
+        kind = next(c for c in children if isinstance(c, Kind))
+        return ConstantGroup(signatures, kind, self._span(meta))
+
+    @v_args(meta=True)
+    def constant_signature(self, meta: Any, children: list[Any]) -> ConstantSignature:
+        names = [str(c) for c in children if isinstance(c, Token) and c.type == "NAME"]
+        return ConstantSignature(names[0], tuple(names[1:]), self._span(meta))
+
+    @v_args(meta=True)
+    def kind(self, meta: Any, children: list[Any]) -> Kind:
+        names = [str(c) for c in children if isinstance(c, Token) and c.type == "NAME"]
+        return Kind(names[0], names[1] if len(names) > 1 else None, self._span(meta))
+
+    @v_args(meta=True)
+    def variables(self, meta: Any, children: list[Any]) -> Declaration:
+        return Declaration("variables", tuple(c for c in children if isinstance(c, VariableGroup)), self._span(meta))
+
+    @v_args(meta=True)
+    def variable_group(self, meta: Any, children: list[Any]) -> VariableGroup:
+        names = [str(c) for c in children if isinstance(c, Token) and c.type == "NAME"]
+        return VariableGroup(tuple(names[:-1]), names[-1], self._span(meta))
+
+    @v_args(meta=True)
+    def parameters(self, meta: Any, children: list[Any]) -> Declaration:
+        return Declaration("parameters", tuple(c for c in children if isinstance(c, Parameter)), self._span(meta))
+
+    @v_args(meta=True)
+    def parameter(self, meta: Any, children: list[Any]) -> Parameter:
+        name = next(c for c in children if isinstance(c, Token) and c.type == "NAME")
+        value = [c for c in children if not isinstance(c, Token)][-1]
+        return Parameter(str(name), value, self._span(meta))
+
+    @v_args(meta=True)
+    def remove(self, meta: Any, children: list[Any]) -> Declaration:
+        return Declaration("remove", tuple(c for c in children if not isinstance(c, Token)), self._span(meta))
+
+    # --- laws ---------------------------------------------------------------------------
+
+    def _law(self, kind: str, meta: Any, children: list[Any], **fields: Any) -> Law:
+        parts: dict[str, Any] = {}
+        for child in children:
+            if isinstance(child, tuple) and len(child) == 2 and child[0] in ("if", "after", "unless", "where"):
+                parts[child[0]] = child[1]
+        return Law(kind, if_=parts.get("if"), after=parts.get("after"), unless=parts.get("unless", ()),
+                   where=parts.get("where", ()), span=self._span(meta), **fields)
+
+    @v_args(meta=True)
+    def caused(self, meta: Any, children: list[Any]) -> Law:
+        head = next(c for c in children if isinstance(c, tuple) and c and c[0] == "head")
+        return self._law("caused", meta, children, head=head[1])
+
+    @v_args(meta=True)
+    def inertial(self, meta: Any, children: list[Any]) -> Law:
+        return self._law("inertial", meta, children, constants=tuple(c for c in children if isinstance(c, Name)))
+
+    @v_args(meta=True)
+    def exogenous(self, meta: Any, children: list[Any]) -> Law:
+        return self._law("exogenous", meta, children, constants=tuple(c for c in children if isinstance(c, Name)))
+
+    @v_args(meta=True)
+    def default(self, meta: Any, children: list[Any]) -> Law:
+        return self._law("default", meta, children, head=(next(c for c in children if isinstance(c, Literal)),))
+
+    @v_args(meta=True)
+    def nonexecutable(self, meta: Any, children: list[Any]) -> Law:
+        formula = next(c for c in children if not isinstance(c, (Token, tuple)))
+        return self._law("nonexecutable", meta, children, formula=formula)
+
+    @v_args(meta=True)
+    def initially(self, meta: Any, children: list[Any]) -> Law:
+        return self._law("initially", meta, children, head=(next(c for c in children if isinstance(c, Literal)),))
+
+    @v_args(meta=True)
+    def observed(self, meta: Any, children: list[Any]) -> Law:
+        return self._law("observed", meta, children, head=(next(c for c in children if isinstance(c, Literal)),))
+
+    @v_args(meta=True)
+    def reward(self, meta: Any, children: list[Any]) -> Law:
+        value = next(c for c in children if not isinstance(c, (Token, tuple)))
+        return self._law("reward", meta, children, value=value)
+
+    @v_args(meta=True)
+    def noconcurrency(self, meta: Any, children: list[Any]) -> Law:
+        return Law("noconcurrency", span=self._span(meta))
+
+    def if_part(self, children: list[Any]) -> tuple[str, Any]:
+        return ("if", children[-1])
+
+    def after_part(self, children: list[Any]) -> tuple[str, Any]:
+        return ("after", children[-1])
+
+    def unless_part(self, children: list[Any]) -> tuple[str, Any]:
+        return ("unless", tuple(c for c in children if not isinstance(c, Token)))
+
+    def where_part(self, children: list[Any]) -> tuple[str, Any]:
+        return ("where", tuple(c for c in children if isinstance(c, Condition)))
+
+    def head(self, children: list[Any]) -> tuple[str, Any]:
+        return ("head", tuple(children))
+
+    @v_args(meta=True)
+    def head_true(self, meta: Any, children: list[Any]) -> Truth:
+        return Truth(True, self._span(meta))
+
+    @v_args(meta=True)
+    def head_false(self, meta: Any, children: list[Any]) -> Truth:
+        return Truth(False, self._span(meta))
+
+    @v_args(meta=True)
+    def choice(self, meta: Any, children: list[Any]) -> Choice:
+        return Choice(children[0], self._span(meta))
+
+    @v_args(meta=True)
+    def distribution_head(self, meta: Any, children: list[Any]) -> Distribution:
+        term, entries = children[0], children[-1]
+        return Distribution(term, entries, self._span(meta))
+
+    def distribution(self, children: list[Any]) -> tuple[Entry, ...]:
+        return tuple(c for c in children if isinstance(c, Entry))
+
+    @v_args(meta=True)
+    def entry(self, meta: Any, children: list[Any]) -> Entry:
+        values = [c for c in children if not isinstance(c, Token)]
+        return Entry(values[0], values[1], tuple(c for c in values[2:] if isinstance(c, Condition)), self._span(meta))
+
+    # --- formulas -------------------------------------------------------------------------
+
+    @v_args(meta=True)
+    def disjunction(self, meta: Any, children: list[Any]) -> Any:
+        operands = tuple(c for c in children if not isinstance(c, Token))
+        return operands[0] if len(operands) == 1 else Or(operands, self._span(meta))
+
+    @v_args(meta=True)
+    def conjunction(self, meta: Any, children: list[Any]) -> Any:
+        operands = tuple(c for c in children if not isinstance(c, Token))
+        return operands[0] if len(operands) == 1 else And(operands, self._span(meta))
+
+    @v_args(meta=True)
+    def negation(self, meta: Any, children: list[Any]) -> Not:
+        return Not(children[-1], self._span(meta))
+
+    @v_args(meta=True)
+    def formula_true(self, meta: Any, children: list[Any]) -> Truth:
+        return Truth(True, self._span(meta))
+
+    @v_args(meta=True)
+    def formula_false(self, meta: Any, children: list[Any]) -> Truth:
+        return Truth(False, self._span(meta))
+
+    @v_args(meta=True)
+    def comparison(self, meta: Any, children: list[Any]) -> Comparison:
+        left, operator, right = children
+        return Comparison(str(operator), left, right, self._span(meta))
+
+    @v_args(meta=True)
+    def bare(self, meta: Any, children: list[Any]) -> Literal:
+        return Literal(children[0], None, False, self._span(meta))
+
+    @v_args(meta=True)
+    def tilde(self, meta: Any, children: list[Any]) -> Literal:
+        return Literal(children[-1], None, True, self._span(meta))
+
+    @v_args(meta=True)
+    def equality(self, meta: Any, children: list[Any]) -> Literal:
+        return Literal(children[0], children[-1], False, self._span(meta))
+
+    @v_args(meta=True)
+    def equality_true(self, meta: Any, children: list[Any]) -> Literal:
+        return Literal(children[0], Truth(True, self._span(meta)), False, self._span(meta))
+
+    @v_args(meta=True)
+    def equality_false(self, meta: Any, children: list[Any]) -> Literal:
+        return Literal(children[0], Truth(False, self._span(meta)), False, self._span(meta))
+
+    @v_args(meta=True)
+    def condition(self, meta: Any, children: list[Any]) -> Condition:
+        left, operator, right = children
+        return Condition(str(operator), left, right, self._span(meta))
+
+    # --- terms and expressions ---------------------------------------------------------------
+
+    @v_args(meta=True)
+    def compound(self, meta: Any, children: list[Any]) -> Name:
+        name = str(children[0])
+        arguments = tuple(c for c in children[1:] if not isinstance(c, Token))
+        return Name(name, arguments, self._span(meta))
+
+    @v_args(meta=True)
+    def number(self, meta: Any, children: list[Any]) -> Number:
+        return Number(_fraction(str(children[0])), self._span(meta))
+
+    @v_args(meta=True)
+    def negative_number(self, meta: Any, children: list[Any]) -> Number:
+        return Number(-_fraction(str(children[-1])), self._span(meta))
+
+    @v_args(meta=True)
+    def na(self, meta: Any, children: list[Any]) -> NotApplicable:
+        return NotApplicable(self._span(meta))
+
+    @v_args(meta=True)
+    def interval(self, meta: Any, children: list[Any]) -> Interval:
+        low, high = [c for c in children if not isinstance(c, Token)]
+        return Interval(low, high, self._span(meta))
+
+    @v_args(meta=True)
+    def arithmetic(self, meta: Any, children: list[Any]) -> Any:
+        result = children[0]
+        for i in range(1, len(children), 2):
+            result = Arithmetic(str(children[i]), result, children[i + 1], self._span(meta))
+        return result
+
+    @v_args(meta=True)
+    def minus(self, meta: Any, children: list[Any]) -> Minus:
+        return Minus(children[-1], self._span(meta))
+
+    @v_args(meta=True)
+    def expr_number(self, meta: Any, children: list[Any]) -> Number:
+        return Number(_fraction(str(children[0])), self._span(meta))
+
+    @v_args(meta=True)
+    def expr_negative(self, meta: Any, children: list[Any]) -> Minus:
+        number = next(c for c in children if isinstance(c, Token) and c.type == "NUMBER")
+        return Minus(Number(_fraction(str(number)), self._span(meta)), self._span(meta))
+
+    @v_args(meta=True)
+    def expr_name(self, meta: Any, children: list[Any]) -> Reference:
+        return Reference(str(children[0]), self._span(meta))
+
+    @v_args(meta=True)
+    def expr_call(self, meta: Any, children: list[Any]) -> Call:
+        return Call(str(children[0]), tuple(c for c in children[1:] if not isinstance(c, Token)), self._span(meta))

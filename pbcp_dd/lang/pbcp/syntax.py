@@ -1,0 +1,302 @@
+"""The abstract syntax of the pBC+ surface language: frozen nodes, each with its source span.
+
+Names are resolved later (:mod:`pbcp_dd.lang.pbcp.translate`): in the paper's notation a
+capitalized name may be a constant (``ItemReq``) or an object, a lowercase one a variable
+(``i``), so the parser leaves that to the declarations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+from ...errors import SourceLocation
+
+
+@dataclass(frozen=True)
+class Span:
+    """Where a node was written (1-based lines and columns)."""
+
+    path: str
+    line: int
+    column: int
+    end_line: int
+    end_column: int
+
+    def location(self) -> SourceLocation:
+        return SourceLocation(self.path, self.line, self.column, self.end_line, self.end_column)
+
+
+NO_SPAN = Span("<generated>", 0, 0, 0, 0)
+
+
+
+
+# --- terms and expressions -----------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Name:
+    """`name` or `name(arg, ...)`: a constant, an object, a variable or a parameter."""
+
+    name: str
+    arguments: tuple[Term, ...] = ()
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class Number:
+    value: Fraction
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class NotApplicable:
+    """NA, the default value of observation constants."""
+
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class Interval:
+    """`low..high` inside an object declaration."""
+
+    low: Expression
+    high: Expression
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+Term = Name | Number | NotApplicable | Interval
+
+
+@dataclass(frozen=True)
+class Reference:
+    """A name in an arithmetic expression (parameter, variable, object)."""
+
+    name: str
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class Call:
+    """`size(sort)` (the number of objects of a sort) or another function term."""
+
+    name: str
+    arguments: tuple[Expression, ...]
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class Arithmetic:
+    operator: str
+    left: Expression
+    right: Expression
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class Minus:
+    operand: Expression
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+Expression = Number | Reference | Call | Arithmetic | Minus
+
+
+@dataclass(frozen=True)
+class Condition:
+    """`left op right` in a where clause or an object declaration."""
+
+    operator: str
+    left: Expression
+    right: Expression
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+# --- formulas -----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Literal:
+    """`c` (`c = true` or a comparison), `~c` (`c = false`), or `c = v` (v may be true/false)."""
+
+    term: Term
+    value: Term | Truth | None = None
+    tilde: bool = False
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class Comparison:
+    operator: str
+    left: Term
+    right: Term
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class Not:
+    operand: Formula
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class And:
+    operands: tuple[Formula, ...]
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class Or:
+    operands: tuple[Formula, ...]
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class Truth:
+    value: bool
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+Formula = Literal | Comparison | Not | And | Or | Truth
+
+
+# --- heads ----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Choice:
+    """`{c = v}`: c = v may be true (a default)."""
+
+    literal: Literal
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class Entry:
+    """`value: probability [where ...]` in a distribution."""
+
+    value: Term
+    probability: Expression
+    where: tuple[Condition, ...] = ()
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """`c = {v1: p1, ...}`: the head of a pf or initpf declaration."""
+
+    constant: Term
+    entries: tuple[Entry, ...]
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+HeadItem = Literal | Choice | Truth | Distribution
+
+
+# --- laws -----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Law:
+    """Any causal law; `kind` is caused, inertial, exogenous, default, nonexecutable,
+    initially, observed, reward or noconcurrency.
+
+    `head` holds the head items of `caused` (several for a conjunction), the literal of
+    `default`, `initially` and `observed`; `formula` the formula of `nonexecutable`;
+    `constants` the constants of `inertial` and `exogenous`; `value` the reward.
+    """
+
+    kind: str
+    head: tuple[HeadItem, ...] = ()
+    if_: Formula | None = None
+    after: Formula | None = None
+    unless: tuple[Term, ...] = ()
+    where: tuple[Condition, ...] = ()
+    formula: Formula | None = None
+    constants: tuple[Term, ...] = ()
+    value: Expression | None = None
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+# --- declarations ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ObjectItem:
+    term: Term
+    condition: Condition | None = None
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class ConstantSignature:
+    name: str
+    argument_sorts: tuple[str, ...] = ()
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class Kind:
+    """`inertialFluent(item)`, `action`, `pf(answer)` ..."""
+
+    name: str
+    sort: str | None = None
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class Declaration:
+    """`:- sorts/objects/constants/variables/parameters/remove ...`.
+
+    `groups` holds, per kind of declaration: sort names; (object items, sort); (constant
+    signatures, kind); (variable names, sort); (parameter, expression); removed terms.
+    """
+
+    kind: str
+    groups: tuple[object, ...]
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class SortName:
+    name: str
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class ObjectGroup:
+    items: tuple[ObjectItem, ...]
+    sort: str
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class ConstantGroup:
+    signatures: tuple[ConstantSignature, ...]
+    kind: Kind
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class VariableGroup:
+    names: tuple[str, ...]
+    sort: str
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class Parameter:
+    name: str
+    value: Expression
+    span: Span = field(default=NO_SPAN, compare=False, repr=False)
+
+
+Statement = Declaration | Law
+
+
+@dataclass(frozen=True)
+class Program:
+    statements: tuple[Statement, ...]
+    path: str = field(default="<input>", compare=False)
+    source: str = field(default="", compare=False, repr=False)
