@@ -7,13 +7,14 @@ nothing else turns errors into exit codes.
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 import tempfile
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import NoReturn, TextIO
+from typing import Any, NoReturn, TextIO
 
 from . import __version__
 from .errors import PbcpError, UsageError
@@ -96,8 +97,29 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _quiet_dd_shutdown(unraisable: Any) -> None:
+    """Ignore dd's complaint when a BDD manager is freed before its functions.
+
+    After an error the traceback keeps diagram functions alive; the garbage collector may
+    free their manager first, and CUDD's wrapper then reports nodes still referenced.
+    The memory is released either way; anything else goes to the default hook.
+    """
+    if isinstance(unraisable.exc_value, AssertionError) and "nodes referenced" in str(unraisable.exc_value):
+        return
+    sys.__unraisablehook__(unraisable)
+
+
+def _release(error: BaseException) -> None:
+    """Free what the traceback holds (diagrams) now, while the hook above is in place."""
+    error.__traceback__ = None
+    error.__context__ = None
+    error.__cause__ = None
+    gc.collect()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `pbcp-dd` command."""
+    sys.unraisablehook = _quiet_dd_shutdown
     parser = _parser()
     try:
         arguments = parser.parse_args(argv)
@@ -121,6 +143,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         raise UsageError(f"unknown command {arguments.command}")
     except PbcpError as error:
         print(error.render(), file=sys.stderr)
+        _release(error)
         return 1
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

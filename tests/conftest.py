@@ -13,6 +13,12 @@ TIGER = ENCODINGS / "tiger" / "tiger.lpmln"
 TWO_TIGERS = ENCODINGS / "two_tigers" / "two_tigers.lpmln"
 DIALOG = ENCODINGS / "dialog" / "dialog.lpmln"
 
+TIGER_PBCP = ENCODINGS / "tiger" / "tiger.pbcp"
+TWO_TIGERS_PBCP = ENCODINGS / "two_tigers" / "two_tigers.pbcp"
+DIALOG_PBCP = ENCODINGS / "dialog" / "dialog.pbcp"
+ELABORATIONS = {name: ENCODINGS / "dialog" / f"{name}.pbcp" for name in ("unavailable", "interchangeable", "noise")}
+PBCP_FILES = [TIGER_PBCP, TWO_TIGERS_PBCP, DIALOG_PBCP, *ELABORATIONS.values()]
+
 
 @pytest.fixture
 def tmp_file(tmp_path: Path):

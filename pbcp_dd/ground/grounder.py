@@ -80,6 +80,7 @@ class Grounding:
         self.source = program
         self.horizon = horizon
         self.messages: list[str] = []
+        self.undefined: list[str] = []
         arguments = ["-c", f"m={horizon}", *clingo_constant_arguments(program.constants), *extra_arguments]
         self.control = clingo.Control(arguments, logger=self._log, message_limit=100)
         observer = _Observer()
@@ -94,6 +95,8 @@ class Grounding:
             self.control.ground(parts)
         except RuntimeError as error:
             raise self._error(str(error)) from None
+        if self.undefined:
+            raise self._undefined_operation()
         if observer.unsupported:
             raise UnsupportedError(
                 f"the ground program contains {observer.unsupported[0]}",
@@ -123,6 +126,25 @@ class Grounding:
 
     def _log(self, code: clingo.MessageCode, message: str) -> None:
         self.messages.append(message.strip())
+        if code == clingo.MessageCode.OperationUndefined:
+            self.undefined.append(message.strip())
+
+    def _undefined_operation(self) -> GroundingError:
+        """clingo drops a rule instance whose arithmetic is undefined; we refuse it, so that
+        no reward, probability or law disappears without a word."""
+        message = self.undefined[0]
+        match = _MESSAGE.match(message)
+        location = None
+        text = message
+        if match:
+            location = SourceLocation(match.group("path"), int(match.group("line")), int(match.group("column")))
+            text = match.group("text")
+        detail = " ".join(text.split())
+        return GroundingError(
+            f"{detail} (with m = {self.horizon})", location,
+            notes=["clingo drops the rule instances whose arithmetic is undefined, such as a division by "
+                   "zero; pbcp-dd stops instead, so that nothing disappears silently",
+                   "guard the rule so that the operation is defined for every instance"])
 
     def _error(self, fallback: str) -> GroundingError:
         for message in self.messages:

@@ -77,14 +77,18 @@ def diff_models(a: FlatPomdp, b: FlatPomdp, tolerance: float = TOLERANCE) -> Mod
         changes.append(RowChange("b0", "initial belief", entries))
     return ModelDiff(
         sizes_a=a.sizes, sizes_b=b.sizes,
-        states_only_a=tuple(render_assignment(s) for s in a.states if s not in states_b),
-        states_only_b=tuple(render_assignment(s) for s in b.states if s not in states_a),
+        states_only_a=tuple(_braced(s) for s in a.states if s not in states_b),
+        states_only_b=tuple(_braced(s) for s in b.states if s not in states_a),
         actions_only_a=tuple(x for x in a.actions if x not in actions_b),
         actions_only_b=tuple(x for x in b.actions if x not in actions_a),
-        observations_only_a=tuple(render_assignment(o) for o in a.observations if o not in observations_b),
-        observations_only_b=tuple(render_assignment(o) for o in b.observations if o not in observations_a),
+        observations_only_a=tuple(_braced(o) for o in a.observations if o not in observations_b),
+        observations_only_b=tuple(_braced(o) for o in b.observations if o not in observations_a),
         changes=tuple(changes), rows_compared=compared, discounts=(a.discount, b.discount),
     )
+
+
+def _braced(assignment: Assignment) -> str:
+    return "{" + render_assignment(assignment) + "}"
 
 
 def _index(assignments: tuple[Assignment, ...]) -> dict[Assignment, int]:

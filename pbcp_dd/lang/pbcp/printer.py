@@ -164,7 +164,7 @@ def _head_item(item: HeadItem) -> str:
 def _entry(entry: Entry) -> str:
     text = f"{format_term(entry.value)}: {format_expression(entry.probability)}"
     if entry.where:
-        text += " where " + ", ".join(format_condition(c) for c in entry.where)
+        text += " where " + " & ".join(format_condition(c) for c in entry.where)
     return text
 
 

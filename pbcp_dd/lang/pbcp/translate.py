@@ -30,7 +30,7 @@ from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 
-from ...errors import AssumptionViolation, InputError
+from ...errors import AssumptionViolation, InputError, UsageError
 from .syntax import (
     And,
     Arithmetic,
@@ -215,16 +215,26 @@ def collect_symbols(programs: Sequence[Program], constants: Mapping[str, str]) -
             raise InputError(f"the constant {name}={text} is not a number",
                              notes=["parameters of pBC+ descriptions are numbers: -c n_items=3 or -c acc=0.7"]) from None
     declarations = [s for p in programs for s in p.statements if isinstance(s, Declaration)]
+    declared_in: dict[str, Span] = {}
     for declaration in declarations:
         if declaration.kind == "parameters":
             for parameter in declaration.groups:
                 assert isinstance(parameter, Parameter)
+                previous = declared_in.get(parameter.name)
+                if previous is not None and previous.path == parameter.span.path:
+                    raise _error(f"the parameter {parameter.name} is declared twice", parameter.span,
+                                 f"first declared at {previous.location()}; a later file (an elaboration) "
+                                 "may change it")
+                declared_in[parameter.name] = parameter.span
                 if parameter.name in overrides:
                     symbols.parameters[parameter.name] = overrides[parameter.name]
                 else:
                     symbols.parameters[parameter.name] = _evaluate(parameter.value, symbols)
-    for name, number in overrides.items():
-        symbols.parameters.setdefault(name, number)
+    unknown = sorted(set(overrides) - set(symbols.parameters))
+    if unknown:
+        raise UsageError(f"-c {unknown[0]}=...: the description has no parameter {unknown[0]}",
+                         notes=["its parameters are " + (", ".join(sorted(symbols.parameters)) or "none")
+                                + "; declare new ones with `:- parameters NAME = VALUE.`"])
     for declaration in declarations:
         if declaration.kind == "sorts":
             for sort in declaration.groups:
@@ -509,7 +519,7 @@ class Translator:
         if sort is not None and text not in symbols.sorts.get(sort, []):
             if not any(text in objects for objects in symbols.sorts.values()) and "X_" not in text:
                 raise _error(f"undeclared name {_written(term)!r}", term.span,
-                             "declare it as an object, constant, variable or parameter")
+                             "declare it as an object, constant, variable or parameter", self._objects_note(sort))
             if "X_" not in text:
                 raise _error(f"{_written(term)} is not an object of the sort {sort} ({what})", term.span,
                              self._objects_note(sort))
@@ -522,8 +532,10 @@ class Translator:
         return f"{_clingo_name(term.name)}({','.join(parts)})"
 
     def _objects_note(self, sort: str) -> str:
+        if sort == BOOLEAN:
+            return "the values of a Boolean constant are true and false"
         objects = self.symbols.sorts.get(sort, [])
-        shown = ", ".join(_value_text(v) for v in objects[:8]) + (", ..." if len(objects) > 8 else "")
+        shown = ", ".join(_shown(v, self.symbols) for v in objects[:8]) + (", ..." if len(objects) > 8 else "")
         return f"the objects of {sort} are {shown}" if objects else f"the sort {sort} has no objects"
 
     def _constant(self, term: Term, context: _Context, part: str) -> tuple[ConstantInfo | None, str, list[str]]:
@@ -668,6 +680,10 @@ class Translator:
         if isinstance(expression, Minus):
             return f"-({self._expression(expression.operand, context)})"
         if isinstance(expression, Arithmetic):
+            if expression.operator == "/":
+                raise _error("a division whose operands depend on variables would be rounded to an integer",
+                             expression.span, "divide constants only (numbers, parameters, size(SORT)), "
+                             "or use a variable that ranges over the exact values")
             return f"({self._expression(expression.left, context)} {expression.operator} {self._expression(expression.right, context)})"
         raise _error("this expression cannot depend on variables", getattr(expression, "span", None))
 

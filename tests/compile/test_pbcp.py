@@ -1,0 +1,186 @@
+"""pBC+ descriptions compile to the POMDPs of their LPMLN twins; the elaborations of
+Section 4 change exactly what the paper says; rigid constants and `unless`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from pbcp_dd.compile import METHODS, compile_flat
+from pbcp_dd.errors import AssumptionViolation, PbcpError
+from pbcp_dd.frontend import load_program
+from pbcp_dd.model.flat import FlatPomdp
+from tests.conftest import (
+    DIALOG,
+    DIALOG_PBCP,
+    ELABORATIONS,
+    TIGER,
+    TIGER_PBCP,
+    TWO_TIGERS,
+    TWO_TIGERS_PBCP,
+)
+
+PAPER = {"n_items": "4", "n_persons": "3", "n_rooms": "3"}
+
+
+def assert_same(a: FlatPomdp, b: FlatPomdp, tolerance: float = 0.0) -> None:
+    assert (a.states, a.actions, a.observations) == (b.states, b.actions, b.observations)
+    assert a.filled_observation_rows == b.filled_observation_rows
+    assert abs(a.initial - b.initial).max() <= tolerance
+    for name in ("trans_a_s_s2", "obs_a_s2_o", "reward_a_s_s2"):
+        assert getattr(a, name).max_abs_difference(getattr(b, name)) <= tolerance, name
+
+
+@pytest.mark.parametrize(("pbcp", "lpmln"), [(TIGER_PBCP, TIGER), (TWO_TIGERS_PBCP, TWO_TIGERS)], ids=["tiger", "two_tigers"])
+@pytest.mark.parametrize("method", METHODS)
+def test_twins_compile_to_the_same_model(pbcp: Path, lpmln: Path, method: str) -> None:
+    assert_same(compile_flat(load_program([pbcp]), 0.95, method), compile_flat(load_program([lpmln]), 0.95, method))
+
+
+@pytest.mark.parametrize("size", [(2, 2, 2), (2, 3, 2), (3, 2, 3), (4, 3, 2)], ids=lambda s: f"{s[0]}i{s[1]}p{s[2]}r")
+def test_dialog_twins(size: tuple[int, int, int]) -> None:
+    constants = dict(zip(("n_items", "n_persons", "n_rooms"), map(str, size), strict=True))
+    a = compile_flat(load_program([DIALOG_PBCP], constants), 0.9)
+    b = compile_flat(load_program([DIALOG], constants), 0.9)
+    assert_same(a, b)
+
+
+def test_dialog_parameters_from_the_command_line() -> None:
+    constants = {"r": "50", "c1": "1", "item_odds": "3", "n_items": "3"}
+    a = compile_flat(load_program([DIALOG_PBCP], constants), 0.9)
+    b = compile_flat(load_program([DIALOG], constants), 0.9)
+    assert_same(a, b)
+    which = a.actions.index("WhichItem")
+    assert min(r for (x, _, _), r in a.reward_a_s_s2.as_dict().items() if x == which) == -1.0
+    heard = [p for x, _, _, p in a.obs_a_s2_o.items() if x == which and 0.5 < p < 1]  # 1: NA after the end
+    assert heard and all(p == pytest.approx(3 / 5, abs=1e-12) for p in heard)
+
+
+def _item_answers(model: FlatPomdp, item: str) -> dict[str, float]:
+    """O(WhichItem, s2, ·) for a non-terminated s2 with ItemReq = item, by heard item."""
+    which = model.actions.index("WhichItem")
+    s2 = next(i for i, s in enumerate(model.states) if dict(s)["ItemReq"] == item and dict(s)["Terminated"] == "f")
+    return {dict(model.observations[o])["ItemObs"]: p for a, s, o, p in model.obs_a_s2_o.items() if a == which and s == s2}
+
+
+def test_the_paper_s_distribution_of_item_answers() -> None:
+    model = compile_flat(load_program([DIALOG_PBCP], PAPER), 0.9)
+    answers = _item_answers(model, "coffee")
+    assert answers == pytest.approx({"coffee": 0.7, "coke": 0.1, "cookies": 0.1, "burger": 0.1}, abs=1e-12)
+
+
+def test_elaboration_1_unavailable_item() -> None:
+    base = compile_flat(load_program([DIALOG_PBCP], PAPER), 0.9)
+    model = compile_flat(load_program([DIALOG_PBCP, ELABORATIONS["unavailable"]], PAPER), 0.9)
+    assert base.sizes == (72, 50, 13)
+    assert model.sizes == (54, 40, 12)  # coke is gone from states, actions and observations
+    assert not any("coke" in name for name in model.actions)
+    # the paper's 0.78 / 0.11 / 0.11, exactly 7/9 and 1/9
+    assert _item_answers(model, "coffee") == pytest.approx({"coffee": 7 / 9, "cookies": 1 / 9, "burger": 1 / 9}, abs=1e-12)
+    assert model.initial.sum() == pytest.approx(1.0) and max(model.initial) == pytest.approx(1 / 27)
+
+
+def test_elaboration_2_interchangeability_rewards() -> None:
+    base = compile_flat(load_program([DIALOG_PBCP], PAPER), 0.9)
+    model = compile_flat(load_program([DIALOG_PBCP, ELABORATIONS["interchangeable"]], PAPER), 0.9)
+    assert model.sizes == base.sizes
+    start = next(i for i, s in enumerate(model.states)
+                 if s == (("ItemReq", "coffee"), ("PersonReq", "alice"), ("RoomReq", "r1"), ("Terminated", "f")))
+    rewards, base_rewards = model.expected_reward_a_s(), base.expected_reward_a_s()
+    extra = {name: rewards[i, start] - base_rewards[i, start] for i, name in enumerate(model.actions)}
+    assert extra["Deliver(coke,alice,r1)"] == pytest.approx(5)
+    assert extra["Deliver(cookies,alice,r1)"] == pytest.approx(1)
+    assert extra["Deliver(burger,alice,r1)"] == pytest.approx(-3)
+    assert extra["Deliver(coffee,alice,r1)"] == 0  # the right item: no interchangeability reward
+    bob = next(i for i, s in enumerate(model.states)
+               if s == (("ItemReq", "coffee"), ("PersonReq", "bob"), ("RoomReq", "r1"), ("Terminated", "f")))
+    assert rewards[model.actions.index("Deliver(coke,bob,r1)"), bob] == base_rewards[base.actions.index("Deliver(coke,bob,r1)"), bob]
+    assert model.trans_a_s_s2.max_abs_difference(base.trans_a_s_s2) == 0
+    assert model.obs_a_s2_o.max_abs_difference(base.obs_a_s2_o) == 0
+
+
+def test_elaboration_3_noise() -> None:
+    noisy = compile_flat(load_program([DIALOG_PBCP, ELABORATIONS["noise"]], PAPER), 0.9)
+    assert _item_answers(noisy, "coke") == pytest.approx(
+        {"coke": 6 / 10, "coffee": 4 / 30, "cookies": 4 / 30, "burger": 4 / 30}, abs=1e-12)
+    # without noise the defeasible distribution of dialog.pbcp is back: the same POMDP
+    quiet = compile_flat(load_program([DIALOG_PBCP, ELABORATIONS["noise"]], {**PAPER, "noisy": "0"}), 0.9)
+    assert_same(quiet, compile_flat(load_program([DIALOG_PBCP], PAPER), 0.9))
+
+
+@pytest.mark.parametrize("elaboration", sorted(ELABORATIONS))
+def test_elaborations_agree_across_methods(elaboration: str) -> None:
+    program = load_program([DIALOG_PBCP, ELABORATIONS[elaboration]], {"n_items": "4", "n_persons": "2", "n_rooms": "2"})
+    assert_same(compile_flat(program, 0.9, "symbolic"), compile_flat(program, 0.9, "compositional"), 1e-12)
+
+
+# --- rigid constants and Assumption 4 --------------------------------------------------------
+
+RIGID = """\
+:- constants F :: inertialFluent; A :: exogenousAction; Noise :: rigid; P :: pf; O :: observation.
+caused P = {true: 0.9, false: 0.1} unless ab.
+caused P = {true: 0.6, false: 0.4} if Noise.
+caused ab if Noise.
+observed O if F after A & P.
+observed ~O if F after A & ~P.
+"""
+
+
+def _observation_probability(text: str, tmp_path: Path, method: str) -> float:
+    path = tmp_path / "rigid.pbcp"
+    path.write_text(text, encoding="utf-8")
+    model = compile_flat(load_program([path]), 0.9, method)
+    action = model.actions.index("A")
+    true_state = model.states.index((("F", "t"),))
+    heard_true = model.observations.index((("O", "t"),))
+    return model.obs_a_s2_o.as_dict().get((action, true_state, heard_true), 0.0)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_a_rigid_constant_selects_the_distribution(tmp_path: Path, method: str) -> None:
+    assert _observation_probability(RIGID, tmp_path, method) == pytest.approx(0.9, abs=1e-12)
+    assert _observation_probability(RIGID + "caused Noise.\n", tmp_path, method) == pytest.approx(0.6, abs=1e-12)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_an_undetermined_rigid_constant_violates_assumption_4(tmp_path: Path, method: str) -> None:
+    path = tmp_path / "rigid.pbcp"
+    path.write_text(RIGID + "default Noise.\n", encoding="utf-8")
+    with pytest.raises(AssumptionViolation) as caught:
+        compile_flat(load_program([path]), 0.9, method)
+    assert caught.value.assumption == 4
+    assert "the rigid constant Noise is not the same in every stable model of D0" in caught.value.message
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_rigid_atoms_in_lpmln_are_checked_too(tmp_file, method: str) -> None:
+    path = tmp_file("""
+        astep(0..m-1). step(0..m).
+        {fl_F(t, 0); fl_F(f, 0)}. :- fl_F(t, I), fl_F(f, I). :- not fl_F(t, I), not fl_F(f, I), step(I).
+        {fl_F(V, I+1)} :- fl_F(V, I), astep(I).
+        {rigid_Mode(fast)}. rigid_Mode(slow) :- not rigid_Mode(fast).
+    """)
+    with pytest.raises(AssumptionViolation) as caught:
+        compile_flat(load_program([path]), 0.9, method)
+    assert caught.value.assumption == 4 and "Mode" in caught.value.message
+    assert caught.value.location is not None and caught.value.location.line == 5
+
+
+def test_translation_errors_found_after_translation_point_at_the_law(tmp_path: Path) -> None:
+    path = tmp_path / "bad.pbcp"
+    path.write_text(":- constants F :: inertialFluent; A, B :: exogenousAction.\n"
+                    "caused F after A.\n"
+                    "reward 1 after A.\n", encoding="utf-8")
+    program = load_program([path])
+    heads = {name: str(location) for (name, _), location in program.head_locations.items()}
+    assert heads["fl_F"].startswith(f"{path}:1:")  # the declaration (its choice rules come first)
+    assert heads["utility"].startswith(f"{path}:3:1")
+    assert all(location.startswith(str(path)) for name, location in heads.items() if not name.startswith("pbcp_"))
+    ground_problem = tmp_path / "undefined.pbcp"
+    ground_problem.write_text(":- sorts n.\n:- objects Z, 1 :: n.\n:- variables k :: n.\n"
+                              ":- constants A :: exogenousAction.\nreward k + 1 after A.\n")  # z + 1 is undefined
+    with pytest.raises(PbcpError) as caught:
+        compile_flat(load_program([ground_problem]), 0.9)
+    assert str(caught.value.location).startswith(f"{ground_problem}:5:1")
+    assert "operation undefined" in caught.value.message

@@ -1,0 +1,94 @@
+"""Generated pBC+ descriptions: the symbolic compiler agrees with the enumeration.
+
+Each description draws a domain (a sort of two or three objects, a multi-valued and a
+Boolean inertial fluent, optionally a statically determined fluent and a rigid constant),
+pf constants with random exact distributions, and a random set of laws from every
+family: effects, observations, rewards, nonexecutable laws, static constraints,
+initial laws, defeasible pf declarations.  Both methods must give the same POMDP or fail
+with the same message.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from pathlib import Path
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from pbcp_dd.compile import compile_flat
+from pbcp_dd.errors import PbcpError
+from pbcp_dd.frontend import load_program
+from tests.compile.test_pbcp import assert_same
+
+
+@st.composite
+def descriptions(draw: st.DrawFn) -> str:
+    objects = ["A", "B", "C"][: draw(st.integers(2, 3))]
+    value = st.sampled_from(objects)
+    with_sd = draw(st.booleans())
+    with_rigid = draw(st.booleans())
+    lines = [
+        ":- sorts v.",
+        f":- objects {', '.join(objects)} :: v.",
+        ":- constants F :: inertialFluent(v); G :: inertialFluent; X, Y :: exogenousAction;"
+        " P :: pf; Q :: pf(v); O :: observation(v)"
+        + ("; S :: sdFluent" if with_sd else "") + ("; R :: rigid" if with_rigid else "")
+        + ("; I :: initpf(v)" if draw(st.booleans()) else "") + ".",
+        ":- variables d, e :: v.",
+        "noconcurrency.",
+    ]
+    probability = draw(st.sampled_from([Fraction(1, 10), Fraction(1, 4), Fraction(1, 2), Fraction(17, 20)]))
+    if with_rigid:
+        noisy = draw(st.sampled_from([Fraction(1, 3), Fraction(3, 5)]))
+        lines += [f"caused P = {{true: {probability}, false: {1 - probability}}} unless ab.",
+                  f"caused P = {{true: {noisy}, false: {1 - noisy}}} if R.", "caused ab if R."]
+        if draw(st.booleans()):
+            lines.append("caused R.")
+    else:
+        lines.append(f"caused P = {{true: {probability}, false: {1 - probability}}}.")
+    weights = draw(st.lists(st.integers(1, 5), min_size=len(objects), max_size=len(objects)))
+    lines.append("caused Q = {" + ", ".join(f"{o}: {w}/{sum(weights)}" for o, w in zip(objects, weights, strict=True)) + "}.")
+    if with_sd:
+        lines += ["caused S if G & F = A.", "default ~S."]
+    if ":: initpf(v)" in lines[2]:
+        lines += ["caused I = {" + ", ".join(f"{o}: 1/{len(objects)}" for o in objects) + "}.",
+                  "initially F = d if I = d.", "initially ~G."]
+    templates = [
+        lambda: f"caused F = {draw(value)} after X & P.",
+        lambda: "caused F = d after Y & Q = d.",
+        lambda: f"caused G after X & F = {draw(value)}.",
+        lambda: "caused ~G after Y & ~P.",
+        lambda: "observed O = d if F = d after X & P.",
+        lambda: "observed O = e if F = d after X & ~P where d != e.",
+        lambda: "observed O = d after Y & Q = d.",
+        lambda: f"reward {draw(st.integers(-20, 20))} if F = {draw(value)} after X.",
+        lambda: f"reward {draw(st.integers(-5, 5))} after Y & G.",
+        lambda: f"reward {draw(st.integers(-5, 5))} if G after X" + (" & S." if with_sd else "."),
+        lambda: f"nonexecutable Y if F = {draw(value)}.",
+        lambda: f"caused false if F = {draw(value)} & ~G.",
+        lambda: f"caused G if F = {draw(value)}" + (" & S." if with_sd else "."),
+        lambda: "caused false if O = A & F = B.",
+    ]
+    for index in draw(st.lists(st.integers(0, len(templates) - 1), min_size=2, max_size=7)):
+        lines.append(templates[index]())
+    return "\n".join(lines) + "\n"
+
+
+def _outcome(path: Path, method: str):
+    try:
+        return compile_flat(load_program([path]), 0.9, method)
+    except PbcpError as error:
+        return type(error).__name__ + ": " + error.render()
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(descriptions())
+def test_symbolic_agrees_with_enumeration(tmp_path: Path, text: str) -> None:
+    path = tmp_path / "generated.pbcp"
+    path.write_text(text, encoding="utf-8")
+    symbolic, enumerated = _outcome(path, "symbolic"), _outcome(path, "enumerate")
+    if isinstance(symbolic, str) or isinstance(enumerated, str):
+        assert symbolic == enumerated, text
+        return
+    assert_same(symbolic, enumerated, 1e-9)

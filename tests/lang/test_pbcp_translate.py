@@ -1,0 +1,124 @@
+"""The translation of each kind of law (the paper's Figure 1, restated in DESIGN.md)."""
+
+from __future__ import annotations
+
+import pytest
+
+from pbcp_dd.errors import UsageError
+from pbcp_dd.lang.pbcp import parse_pbcp
+from pbcp_dd.lang.pbcp.translate import translate_programs
+
+DECLARATIONS = """\
+:- sorts door.
+:- objects Left, Right :: door.
+:- constants Pos :: inertialFluent(door); Open(door), Listen :: exogenousAction; Pf_L :: pf;
+    Heard :: observation(door); Init :: initpf(door); Noise :: rigid; Lit :: sdFluent; Simple :: simpleFluent.
+:- variables d, d1 :: door.
+caused Lit if Pos = Left. caused ~Lit if Pos = Right. caused Simple after Listen. caused ~Simple after Open(d).
+caused Init = {Left: 1/2, Right: 1/2}. caused Pf_L = {true: 0.85, false: 0.15}.
+"""
+
+
+def law_rules(law: str, constants: dict[str, str] | None = None) -> list[str]:
+    """The rules generated for `law` (the lines after its comment)."""
+    program = parse_pbcp(DECLARATIONS + law + "\n", "t.pbcp")
+    translation = translate_programs([program], constants or {})
+    lines = translation.text.splitlines()
+    line = DECLARATIONS.count("\n") + 1
+    start = next(i for i, text in enumerate(lines) if text.startswith(f"% t.pbcp:{line}:"))
+    rules = []
+    for text in lines[start + 1:]:
+        if text.startswith("%") or not text:
+            break
+        rules.append(text)
+    return rules
+
+
+@pytest.mark.parametrize(("law", "expected"), [
+    # static law: i:F <- i:G for every step
+    ("caused Pos = Left if Noise & Lit.",
+     ["fl_Pos(left,X_I) :- pbcp_step(X_I), rigid_Noise(t), fl_Lit(t,X_I)."]),
+    # fluent dynamic law: i+1:F <- i+1:G & i:H
+    ("caused Pos = d if ~Lit after Open(d) & Pf_L.",
+     ["fl_Pos(X_d,X_I+1) :- pbcp_astep(X_I), pbcp_sort_door(X_d), fl_Lit(f,X_I+1), act_Open(X_d,t,X_I), pf_Pf_L(t,X_I)."]),
+    # observation law
+    ("observed Heard = d1 if Pos = d after Listen & ~Pf_L where d != d1.",
+     ["obs_Heard(X_d1,X_I+1) :- pbcp_astep(X_I), pbcp_sort_door(X_d1), pbcp_sort_door(X_d), fl_Pos(X_d,X_I+1), "
+      "act_Listen(t,X_I), pf_Pf_L(f,X_I), X_d != X_d1."]),
+    # pf declaration with a rigid condition: ln(p): i:c=v <- F
+    ("caused Pf_L = {true: 6/10, false: 4/10} if Noise.",
+     ["@log(3/5) pf_Pf_L(t,X_I) :- pbcp_astep(X_I), rigid_Noise(t).",
+      "@log(2/5) pf_Pf_L(f,X_I) :- pbcp_astep(X_I), rigid_Noise(t)."]),
+    # utility law: utility(v, i+1, id, variables) <- i+1:F & i:G
+    ("reward -100 if Pos = d after Open(d).",
+     ["utility(-100, X_I+1, 0, (X_d,)) :- pbcp_astep(X_I), pbcp_sort_door(X_d), fl_Pos(X_d,X_I+1), act_Open(X_d,t,X_I)."]),
+    ("reward 1/4 after Listen.", ['utility("1/4", X_I+1, 0, ()) :- pbcp_astep(X_I), act_Listen(t,X_I).']),
+    # abbreviations
+    ("default Pos = Left.", ["{fl_Pos(left,X_I)} :- pbcp_step(X_I)."]),
+    ("nonexecutable Open(d) if Pos = d.",
+     [":- pbcp_astep(X_I), pbcp_sort_door(X_d), act_Open(X_d,t,X_I), fl_Pos(X_d,X_I)."]),
+    ("caused Pos = Left after Listen unless ab.",
+     ["fl_Pos(left,X_I+1) :- pbcp_astep(X_I), act_Listen(t,X_I), not pbcp_ab_ab(X_I+1)."]),
+    ("exogenous Pos.", ["{fl_Pos(X_V,X_I)} :- pbcp_step(X_I), pbcp_sort_door(X_V)."]),
+    ("inertial Simple.", ["{fl_Simple(X_V,X_I+1)} :- fl_Simple(X_V,X_I), pbcp_sort_boolean(X_V), pbcp_astep(X_I)."]),
+    # disjunction in the body: one rule per disjunct; negation by De Morgan
+    ("caused Pos = Left after Listen | not (Lit & Noise).",
+     ["fl_Pos(left,X_I+1) :- pbcp_astep(X_I), act_Listen(t,X_I).",
+      "fl_Pos(left,X_I+1) :- pbcp_astep(X_I), not fl_Lit(t,X_I).",
+      "fl_Pos(left,X_I+1) :- pbcp_astep(X_I), not rigid_Noise(t)."]),
+    ("caused false if Heard = d & Pos = d.",
+     [":- pbcp_step(X_I), pbcp_sort_door(X_d), obs_Heard(X_d,X_I), fl_Pos(X_d,X_I)."]),
+    ("noconcurrency.", [":- pbcp_astep(X_I), 2 { act_Open(Y0,t,X_I) : pbcp_sort_door(Y0); act_Listen(t,X_I) }."]),
+])
+def test_law_translation(law: str, expected: list[str]) -> None:
+    assert law_rules(law) == expected
+
+
+def test_initial_laws_go_to_d_init() -> None:
+    program = parse_pbcp(DECLARATIONS + "initially Pos = d if Init = d.\n", "t.pbcp")
+    text = translate_programs([program], {}).text
+    init = text.split("#program init.")[1]
+    assert "@log(1/2) initpf_Init(left,0)." in init
+    assert ":- not fl_Pos(X_d,0), pbcp_sort_door(X_d), initpf_Init(X_d,0)." in init
+    assert "initpf_Init" not in text.split("#program init.")[0]
+
+
+def test_implicit_rules_of_each_kind() -> None:
+    text = translate_programs([parse_pbcp(DECLARATIONS, "t.pbcp")], {}).text
+    for rule in [
+        "{fl_Pos(V,0)} :- pbcp_sort_door(V).",                       # regular fluents start anywhere
+        "{fl_Pos(V,I+1)} :- fl_Pos(V,I), pbcp_astep(I).",            # inertialFluent
+        ":- fl_Pos(V1,I), fl_Pos(V2,I), V1 != V2.",                   # uniqueness
+        ":- pbcp_step(I), not fl_Pos(V,I) : pbcp_sort_door(V).",      # existence
+        "{act_Listen(t,I); act_Listen(f,I)} :- pbcp_astep(I).",       # actions are exogenous
+        "{obs_Heard(na,I)} :- pbcp_step(I).",                        # NA by default
+        "rigid_Noise(f) :- not rigid_Noise(t).",                     # Boolean rigid: false unless caused
+    ]:
+        assert rule in text, rule
+    assert "{fl_Lit(V,0)}" not in text and "{fl_Simple(V,I+1)}" not in text  # sd, simple: no choice
+
+
+def test_parameters_objects_and_sizes() -> None:
+    program = parse_pbcp(":- parameters n = 3, acc = 0.7.\n:- sorts item.\n"
+                         ":- objects Coffee, Coke if n >= 2, Tea if n >= 4, i(4..(n+1)) :: item.\n"
+                         ":- constants P :: pf(item).\n:- variables i, j :: item.\n"
+                         "caused P = {i: 1 / size(item)}.\n", "t.pbcp")
+    text = translate_programs([program], {}).text
+    assert "pbcp_sort_item(coffee; coke; i(4))." in text
+    assert "@log(1/3) pf_P(X_i,X_I) :- pbcp_astep(X_I), pbcp_sort_item(X_i)." in text
+    assert "pbcp_sort_item(coffee; coke; tea; i(4); i(5))." in translate_programs([program], {"n": "4"}).text
+    with pytest.raises(UsageError, match="no parameter m_items"):
+        translate_programs([program], {"m_items": "2"})
+
+
+def test_an_elaboration_file_may_change_a_parameter() -> None:
+    base = parse_pbcp(":- parameters n = 2.\n:- sorts s.\n:- objects i(1..n) :: s.\n"
+                      ":- constants F :: inertialFluent(s).\n", "base.pbcp")
+    elaboration = parse_pbcp(":- parameters n = 3.\n", "more.pbcp")
+    assert "pbcp_sort_s(i(1); i(2); i(3))." in translate_programs([base, elaboration], {}).text
+    assert "pbcp_sort_s(i(1); i(2))." in translate_programs([base, elaboration], {"n": "2"}).text
+
+
+def test_comments_name_the_law() -> None:
+    program = parse_pbcp(DECLARATIONS + "reward -1 after Listen.\n", "t.pbcp")
+    assert "% t.pbcp:8: reward -1 after Listen." in translate_programs([program], {}).text
