@@ -49,6 +49,7 @@ from .engine import (
     ConstantSlots,
     D1Accumulator,
     Decoder,
+    require_d1_models,
     solve_models,
     symbol_rep,
 )
@@ -324,6 +325,7 @@ def compile_compositional(
     initial = initial_weights(program, d0, progress, deadline)
     grounding = Grounding(program, 1)
     check_rigid_constants(grounding, "D1")
+    require_d1_models(grounding.control)
     ground = grounding.program
     signature = classify(ground, program)
     decoder = Decoder.build("D1", signature, program, d0.fluents, d0.observations,

@@ -310,6 +310,22 @@ def clingo_satisfiable(control: clingo.Control) -> Callable[[list[int]], bool]:
     return satisfiable
 
 
+def require_d0_models(control: clingo.Control) -> None:
+    """D0 without any stable model: there are no states."""
+    if not clingo_satisfiable(control)([]):
+        raise InputError("D0 has no stable model, so there are no states",
+                         notes=["check the static laws and constraints at step 0"])
+
+
+def require_d1_models(control: clingo.Control) -> None:
+    """D1 without any stable model: not even doing nothing is possible in any state."""
+    if not clingo_satisfiable(control)([]):
+        raise InputError(
+            "D1 has no stable model, so there is no transition from any state, not even without an action",
+            notes=["check the dynamic laws, the nonexecutable laws and that every pf constant has a "
+                   "distribution; the fluents at step 1 need a value (inertia or a law)"])
+
+
 def canonical_input_error(decoder: Decoder, satisfiable: Callable[[list[int]], bool]) -> InputError | None:
     """The first problem in canonical order that some stable model shows, or None.
 

@@ -35,6 +35,7 @@ from .engine import (
     Decoder,
     Weight,
     decode_all,
+    require_d1_models,
     solve_models,
 )
 from .rigid import check_rigid_constants
@@ -153,6 +154,7 @@ def compile_enumerate(
     initial = initial_weights(program, d0, progress, deadline)
     grounding = Grounding(program, 1)
     check_rigid_constants(grounding, "D1")
+    require_d1_models(grounding.control)
     signature = classify(grounding.program, program)
     decoder = Decoder.build("D1", signature, program, d0.fluents, d0.observations,
                             required={S0, S1, O1, PF}, utility_step=1)

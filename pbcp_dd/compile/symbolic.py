@@ -58,7 +58,19 @@ from ..model.flat import FlatPomdp
 from ..model.sparse import SparseTensor3
 from ..progress import QUIET, Progress
 from .canonical import concurrency_violation, lexmin, value_cubes
-from .engine import INITPF, O0, O1, PF, S0, S1, ConstantSlots, Decoder, canonical_input_error
+from .engine import (
+    INITPF,
+    O0,
+    O1,
+    PF,
+    S0,
+    S1,
+    ConstantSlots,
+    Decoder,
+    canonical_input_error,
+    require_d0_models,
+    require_d1_models,
+)
 from .rigid import check_rigid_constants
 from .vocabulary import NA, Action, ValueTuple, Vocabulary, action_name, domains_of, sort_actions
 
@@ -265,6 +277,8 @@ class SymbolicCompilation:
         g1 = Grounding(source, 1)
         rigid0 = determined_atoms(g0, check_rigid_constants(g0, "D0"))
         rigid1 = determined_atoms(g1, check_rigid_constants(g1, "D1"))
+        require_d0_models(g0.control)
+        require_d1_models(g1.control)
         self.statistics("ground_seconds", time.perf_counter() - started)
 
         started = time.perf_counter()

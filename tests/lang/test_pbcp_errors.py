@@ -32,6 +32,14 @@ noconcurrency.
 """
 
 CASES = [
+    ('pf-two-declarations', 'caused Pf_L = {true: 0.9, false: 0.1} if Level = Left.', {},
+     "{path}:12:1: error: two pf declarations give Pf_L a distribution; the declaration at {path}:8:1 applies too\n  note: make them exclusive: `... unless ab` on the default declaration and `caused ab if CONDITION` (as in the paper's Elaboration 3)\n  note: pbcp-dd does not multiply two distributions"),
+    ('pf-no-declaration-applies', '!:- constants F :: inertialFluent; A :: exogenousAction; Noise :: rigid; P :: pf; O :: observation.\ncaused P = {true: 0.6, false: 0.4} if Noise.\nobserved O if F after A & P.', {},
+     '{path}:2:1: error: no pf declaration applies to P: the conditions of its declarations are false\n  note: every instance of a pf constant needs one distribution; add a declaration for the remaining case (for instance a default one, `... unless ab`)'),
+    ('pf-applies-twice', '!:- sorts s.\n:- objects X, Y :: s.\n:- variables k :: s.\n:- constants F :: inertialFluent; L(s) :: rigid; P :: pf; O :: observation; A :: exogenousAction.\ncaused L(k).\ncaused P = {true: 0.6, false: 0.4} if L(k).\nobserved O if F after A & P.', {},
+     "{path}:6:1: error: the pf declaration gives P a distribution more than once: it applies with several values of the variables of its condition\n  note: make them exclusive: `... unless ab` on the default declaration and `caused ab if CONDITION` (as in the paper's Elaboration 3)\n  note: pbcp-dd does not multiply two distributions"),
+    ('nothing-executable', 'nonexecutable true.', {},
+     'error: D0 has no stable model, so there are no states\n  note: check the static laws and constraints at step 0'),
     ('action-in-static-if', 'caused Pos = Left if Listen.', {},
      '{path}:12:22: error: the action Listen cannot occur in the `if` part of a static law\n  note: actions occur only in `after` parts (and in nonexecutable laws)\n  note: a law that mentions an action is a dynamic law: `caused F after A`'),
     ('undeclared-object', 'caused Pos = Middle.', {},

@@ -12,10 +12,11 @@ DECLARATIONS = """\
 :- sorts door.
 :- objects Left, Right :: door.
 :- constants Pos :: inertialFluent(door); Open(door), Listen :: exogenousAction; Pf_L :: pf;
-    Heard :: observation(door); Init :: initpf(door); Noise :: rigid; Lit :: sdFluent; Simple :: simpleFluent.
+    Heard :: observation(door); Init :: initpf(door); Noise :: rigid; Lit :: sdFluent; Simple :: simpleFluent;
+    Level :: rigid(door).
 :- variables d, d1 :: door.
 caused Lit if Pos = Left. caused ~Lit if Pos = Right. caused Simple after Listen. caused ~Simple after Open(d).
-caused Init = {Left: 1/2, Right: 1/2}. caused Pf_L = {true: 0.85, false: 0.15}.
+caused Init = {Left: 1/2, Right: 1/2}. caused Pf_L = {true: 0.85, false: 0.15}. caused Level = Left.
 """
 
 
@@ -45,10 +46,17 @@ def law_rules(law: str, constants: dict[str, str] | None = None) -> list[str]:
     ("observed Heard = d1 if Pos = d after Listen & ~Pf_L where d != d1.",
      ["obs_Heard(X_d1,X_I+1) :- pbcp_astep(X_I), pbcp_sort_door(X_d1), pbcp_sort_door(X_d), fl_Pos(X_d,X_I+1), "
       "act_Listen(t,X_I), pf_Pf_L(f,X_I), X_d != X_d1."]),
-    # pf declaration with a rigid condition: ln(p): i:c=v <- F
-    ("caused Pf_L = {true: 6/10, false: 4/10} if Noise.",
-     ["@log(3/5) pf_Pf_L(t,X_I) :- pbcp_astep(X_I), rigid_Noise(t).",
-      "@log(2/5) pf_Pf_L(f,X_I) :- pbcp_astep(X_I), rigid_Noise(t)."]),
+    # pf declaration with a rigid condition: ln(p): i:c=v <- F, through one atom that says the
+    # declaration applies (so that a disjunctive condition does not repeat the weights)
+    ("caused Pf_L = {true: 6/10, false: 4/10} if Noise | Level = Right unless ab.",
+     ["pbcp_applies(2, pf_Pf_L, (), (), X_I) :- pbcp_astep(X_I), rigid_Noise(t), not pbcp_ab_ab(X_I).",
+      "pbcp_applies(2, pf_Pf_L, (), (), X_I) :- pbcp_astep(X_I), rigid_Level(right), not pbcp_ab_ab(X_I).",
+      "@log(3/5) pf_Pf_L(t,X_I) :- pbcp_applies(2, pf_Pf_L, (), (), X_I).",
+      "@log(2/5) pf_Pf_L(f,X_I) :- pbcp_applies(2, pf_Pf_L, (), (), X_I)."]),
+    ("caused Pf_L = {true: 0.5, false: 0.5} if Level = d where d != Right.",
+     ["pbcp_applies(2, pf_Pf_L, (), (X_d,), X_I) :- pbcp_astep(X_I), pbcp_sort_door(X_d), rigid_Level(X_d), X_d != right.",
+      "@log(1/2) pf_Pf_L(t,X_I) :- pbcp_applies(2, pf_Pf_L, (), (X_d,), X_I).",
+      "@log(1/2) pf_Pf_L(f,X_I) :- pbcp_applies(2, pf_Pf_L, (), (X_d,), X_I)."]),
     # utility law: utility(v, i+1, id, variables) <- i+1:F & i:G
     ("reward -100 if Pos = d after Open(d).",
      ["utility(-100, X_I+1, 0, (X_d,)) :- pbcp_astep(X_I), pbcp_sort_door(X_d), fl_Pos(X_d,X_I+1), act_Open(X_d,t,X_I)."]),
@@ -78,7 +86,7 @@ def test_initial_laws_go_to_d_init() -> None:
     program = parse_pbcp(DECLARATIONS + "initially Pos = d if Init = d.\n", "t.pbcp")
     text = translate_programs([program], {}).text
     init = text.split("#program init.")[1]
-    assert "@log(1/2) initpf_Init(left,0)." in init
+    assert "@log(1/2) initpf_Init(left,0) :- pbcp_applies(0, initpf_Init, (), (), 0)." in init
     assert ":- not fl_Pos(X_d,0), pbcp_sort_door(X_d), initpf_Init(X_d,0)." in init
     assert "initpf_Init" not in text.split("#program init.")[0]
 
@@ -105,7 +113,8 @@ def test_parameters_objects_and_sizes() -> None:
                          "caused P = {i: 1 / size(item)}.\n", "t.pbcp")
     text = translate_programs([program], {}).text
     assert "pbcp_sort_item(coffee; coke; i(4))." in text
-    assert "@log(1/3) pf_P(X_i,X_I) :- pbcp_astep(X_I), pbcp_sort_item(X_i)." in text
+    assert "pbcp_applies(0, pf_P, (), (), X_I) :- pbcp_astep(X_I)." in text
+    assert "@log(1/3) pf_P(X_i,X_I) :- pbcp_applies(0, pf_P, (), (), X_I), pbcp_sort_item(X_i)." in text
     assert "pbcp_sort_item(coffee; coke; tea; i(4); i(5))." in translate_programs([program], {"n": "4"}).text
     with pytest.raises(UsageError, match="no parameter m_items"):
         translate_programs([program], {"m_items": "2"})
@@ -121,4 +130,4 @@ def test_an_elaboration_file_may_change_a_parameter() -> None:
 
 def test_comments_name_the_law() -> None:
     program = parse_pbcp(DECLARATIONS + "reward -1 after Listen.\n", "t.pbcp")
-    assert "% t.pbcp:8: reward -1 after Listen." in translate_programs([program], {}).text
+    assert "% t.pbcp:9: reward -1 after Listen." in translate_programs([program], {}).text

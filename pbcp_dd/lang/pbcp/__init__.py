@@ -33,6 +33,7 @@ from clingo.ast import Location, Position
 from ...errors import PbcpError, SourceLocation
 from ..lpmln import parse_lpmln
 from ..program import LpmlnProgram
+from .declarations import check_declarations
 from .parser import load_pbcp_file, parse_pbcp
 from .printer import format_program
 from .syntax import Span
@@ -63,7 +64,9 @@ def program_of(translation: Translation) -> LpmlnProgram:
     except PbcpError as error:
         error.location = _relocate_location(error.location, translation, label)
         raise
-    return _relocate_program(program, translation, label)
+    program = _relocate_program(program, translation, label)
+    check_declarations(program, translation)
+    return program
 
 
 def translated_path(translation: Translation) -> str:

@@ -15,7 +15,11 @@ plus choices for the initial value of regular fluents, for actions, for observat
 by default), the uniqueness and existence of every constant's value, and the usual BC+
 abbreviations (`inertial`, `exogenous`, `default`, `nonexecutable`, `unless`, and
 `noconcurrency` for "at most one action at a time").  Schematic variables range over
-their sorts (domain atoms in the rule bodies); clingo does the grounding.
+their sorts (domain atoms in the rule bodies); clingo does the grounding.  A pf
+declaration reaches its weighted rules through one atom per instance,
+``pbcp_applies(id, c, args, vars, i) ← i:F ∧ ¬ab``, so that a disjunctive condition does
+not repeat the weights; :mod:`.declarations` checks that exactly one declaration applies to
+every instance.
 
 Every law is checked first: names are declared, values lie in the constant's domain,
 constants of each kind occur only where the paper allows them, pf conditions mention only
@@ -65,6 +69,12 @@ from .syntax import (
 )
 
 BOOLEAN = "boolean"
+RELAX_PREDICATE = "pbcp_relax"
+"""Never true in the translation; the check of the pf declarations adds it as a fact to drop
+the existence of pf values, so that an instance without a declaration shows up as such."""
+DECLARATION_PREDICATE = "pbcp_applies"
+"""pbcp_applies(id, pf predicate, (instance arguments), (other variables), step): pf declaration
+`id` applies to that instance (its condition holds, it is not defeated)."""
 
 # kind name -> (pBC+ kind, LPMLN prefix)
 KINDS = {
@@ -461,6 +471,7 @@ class Translator:
         self.ab_causes: dict[str, list[tuple[Span, str | None, set[str]]]] = {}
         self.pf_unless: list[tuple[str, Span]] = []
         self.caused: set[str] = set()
+        self.declarations: list[tuple[Span, str]] = []
         for program in programs:
             for statement in program.statements:
                 if isinstance(statement, Law):
@@ -711,7 +722,22 @@ class Translator:
             lines += self.init
         text = "\n".join(line for line, _ in lines) + "\n"
         spans = {number: span for number, (_, span) in enumerate(lines, start=1) if span is not None}
-        return Translation(text, spans, tuple(p.path for p in self.programs))
+        return Translation(text, spans, tuple(p.path for p in self.programs), tuple(self.declarations),
+                           self._pf_instances())
+
+    def _pf_instances(self) -> tuple[tuple[str, str, str, bool], ...]:
+        instances = []
+        for constant in self.symbols.constants.values():
+            if constant.kind not in ("pf", "initpf"):
+                continue
+            domains = [self.symbols.domain(ConstantInfo("", "regular", (), sort, False, constant.span))
+                       for sort in constant.argument_sorts]
+            for values in itertools.product(*domains):
+                texts = [_value_text(v) for v in values]
+                shown = [_shown(v, self.symbols) for v in values]
+                name = constant.name + (f"({', '.join(shown)})" if shown else "")
+                instances.append((constant.prefix + constant.name, name, _tuple(texts), constant.kind == "initpf"))
+        return tuple(instances)
 
     def _emit(self, rules: Sequence[_Rule], span: Span) -> None:
         comment = f"% {span.path}:{span.line}: {self._source_line(span)}" if span.line else None
@@ -996,7 +1022,15 @@ class Translator:
         self.pf_unless += [(t.name, law.span) for t in law.unless if isinstance(t, Name)]
         where = self._where(law.where, context)
         self._check_distribution(constant, term, distribution, law)
-        rules = []
+        # one atom says that the declaration applies to an instance: a disjunctive condition
+        # or several bindings of its variables must not repeat the weights
+        identifier = len(self.declarations)
+        self.declarations.append((law.span, constant.name))
+        others = [f"X_{name}" for name in context.variables if f"X_{name}" not in arguments]
+        applies = (f"{DECLARATION_PREDICATE}({identifier}, {predicate}, {_tuple(arguments)}, "
+                   f"{_tuple(others)}, {step})")
+        guards = ([] if init else ["pbcp_astep(X_I)"]) + self._sort_atoms(context)
+        rules = [_Rule(applies, [*guards, *body, *unless, *where], None, init) for body in condition_bodies]
         for entry in distribution.entries:
             entry_context = _Context("pf", law.span, dict(context.variables))
             value = self._term(entry.value, entry_context, constant.sort, constant.name)
@@ -1006,10 +1040,9 @@ class Translator:
             probability = _evaluate(entry.probability, self.symbols)
             atom = self._format(predicate, arguments, value, step)
             entry_where = self._where(entry.where, entry_context)
-            guards = ([] if init else ["pbcp_astep(X_I)"]) + self._sort_atoms(entry_context)
-            for body in condition_bodies:
-                rules.append(_Rule(atom, [*guards, *body, *unless, *where, *entry_where],
-                                   f"@log({probability.numerator}/{probability.denominator})", init))
+            new_sorts = [a for a in self._sort_atoms(entry_context) if a not in self._sort_atoms(context)]
+            rules.append(_Rule(atom, [applies, *new_sorts, *entry_where],
+                               f"@log({probability.numerator}/{probability.denominator})", init))
         return rules
 
     def _check_distribution(self, constant: ConstantInfo, term: Name, distribution: Distribution, law: Law) -> None:
@@ -1067,6 +1100,7 @@ class Translator:
         lines: list[tuple[str, Span | None]] = [
             ("% --- time steps, sorts and the implicit rules of every constant", None),
             ("pbcp_step(0..m).", None), ("pbcp_astep(0..m-1).", None), ("pbcp_sort_boolean(t; f).", None)]
+        lines.append((f"#defined {RELAX_PREDICATE}/0.", None))
         for name, sorts in symbols.abnormalities.items():
             lines.append((f"#defined pbcp_ab_{name}/{len(sorts) + 1}.", None))
         for sort, objects in symbols.sorts.items():
@@ -1113,7 +1147,8 @@ class Translator:
                 emitted.append(rule(None, ["pbcp_astep(I)", "not " + atom("t", "I"), "not " + atom("f", "I")]))
             if kind == "pf":
                 emitted.append(rule(None, [atom("V1", "I"), atom("V2", "I"), "V1 != V2"]))
-                emitted.append(rule(None, ["pbcp_astep(I)", f"not {atom('V', 'I')} : pbcp_sort_{sort}(V)"]))
+                emitted.append(rule(None, ["pbcp_astep(I)", f"not {RELAX_PREDICATE}",
+                                           f"not {atom('V', 'I')} : pbcp_sort_{sort}(V)"]))
             if kind == "rigid":
                 emitted.append(rule(None, [atom("V1", None), atom("V2", None), "V1 != V2"]))
                 emitted.append(rule(None, [f"not {atom('V', None)} : pbcp_sort_{sort}(V)"]))
@@ -1122,7 +1157,7 @@ class Translator:
             if kind == "initpf":
                 init_emitted.append(f"% {constant.describe()}")
                 init_emitted.append(rule(None, [atom("V1", "0"), atom("V2", "0"), "V1 != V2"]))
-                init_emitted.append(rule(None, [f"not {atom('V', '0')} : pbcp_sort_{sort}(V)"]))
+                init_emitted.append(rule(None, [f"not {RELAX_PREDICATE}", f"not {atom('V', '0')} : pbcp_sort_{sort}(V)"]))
             if len(emitted) > 1:
                 lines += [(line, None if line.startswith("%") else constant.span) for line in emitted]
             init_lines += [(line, None if line.startswith("%") else constant.span) for line in init_emitted]
@@ -1139,6 +1174,11 @@ def _constant_names(formula: Formula) -> Iterator[str]:
     elif isinstance(formula, (And, Or)):
         for operand in formula.operands:
             yield from _constant_names(operand)
+
+
+def _tuple(items: Sequence[str]) -> str:
+    """A clingo tuple term (`()`, `(a,)`, `(a,b)`)."""
+    return f"({','.join(items)}{',' if len(items) == 1 else ''})"
 
 
 def _negated(operator: str) -> str:
@@ -1223,6 +1263,11 @@ class Translation:
     spans: Mapping[int, Span]
     """Line of `text` (from 1) -> the declaration or law it was generated from."""
     sources: tuple[str, ...]
+    declarations: tuple[tuple[Span, str], ...] = ()
+    """The pf and initpf declarations by identifier: (law, constant name)."""
+    pf_instances: tuple[tuple[str, str, str, bool], ...] = ()
+    """Every instance of a pf or initpf constant: (predicate, its name, arguments as a clingo
+    tuple, whether it is an initpf constant)."""
 
     def span_of(self, line: int) -> Span | None:
         return self.spans.get(line)

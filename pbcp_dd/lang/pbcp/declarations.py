@@ -1,0 +1,102 @@
+"""Each instance of a pf or initpf constant must have exactly one applicable declaration.
+
+In the LPMLN translation a pf atom is derivable only through an applicable declaration:
+without one, the instance has no value and the whole program no stable model; with two,
+their weights multiply and the renormalized product is neither distribution.  Whether a
+declaration applies depends only on rigid constants (and abnormality atoms defined from
+them), the same in every stable model (Assumption 4), so the question is answered once,
+before compiling: clingo's brave and cautious consequences of the translated program at
+m = 1 (D_init ∪ D0 for initpf constants), with the existence of pf values dropped
+(`pbcp_relax`).  Declarations whose applicability is not determined are left to the
+compilers' Assumption 4 check.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Sequence
+
+import clingo
+from clingo import ast
+from clingo.symbol import Symbol
+
+from ...errors import InputError
+from ..lpmln import clingo_constant_arguments
+from ..program import BASE_PART, INIT_PART, LpmlnProgram
+from .translate import DECLARATION_PREDICATE, RELAX_PREDICATE, Translation
+
+Instance = tuple[str, Symbol]
+"""(pf predicate, argument tuple)."""
+
+
+def check_declarations(program: LpmlnProgram, translation: Translation) -> None:
+    """Raise InputError for a pf instance with no applicable declaration, or with two."""
+    for initpf in (False, True):
+        instances = {(predicate, clingo.parse_term(arguments)): name
+                     for predicate, name, arguments, is_initpf in translation.pf_instances if is_initpf == initpf}
+        if not instances:
+            continue
+        parts = [BASE_PART, INIT_PART] if initpf else [BASE_PART]
+        consequences = _consequences(program, 0 if initpf else 1, parts)
+        if consequences is not None:
+            _check(translation, instances, *consequences)
+
+
+def _consequences(program: LpmlnProgram, horizon: int, parts: Sequence[str]) -> tuple[set[Symbol], set[Symbol]] | None:
+    """Brave and cautious `pbcp_applies` atoms at step 0, or None without a stable model."""
+    control = clingo.Control(["-c", f"m={horizon}", *clingo_constant_arguments(program.constants)],
+                             logger=lambda _code, _message: None)
+    with ast.ProgramBuilder(control) as builder:
+        for statement in program.statements:
+            builder.add(statement)
+    control.add(BASE_PART, [], f"{RELAX_PREDICATE}.")
+    control.ground([(part, []) for part in parts])
+    result = []
+    for mode in ("brave", "cautious"):
+        control.configuration.solve.enum_mode = mode  # type: ignore[union-attr]
+        control.configuration.solve.models = 0  # type: ignore[union-attr]
+        last: set[Symbol] | None = None
+        with control.solve(yield_=True) as handle:
+            for model in handle:
+                last = {s for s in model.symbols(atoms=True)
+                        if s.name == DECLARATION_PREDICATE and s.arguments[-1] == clingo.Number(0)}
+        if last is None:
+            return None
+        result.append(last)
+    return result[0], result[1]
+
+
+def _check(translation: Translation, instances: dict[Instance, str], brave: set[Symbol], cautious: set[Symbol]) -> None:
+    applying: dict[Instance, set[tuple[int, Symbol]]] = defaultdict(set)
+    undetermined: set[Instance] = set()
+    for symbol in brave:
+        identifier, predicate, arguments, others, _step = symbol.arguments
+        key = (predicate.name, arguments)
+        applying[key].add((identifier.number, others))
+        if symbol not in cautious:
+            undetermined.add(key)
+    for key, name in instances.items():
+        if key in undetermined:
+            continue
+        laws = sorted({identifier for identifier, _ in applying.get(key, set())})
+        if not laws:
+            declared = [span for span, constant in translation.declarations if constant == name.split("(")[0]]
+            if not declared:
+                continue  # no declaration at all: the translator reports it
+            raise InputError(
+                f"no pf declaration applies to {name}: the conditions of its declarations are false",
+                declared[0].location(),
+                notes=["every instance of a pf constant needs one distribution; add a declaration for the "
+                       "remaining case (for instance a default one, `... unless ab`)"])
+        if len(applying[key]) > 1:
+            span = translation.declarations[laws[-1]][0]
+            first = translation.declarations[laws[0]][0]
+            message = (f"two pf declarations give {name} a distribution; the declaration at "
+                       f"{first.location()} applies too" if len(laws) > 1 else
+                       f"the pf declaration gives {name} a distribution more than once: it applies with "
+                       "several values of the variables of its condition")
+            raise InputError(
+                message, span.location(),
+                notes=["make them exclusive: `... unless ab` on the default declaration and "
+                       "`caused ab if CONDITION` (as in the paper's Elaboration 3)",
+                       "pbcp-dd does not multiply two distributions"])
