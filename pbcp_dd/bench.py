@@ -50,13 +50,13 @@ def _worker(encoding: str, method: str, size: str) -> dict[str, object]:
     import resource
 
     from .compile import compile_flat
-    from .lang.lpmln import load_lpmln
+    from .frontend import load_program
 
     items, persons, rooms = parse_size(size)
     constants = {"n_items": str(items), "n_persons": str(persons), "n_rooms": str(rooms)}
     figures: dict[str, float] = {}
     started = time.perf_counter()
-    program = load_lpmln([encoding], constants)
+    program = load_program([encoding], constants)
     if method == "factored":
         from .compile.factor import factored_model
         from .compile.symbolic import SymbolicCompilation

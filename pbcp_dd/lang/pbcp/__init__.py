@@ -65,7 +65,7 @@ def program_of(translation: Translation) -> LpmlnProgram:
         error.location = _relocate_location(error.location, translation, label)
         raise
     program = _relocate_program(program, translation, label)
-    check_declarations(program, translation)
+    check_declarations(translation)
     return program
 
 

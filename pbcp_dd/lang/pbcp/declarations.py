@@ -4,53 +4,46 @@ In the LPMLN translation a pf atom is derivable only through an applicable decla
 without one, the instance has no value and the whole program no stable model; with two,
 their weights multiply and the renormalized product is neither distribution.  Whether a
 declaration applies depends only on rigid constants (and abnormality atoms defined from
-them), the same in every stable model (Assumption 4), so the question is answered once,
-before compiling: clingo's brave and cautious consequences of the translated program at
-m = 1 (D_init ∪ D0 for initpf constants), with the existence of pf values dropped
-(`pbcp_relax`).  Declarations whose applicability is not determined are left to the
-compilers' Assumption 4 check.
+them), the same in every stable model (Assumption 4).  So the question is answered on the
+part of the translation that defines those atoms (`Translation.rigid_program`, plain ASP,
+a bottom part of the whole program in the sense of the splitting set theorem), at m = 1
+for pf and with D_init for initpf constants, by clingo's brave and cautious consequences.
+Declarations whose applicability that part does not determine are left to the compilers'
+Assumption 4 check.
 """
 
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Sequence
 
 import clingo
-from clingo import ast
 from clingo.symbol import Symbol
 
 from ...errors import InputError
-from ..lpmln import clingo_constant_arguments
-from ..program import BASE_PART, INIT_PART, LpmlnProgram
-from .translate import DECLARATION_PREDICATE, RELAX_PREDICATE, Translation
+from ..program import BASE_PART, INIT_PART
+from .translate import DECLARATION_PREDICATE, Translation
 
 Instance = tuple[str, Symbol]
 """(pf predicate, argument tuple)."""
 
 
-def check_declarations(program: LpmlnProgram, translation: Translation) -> None:
+def check_declarations(translation: Translation) -> None:
     """Raise InputError for a pf instance with no applicable declaration, or with two."""
     for initpf in (False, True):
         instances = {(predicate, clingo.parse_term(arguments)): name
                      for predicate, name, arguments, is_initpf in translation.pf_instances if is_initpf == initpf}
         if not instances:
             continue
-        parts = [BASE_PART, INIT_PART] if initpf else [BASE_PART]
-        consequences = _consequences(program, 0 if initpf else 1, parts)
+        consequences = _consequences(translation.rigid_program, 0 if initpf else 1, initpf)
         if consequences is not None:
             _check(translation, instances, *consequences)
 
 
-def _consequences(program: LpmlnProgram, horizon: int, parts: Sequence[str]) -> tuple[set[Symbol], set[Symbol]] | None:
+def _consequences(text: str, horizon: int, with_init: bool) -> tuple[set[Symbol], set[Symbol]] | None:
     """Brave and cautious `pbcp_applies` atoms at step 0, or None without a stable model."""
-    control = clingo.Control(["-c", f"m={horizon}", *clingo_constant_arguments(program.constants)],
-                             logger=lambda _code, _message: None)
-    with ast.ProgramBuilder(control) as builder:
-        for statement in program.statements:
-            builder.add(statement)
-    control.add(BASE_PART, [], f"{RELAX_PREDICATE}.")
-    control.ground([(part, []) for part in parts])
+    control = clingo.Control(["-c", f"m={horizon}"], logger=lambda _code, _message: None)
+    control.add(BASE_PART, [], text)
+    control.ground([(BASE_PART, []), *([(INIT_PART, [])] if with_init else [])])
     result = []
     for mode in ("brave", "cautious"):
         control.configuration.solve.enum_mode = mode  # type: ignore[union-attr]

@@ -30,6 +30,7 @@ probability in (0, 1) with probabilities summing to one (exact fractions).
 from __future__ import annotations
 
 import itertools
+import re
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -69,9 +70,6 @@ from .syntax import (
 )
 
 BOOLEAN = "boolean"
-RELAX_PREDICATE = "pbcp_relax"
-"""Never true in the translation; the check of the pf declarations adds it as a fact to drop
-the existence of pf values, so that an instance without a declaration shows up as such."""
 DECLARATION_PREDICATE = "pbcp_applies"
 """pbcp_applies(id, pf predicate, (instance arguments), (other variables), step): pf declaration
 `id` applies to that instance (its condition holds, it is not defeated)."""
@@ -722,8 +720,9 @@ class Translator:
             lines += self.init
         text = "\n".join(line for line, _ in lines) + "\n"
         spans = {number: span for number, (_, span) in enumerate(lines, start=1) if span is not None}
+        check = [line for line, _ in lines if line.startswith(("#defined", "#program")) or _rigid_part(line)]
         return Translation(text, spans, tuple(p.path for p in self.programs), tuple(self.declarations),
-                           self._pf_instances())
+                           self._pf_instances(), "\n".join(check) + "\n")
 
     def _pf_instances(self) -> tuple[tuple[str, str, str, bool], ...]:
         instances = []
@@ -1100,7 +1099,6 @@ class Translator:
         lines: list[tuple[str, Span | None]] = [
             ("% --- time steps, sorts and the implicit rules of every constant", None),
             ("pbcp_step(0..m).", None), ("pbcp_astep(0..m-1).", None), ("pbcp_sort_boolean(t; f).", None)]
-        lines.append((f"#defined {RELAX_PREDICATE}/0.", None))
         for name, sorts in symbols.abnormalities.items():
             lines.append((f"#defined pbcp_ab_{name}/{len(sorts) + 1}.", None))
         for sort, objects in symbols.sorts.items():
@@ -1147,8 +1145,7 @@ class Translator:
                 emitted.append(rule(None, ["pbcp_astep(I)", "not " + atom("t", "I"), "not " + atom("f", "I")]))
             if kind == "pf":
                 emitted.append(rule(None, [atom("V1", "I"), atom("V2", "I"), "V1 != V2"]))
-                emitted.append(rule(None, ["pbcp_astep(I)", f"not {RELAX_PREDICATE}",
-                                           f"not {atom('V', 'I')} : pbcp_sort_{sort}(V)"]))
+                emitted.append(rule(None, ["pbcp_astep(I)", f"not {atom('V', 'I')} : pbcp_sort_{sort}(V)"]))
             if kind == "rigid":
                 emitted.append(rule(None, [atom("V1", None), atom("V2", None), "V1 != V2"]))
                 emitted.append(rule(None, [f"not {atom('V', None)} : pbcp_sort_{sort}(V)"]))
@@ -1157,7 +1154,7 @@ class Translator:
             if kind == "initpf":
                 init_emitted.append(f"% {constant.describe()}")
                 init_emitted.append(rule(None, [atom("V1", "0"), atom("V2", "0"), "V1 != V2"]))
-                init_emitted.append(rule(None, [f"not {RELAX_PREDICATE}", f"not {atom('V', '0')} : pbcp_sort_{sort}(V)"]))
+                init_emitted.append(rule(None, [f"not {atom('V', '0')} : pbcp_sort_{sort}(V)"]))
             if len(emitted) > 1:
                 lines += [(line, None if line.startswith("%") else constant.span) for line in emitted]
             init_lines += [(line, None if line.startswith("%") else constant.span) for line in init_emitted]
@@ -1174,6 +1171,27 @@ def _constant_names(formula: Formula) -> Iterator[str]:
     elif isinstance(formula, (And, Or)):
         for operand in formula.operands:
             yield from _constant_names(operand)
+
+
+_RIGID_PART = ("rigid_", "pbcp_ab_", DECLARATION_PREDICATE, "pbcp_sort_", "pbcp_step", "pbcp_astep")
+_PREDICATE = re.compile(r"(?<![\w'])([a-z_][A-Za-z0-9_']*)\s*\(")
+
+
+def _rigid_part(line: str) -> bool:
+    """Whether a generated rule belongs to the part that decides the pf declarations: its
+    head is one of those atoms, or it is a constraint on rigid constants only."""
+    if not line or line.startswith("%"):
+        return False
+    head, _, body = line.partition(":-")
+    head = head.strip()
+    if head.startswith("@log") or "utility(" in head:
+        return False
+    if head:
+        match = _PREDICATE.search(head.strip("{} ")) or re.match(r"([a-z_][A-Za-z0-9_']*)", head.strip("{} "))
+        return match is not None and match.group(1).startswith(_RIGID_PART)
+    predicates = _PREDICATE.findall(body)
+    return bool(predicates) and all(p.startswith(_RIGID_PART) for p in predicates) and \
+        any(p.startswith("rigid_") for p in predicates)
 
 
 def _tuple(items: Sequence[str]) -> str:
@@ -1268,6 +1286,9 @@ class Translation:
     pf_instances: tuple[tuple[str, str, str, bool], ...] = ()
     """Every instance of a pf or initpf constant: (predicate, its name, arguments as a clingo
     tuple, whether it is an initpf constant)."""
+    rigid_program: str = ""
+    """The rules that decide which pf declarations apply: steps, sorts, rigid constants,
+    abnormality atoms and `pbcp_applies` (a bottom part of the program, plain ASP)."""
 
     def span_of(self, line: int) -> Span | None:
         return self.spans.get(line)
