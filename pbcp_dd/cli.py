@@ -7,17 +7,19 @@ nothing else turns errors into exit codes.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gc
 import os
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Sequence
+import warnings
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, NoReturn, TextIO
 
 from . import __version__
-from .errors import PbcpError, UsageError
+from .errors import PbcpError, PbcpWarning, UsageError
 from .progress import Progress
 
 OUTPUT_FORMATS = {".pomdp": "pomdp", ".json": "json", ".pomdpx": "pomdpx"}
@@ -43,8 +45,8 @@ def _parser() -> argparse.ArgumentParser:
         sub.add_argument("inputs", nargs="+", metavar="INPUT", help=".lpmln/.lp (LPMLN) or .pbcp (pBC+) files")
         sub.add_argument("-c", "--const", action="append", default=[], metavar="NAME=VALUE",
                          help="define a constant (like clingo's -c); numbers with decimals are allowed")
-        sub.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
-        sub.add_argument("-v", "--verbose", action="store_true", help="print clingo's warnings and statistics")
+        sub.add_argument("-q", "--quiet", action="store_true", help="no progress bars, no warnings")
+        sub.add_argument("-v", "--verbose", action="store_true", help="print notes on the model and statistics")
 
     compile_cmd = commands.add_parser("compile", help="compile an action description into a POMDP file")
     common(compile_cmd)
@@ -130,17 +132,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return 1
     try:
-        if arguments.command == "compile":
-            return _compile(arguments)
-        if arguments.command == "info":
-            return _info(arguments)
-        if arguments.command == "bench":
-            return _bench(arguments)
-        if arguments.command == "translate":
-            return _translate(arguments)
-        if arguments.command == "diff":
-            return _diff(arguments)
-        raise UsageError(f"unknown command {arguments.command}")
+        with _warnings_printed(quiet=getattr(arguments, "quiet", False)):
+            return _run(arguments)
     except PbcpError as error:
         print(error.render(), file=sys.stderr)
         _release(error)
@@ -151,6 +144,38 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RecursionError:
         print("error: the input is nested too deeply for pbcp-dd", file=sys.stderr)
         return 1
+
+
+@contextlib.contextmanager
+def _warnings_printed(*, quiet: bool) -> Iterator[None]:
+    """Print each distinct :class:`PbcpWarning` once, as it arises, as `warning: file:line:col: text`
+    (also when the command then fails: a misspelled atom often explains the error)."""
+    seen: set[str] = set()
+
+    def show(message: Warning | str, category: type[Warning], *args: object, **kwargs: object) -> None:
+        text = str(message)
+        if text not in seen and not quiet:
+            seen.add(text)
+            print(f"warning: {text}", file=sys.stderr)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", PbcpWarning)
+        warnings.showwarning = show
+        yield
+
+
+def _run(arguments: argparse.Namespace) -> int:
+    if arguments.command == "compile":
+        return _compile(arguments)
+    if arguments.command == "info":
+        return _info(arguments)
+    if arguments.command == "bench":
+        return _bench(arguments)
+    if arguments.command == "translate":
+        return _translate(arguments)
+    if arguments.command == "diff":
+        return _diff(arguments)
+    raise UsageError(f"unknown command {arguments.command}")
 
 
 def _constants(arguments: argparse.Namespace) -> dict[str, str]:

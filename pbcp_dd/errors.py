@@ -56,6 +56,11 @@ class PbcpError(Exception):
         return self.render()
 
 
+class PbcpWarning(UserWarning):
+    """Something in the input that is probably a mistake but leaves the model defined, such as
+    an atom that occurs in no rule head (clingo's message, with its location)."""
+
+
 class InputError(PbcpError):
     """The input program is malformed: syntax, an ill-formed weight or atom, a bad declaration."""
 

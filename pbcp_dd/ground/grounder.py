@@ -8,13 +8,16 @@ solve the very program the symbolic method compiles.
 
 from __future__ import annotations
 
+import os
 import re
+import resource
+import warnings
 from collections.abc import Sequence
 
 import clingo
 from clingo.symbol import Symbol
 
-from ..errors import GroundingError, SourceLocation, UnsupportedError
+from ..errors import GroundingError, PbcpWarning, SourceLocation, UnsupportedError, UsageError
 from ..lang.lpmln import clingo_constant_arguments
 from ..lang.program import BASE_PART, INIT_PART, LpmlnProgram
 from .program import GroundProgram, GroundRule, GroundWeightRule
@@ -26,17 +29,75 @@ _MESSAGE = re.compile(
 )
 
 
+MEMORY_LIMIT_VARIABLE = "PBCP_DD_GROUNDING_MEMORY_GIB"
+_CHECK_EVERY = 1 << 16
+
+
+def _one_line(message: str) -> str:
+    """clingo's message as ``file:line:col: text`` on one line."""
+    match = _MESSAGE.match(message.strip())
+    if match is None:
+        return "clingo: " + " ".join(message.split())
+    return f"{match.group('path')}:{match.group('line')}:{match.group('column')}: {' '.join(match.group('text').split())}"
+
+
+def grounding_memory_limit() -> int:
+    """Bytes the process may reach while grounding: $PBCP_DD_GROUNDING_MEMORY_GIB, else 8 GiB
+    or 70% of the RAM if that is less (the dialog domain 10i10p10r peaks at 0.7 GiB).
+
+    A program without a finite grounding (a step argument no rule bounds by m) makes clingo
+    ground forever; the limit turns that into an error instead of a hang or the OOM killer."""
+    setting = os.environ.get(MEMORY_LIMIT_VARIABLE)
+    if setting:
+        try:
+            gib = float(setting)
+        except ValueError:
+            gib = float("nan")
+        if not gib > 0 or gib == float("inf"):
+            raise UsageError(f"{MEMORY_LIMIT_VARIABLE} must be a positive number of GiB, not {setting!r}",
+                             notes=[f"for example {MEMORY_LIMIT_VARIABLE}=12, or unset it for the default"])
+        return int(gib * 2**30)
+    try:
+        ram = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError):
+        ram = 16 * 2**30
+    return int(min(8 * 2**30, 0.7 * ram))
+
+
+def _resident_bytes() -> int:
+    """The process's current resident memory (Linux), else its peak so far."""
+    try:
+        with open("/proc/self/statm", "rb") as statm:
+            return int(statm.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError):
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
+
 class _Observer:
     """Collects the ground program clingo produces."""
 
-    def __init__(self) -> None:
+    def __init__(self, memory_limit: int) -> None:
         self.rules: list[GroundRule] = []
         self.weight_rules: list[GroundWeightRule] = []
         self.free_externals: set[int] = set()
         self.facts: set[int] = set()
         self.unsupported: list[str] = []
+        self.memory_limit = memory_limit
+        self.exceeded: str | None = None
+        self._count = 0
+
+    def _grew(self) -> None:
+        """Every few thousand rules, stop clingo if the process outgrew the memory limit."""
+        self._count += 1
+        if self._count % _CHECK_EVERY == 0:
+            used = _resident_bytes()
+            if used > self.memory_limit:
+                self.exceeded = (f"{self._count:,} ground rules, {used / 2**30:.1f} GiB of memory "
+                                 f"(limit {self.memory_limit / 2**30:.1f} GiB)")
+                raise RuntimeError(self.exceeded)
 
     def rule(self, choice: bool, head: Sequence[int], body: Sequence[int]) -> None:
+        self._grew()
         if not choice and len(head) == 1 and not body:
             self.facts.add(head[0])
         self.rules.append(GroundRule(bool(choice), tuple(head), tuple(body)))
@@ -44,6 +105,7 @@ class _Observer:
     def weight_rule(
         self, choice: bool, head: Sequence[int], lower_bound: int, body: Sequence[tuple[int, int]]
     ) -> None:
+        self._grew()
         self.weight_rules.append(
             GroundWeightRule(bool(choice), tuple(head), int(lower_bound), tuple((int(lit), int(w)) for lit, w in body))
         )
@@ -83,7 +145,7 @@ class Grounding:
         self.undefined: list[str] = []
         arguments = ["-c", f"m={horizon}", *clingo_constant_arguments(program.constants), *extra_arguments]
         self.control = clingo.Control(arguments, logger=self._log, message_limit=100)
-        observer = _Observer()
+        observer = _Observer(grounding_memory_limit())
         self.control.register_observer(observer)  # type: ignore[arg-type]
         try:
             with clingo.ast.ProgramBuilder(self.control) as builder:
@@ -94,9 +156,19 @@ class Grounding:
                 parts.append((INIT_PART, []))
             self.control.ground(parts)
         except RuntimeError as error:
+            if observer.exceeded:
+                raise GroundingError(
+                    f"grounding stopped after {observer.exceeded} (with m = {self.horizon})",
+                    notes=["the program may have no finite grounding: every rule that derives an atom at "
+                           "a later step must bound the step, e.g. `fl_c(V, I+1) :- ..., I < m` or "
+                           "`step(I)` in the body",
+                           f"if the program is just large, raise the limit with {MEMORY_LIMIT_VARIABLE}=GIB"],
+                ) from None
             raise self._error(str(error)) from None
         if self.undefined:
             raise self._undefined_operation()
+        for message in self.messages:
+            warnings.warn(PbcpWarning(_one_line(message)), stacklevel=2)
         if observer.unsupported:
             raise UnsupportedError(
                 f"the ground program contains {observer.unsupported[0]}",

@@ -45,6 +45,7 @@ from .cassandra import format_number
 from .names import unique_identifiers
 
 _DENSE_LIMIT = 4096
+_NO_OBSERVATION = "no_observation"
 
 
 class _Names:
@@ -112,8 +113,11 @@ def write_pomdpx(model: FactoredPomdp, out: TextIO, *, source: str | None = None
     for variable in model.observation_variables:
         write(f'<ObsVar vname="{names.observation[variable.name]}"><ValueEnum>{" ".join(names.values[variable.name])}'
               f"</ValueEnum></ObsVar>\n")
+    if not model.observation_variables:
+        # SARSOP needs an observation variable: one that always takes its only value
+        write(f'<ObsVar vname="{_NO_OBSERVATION}"><ValueEnum>none</ValueEnum></ObsVar>\n')
     write(f'<ActionVar vname="{ACTION}"><ValueEnum>{" ".join(names.actions)}</ValueEnum></ActionVar>\n')
-    for index in range(len(model.rewards)):
+    for index in range(max(1, len(model.rewards))):
         write(f'<RewardVar vname="reward_{index}"/>\n')
     write("</Variable>\n")
 
@@ -127,17 +131,22 @@ def write_pomdpx(model: FactoredPomdp, out: TextIO, *, source: str | None = None
         assert table.child is not None
         _write_cpt(write, model, names, table, names.parent(Parent("next", table.child)), overlap=True)
     write("</StateTransitionFunction>\n")
-    if model.observation_variables:
-        write("<ObsFunction>\n")
-        for table in model.observations:
-            assert table.child is not None
-            _write_cpt(write, model, names, table, names.observation[table.child], overlap=True)
-        write("</ObsFunction>\n")
-    if model.rewards:
-        write("<RewardFunction>\n")
-        for index, table in enumerate(model.rewards):
-            _write_reward(write, model, names, table, f"reward_{index}")
-        write("</RewardFunction>\n")
+    write("<ObsFunction>\n")
+    for table in model.observations:
+        assert table.child is not None
+        _write_cpt(write, model, names, table, names.observation[table.child], overlap=True)
+    if not model.observation_variables:
+        write(f"<CondProb><Var>{_NO_OBSERVATION}</Var><Parent>{ACTION}</Parent><Parameter type=\"TBL\">\n"
+              f"<Entry><Instance>* -</Instance><ProbTable>1</ProbTable></Entry>\n</Parameter></CondProb>\n")
+    write("</ObsFunction>\n")
+    write("<RewardFunction>\n")
+    for index, table in enumerate(model.rewards):
+        _write_reward(write, model, names, table, f"reward_{index}")
+    if not model.rewards:
+        # SARSOP needs a reward function: a zero one
+        write(f"<Func><Var>reward_0</Var><Parent>{ACTION}</Parent><Parameter type=\"TBL\">\n"
+              f"<Entry><Instance>*</Instance><ValueTable>0</ValueTable></Entry>\n</Parameter></Func>\n")
+    write("</RewardFunction>\n")
     write("</pomdpx>\n")
 
 

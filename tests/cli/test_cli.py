@@ -122,3 +122,22 @@ def test_module_entry_point_prints_no_traceback(tmp_path: Path) -> None:
 def test_no_command_prints_help(capsys) -> None:
     assert main([]) == 1
     assert "usage: pbcp-dd" in capsys.readouterr().err
+
+
+def test_clingo_warnings_are_shown_with_their_location(tmp_path: Path, capsys) -> None:
+    """A misspelled atom makes a rule never fire: clingo says so, and so do we (not with -q)."""
+    source = tmp_path / "typo.lpmln"
+    source.write_text(
+        "{fl_X(t,0); fl_X(f,0)} = 1.\n"
+        "fl_X(V,I+1) :- fl_X(V,I), not -fl_X(V,I+1), I < m.\n"
+        "-fl_X(V,I+1) :- act_Flip(I), fl_X(V,I), I < m.\n"
+        "fl_X(t,I+1) :- act_Flip(I), fl_X(f,I), I < m.\n"
+        "fl_X(f,I+1) :- act_Flip(I), fl_x(t,I), I < m.\n"
+        "{act_Flip(I)} :- I = 0..m-1.\n"
+        ":- not 1 {fl_X(t,I); fl_X(f,I)} 1, I = 0..m.\n")
+    for method in ("symbolic", "enumerate", "compositional"):
+        code, _, err = run(capsys, "compile", source, "-o", tmp_path / "x.json", "--method", method)
+        assert code == 1 and "Assumption 2 violated" in err  # the typo breaks the flip
+        assert f"warning: {source}:5:29: atom does not occur in any rule head: fl_x(t,I)" in err, method
+    code, _, err = run(capsys, "compile", source, "-o", tmp_path / "x.json", "-q")
+    assert code == 1 and "warning" not in err

@@ -136,3 +136,42 @@ def test_sarsop_gives_the_same_value_for_flat_and_factored_files(tmp_path: Path)
         bounds.append((float(rows[-1][3]), float(rows[-1][4])))
     assert bounds[0] == pytest.approx(bounds[1], abs=1e-3)
     assert 19.3 < bounds[0][0] <= 19.38 <= bounds[0][1] + 0.01
+
+
+NO_OBSERVATION_NO_REWARD = """
+{fl_X(t,0); fl_X(f,0)} = 1.
+fl_X(V,I+1) :- fl_X(V,I), not -fl_X(V,I+1), I < m.
+-fl_X(V,I+1) :- act_Flip(I), fl_X(V,I), I < m.
+fl_X(t,I+1) :- act_Flip(I), fl_X(f,I), I < m.
+fl_X(f,I+1) :- act_Flip(I), fl_X(t,I), I < m.
+{act_Flip(I)} :- I = 0..m-1.
+:- not 1 {fl_X(t,I); fl_X(f,I)} 1, I = 0..m.
+"""
+
+
+def _factored_text(text: str, tmp_path: Path) -> str:
+    source = tmp_path / "bare.lpmln"
+    source.write_text(text)
+    _, factored = compiled(source)
+    assert not factored.observation_variables and not factored.rewards
+    out = io.StringIO()
+    write_pomdpx(factored, out)
+    return out.getvalue()
+
+
+def test_a_model_without_observations_or_rewards_still_has_both_functions(tmp_path: Path) -> None:
+    text = _factored_text(NO_OBSERVATION_NO_REWARD, tmp_path)
+    assert "<ObsFunction>" in text and "<RewardFunction>" in text  # SARSOP requires both
+    back = flatten(read_pomdpx(text, "bare.pomdpx"))
+    assert back.sizes == (2, 2, 1)
+    assert all(r == 0.0 for _, _, _, r in back.reward_a_s_s2.items())
+    assert all(p == 1.0 for _, _, _, p in back.obs_a_s2_o.items())
+
+
+@pytest.mark.skipif(shutil.which("pomdpsol") is None, reason="SARSOP's pomdpsol is not on PATH")
+def test_sarsop_reads_a_model_without_observations_or_rewards(tmp_path: Path) -> None:
+    (tmp_path / "bare.pomdpx").write_text(_factored_text(NO_OBSERVATION_NO_REWARD, tmp_path))
+    run = subprocess.run(["pomdpsol", "--timeout", "5", "bare.pomdpx", "-o", "bare.policy"],
+                         cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert (tmp_path / "bare.policy").exists()
