@@ -325,7 +325,7 @@ def compile_compositional(
     initial = initial_weights(program, d0, progress, deadline)
     grounding = Grounding(program, 1)
     check_rigid_constants(grounding, "D1")
-    require_d1_models(grounding.control)
+    require_d1_models(grounding)
     ground = grounding.program
     signature = classify(ground, program)
     decoder = Decoder.build("D1", signature, program, d0.fluents, d0.observations,

@@ -23,6 +23,7 @@ from clingo._internal import _ffi  # the symbol array of a model, read without w
 from clingo.symbol import Symbol
 
 from ..errors import AssumptionViolation, InputError, PbcpError
+from ..ground.grounder import Grounding
 from ..ground.signature import Constant, ConstantAtom, Kind, Signature, SoftAtom, UtilityAtom
 from ..lang.program import LpmlnProgram
 from ..progress import QUIET, Progress
@@ -310,20 +311,41 @@ def clingo_satisfiable(control: clingo.Control) -> Callable[[list[int]], bool]:
     return satisfiable
 
 
-def require_d0_models(control: clingo.Control) -> None:
+D0_WITHOUT_MODELS = "D0 has no stable model, so there are no states"
+D0_HINT = "check the static laws and constraints at step 0"
+
+
+def without_models(message: str, hint: str, program: LpmlnProgram, horizon: int, *,
+                   with_init: bool = False) -> InputError:
+    """The error for a program without stable models, naming the laws that cannot hold together."""
+    return InputError(message, notes=[*conflict_notes(program, horizon, with_init=with_init), hint])
+
+
+def conflict_notes(program: LpmlnProgram, horizon: int, *, with_init: bool = False) -> list[str]:
+    """Notes naming a minimal set of laws without a stable model together (none if not found)."""
+    from ..ground.explain import conflicting_laws, describe_laws
+
+    laws = conflicting_laws(program, horizon, with_init=with_init)
+    if not laws:
+        return []
+    head = "these laws cannot hold together" if len(laws) > 1 else "this law cannot hold"
+    return [f"{head} (whatever the other laws say):", *describe_laws(laws)]
+
+
+def require_d0_models(grounding: Grounding) -> None:
     """D0 without any stable model: there are no states."""
-    if not clingo_satisfiable(control)([]):
-        raise InputError("D0 has no stable model, so there are no states",
-                         notes=["check the static laws and constraints at step 0"])
+    if not clingo_satisfiable(grounding.control)([]):
+        raise without_models(D0_WITHOUT_MODELS, D0_HINT, grounding.source, grounding.horizon)
 
 
-def require_d1_models(control: clingo.Control) -> None:
+def require_d1_models(grounding: Grounding) -> None:
     """D1 without any stable model: not even doing nothing is possible in any state."""
-    if not clingo_satisfiable(control)([]):
-        raise InputError(
+    if not clingo_satisfiable(grounding.control)([]):
+        raise without_models(
             "D1 has no stable model, so there is no transition from any state, not even without an action",
-            notes=["check the dynamic laws, the nonexecutable laws and that every pf constant has a "
-                   "distribution; the fluents at step 1 need a value (inertia or a law)"])
+            "check the dynamic laws, the nonexecutable laws and that every pf constant has a "
+            "distribution; the fluents at step 1 need a value (inertia or a law)",
+            grounding.source, grounding.horizon)
 
 
 def canonical_input_error(decoder: Decoder, satisfiable: Callable[[list[int]], bool]) -> InputError | None:

@@ -24,6 +24,8 @@ from ..model.flat import FlatPomdp
 from ..progress import QUIET, Progress
 from .definition import assemble
 from .engine import (
+    D0_HINT,
+    D0_WITHOUT_MODELS,
     INITPF,
     O0,
     O1,
@@ -34,9 +36,11 @@ from .engine import (
     D1Accumulator,
     Decoder,
     Weight,
+    conflict_notes,
     decode_all,
     require_d1_models,
     solve_models,
+    without_models,
 )
 from .rigid import check_rigid_constants
 from .vocabulary import ValueTuple, domains_of
@@ -72,8 +76,7 @@ def analyse_d0(program: LpmlnProgram, progress: Progress = QUIET, deadline: floa
         weights[model.s0] = weights.get(model.s0, 0) + model.weight
         count += 1
     if not states:
-        raise InputError("D0 has no stable model, so there are no states",
-                         notes=["check the static laws and constraints at step 0"])
+        raise without_models(D0_WITHOUT_MODELS, D0_HINT, program, 0)
     return D0Result(fluents, observations, frozenset(states), frozenset(observation_set), weights, count)
 
 
@@ -105,7 +108,8 @@ def initial_weights(
         check_initpf_coverage(chosen, decoder.initpfs)
     if not weights:
         raise AssumptionViolation(3, "D_init ∪ D0 has no stable model: there is no initial state",
-                                  notes=["the initial static laws exclude every state"])
+                                  notes=[*conflict_notes(program, 0, with_init=True),
+                                         "the initial static laws exclude every state"])
     return weights
 
 
@@ -154,7 +158,7 @@ def compile_enumerate(
     initial = initial_weights(program, d0, progress, deadline)
     grounding = Grounding(program, 1)
     check_rigid_constants(grounding, "D1")
-    require_d1_models(grounding.control)
+    require_d1_models(grounding)
     signature = classify(grounding.program, program)
     decoder = Decoder.build("D1", signature, program, d0.fluents, d0.observations,
                             required={S0, S1, O1, PF}, utility_step=1)

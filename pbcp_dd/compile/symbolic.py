@@ -59,6 +59,8 @@ from ..model.sparse import SparseTensor3
 from ..progress import QUIET, Progress
 from .canonical import concurrency_violation, lexmin, value_cubes
 from .engine import (
+    D0_HINT,
+    D0_WITHOUT_MODELS,
     INITPF,
     O0,
     O1,
@@ -68,8 +70,10 @@ from .engine import (
     ConstantSlots,
     Decoder,
     canonical_input_error,
+    conflict_notes,
     require_d0_models,
     require_d1_models,
+    without_models,
 )
 from .rigid import check_rigid_constants
 from .vocabulary import NA, Action, ValueTuple, Vocabulary, action_name, domains_of, sort_actions
@@ -277,8 +281,8 @@ class SymbolicCompilation:
         g1 = Grounding(source, 1)
         rigid0 = determined_atoms(g0, check_rigid_constants(g0, "D0"))
         rigid1 = determined_atoms(g1, check_rigid_constants(g1, "D1"))
-        require_d0_models(g0.control)
-        require_d1_models(g1.control)
+        require_d0_models(g0)
+        require_d1_models(g1)
         self.statistics("ground_seconds", time.perf_counter() - started)
 
         started = time.perf_counter()
@@ -346,8 +350,7 @@ class SymbolicCompilation:
         decoder0 = self._decoder(self.d0, {S0, O0})
         self._check_values(self.d0, decoder0)
         if self.d0.answer_sets.root == self.d0.bdd.false:
-            raise InputError("D0 has no stable model, so there are no states",
-                             notes=["check the static laws and constraints at step 0"])
+            raise without_models(D0_WITHOUT_MODELS, D0_HINT, source, 0)
         init_decoder = None
         if self.init is not None:
             init_decoder = self._decoder(self.init, {S0, INITPF})
@@ -556,7 +559,8 @@ class SymbolicCompilation:
             self._check_initpf(decoder)
         if manager.max_value(weight) <= 0.0:
             raise AssumptionViolation(3, "D_init ∪ D0 has no stable model: there is no initial state",
-                                      notes=["the initial static laws exclude every state"])
+                                      notes=[*conflict_notes(self.source, 0, with_init=True),
+                                             "the initial static laws exclude every state"])
         return weight
 
     def _check_initpf(self, decoder: Decoder) -> None:

@@ -39,7 +39,10 @@ CASES = [
     ('pf-applies-twice', '!:- sorts s.\n:- objects X, Y :: s.\n:- variables k :: s.\n:- constants F :: inertialFluent; L(s) :: rigid; P :: pf; O :: observation; A :: exogenousAction.\ncaused L(k).\ncaused P = {true: 0.6, false: 0.4} if L(k).\nobserved O if F after A & P.', {},
      "{path}:6:1: error: the pf declaration gives P a distribution more than once: it applies with several values of the variables of its condition\n  note: make them exclusive: `... unless ab` on the default declaration and `caused ab if CONDITION` (as in the paper's Elaboration 3)\n  note: pbcp-dd does not multiply two distributions"),
     ('nothing-executable', 'nonexecutable true.', {},
-     'error: D0 has no stable model, so there are no states\n  note: check the static laws and constraints at step 0'),
+     'error: D1 has no stable model, so there is no transition from any state, not even without an action\n'
+     '  note: this law cannot hold (whatever the other laws say):\n'
+     '  note: {path}:12:1: nonexecutable true.\n'
+     '  note: check the dynamic laws, the nonexecutable laws and that every pf constant has a distribution; the fluents at step 1 need a value (inertia or a law)'),
     ('action-in-static-if', 'caused Pos = Left if Listen.', {},
      '{path}:12:22: error: the action Listen cannot occur in the `if` part of a static law\n  note: actions occur only in `after` parts (and in nonexecutable laws)\n  note: a law that mentions an action is a dynamic law: `caused F after A`'),
     ('undeclared-object', 'caused Pos = Middle.', {},
@@ -181,7 +184,12 @@ CASES = [
     ('variable-division', 'reward 1 / (d - d) after Listen & Pos = d.', {},
      '{path}:12:8: error: a division whose operands depend on variables would be rounded to an integer\n  note: divide constants only (numbers, parameters, size(SORT)), or use a variable that ranges over the exact values'),
     ('uncaught-value-conflict', 'caused Level = Right.', {},
-     'error: D0 has no stable model, so there are no states\n  note: check the static laws and constraints at step 0'),
+     'error: D0 has no stable model, so there are no states\n'
+     '  note: these laws cannot hold together (whatever the other laws say):\n'
+     '  note: {path}:4:70: Level :: rigid(door); Sd :: sdFluent.\n'
+     '  note: {path}:6:1: caused Level = Left.\n'
+     '  note: {path}:12:1: caused Level = Right.\n'
+     '  note: check the static laws and constraints at step 0'),
 ]
 
 

@@ -903,7 +903,10 @@ class Translator:
     def _rules(self, head: str | None, bodies: list[list[str]], context: _Context, law: Law, step: str,
                *, init: bool = False, weight: str | None = None) -> list[_Rule]:
         uses_step = (head is not None and "X_I" in head) or any("X_I" in item for body in bodies for item in body)
-        guards = ([step] if uses_step and step else []) + self._sort_atoms(context)
+        # a dynamic law holds for each step i < m even when it mentions nothing of step i
+        # (`nonexecutable true`): without its guard it would also constrain D0
+        dynamic = step.startswith("pbcp_astep")
+        guards = ([step] if step and (uses_step or dynamic) else []) + self._sort_atoms(context)
         return [_Rule(head, [*guards, *body], weight, init) for body in bodies]
 
     def _law_inertial(self, law: Law) -> list[_Rule]:
@@ -1101,6 +1104,13 @@ class Translator:
             ("pbcp_step(0..m).", None), ("pbcp_astep(0..m-1).", None), ("pbcp_sort_boolean(t; f).", None)]
         for name, sorts in symbols.abnormalities.items():
             lines.append((f"#defined pbcp_ab_{name}/{len(sorts) + 1}.", None))
+        # the front end has checked every name, so clingo's "atom does not occur in any rule
+        # head" could only be about an implicit rule (a Boolean rigid constant no law makes true)
+        for constant in symbols.constants.values():
+            if constant.kind == "initpf":
+                continue  # D_init only
+            arity = len(constant.argument_sorts) + (1 if constant.kind == "rigid" else 2)
+            lines.append((f"#defined {constant.prefix}{constant.name}/{arity}.", None))
         for sort, objects in symbols.sorts.items():
             if objects:
                 lines.append((f"pbcp_sort_{sort}({'; '.join(_value_text(o) for o in objects)}).",
