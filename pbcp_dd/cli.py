@@ -281,7 +281,13 @@ def _write_file(writer: Callable[[TextIO], None], output: str, encoding: str) ->
     directory = target.parent if str(target.parent) else Path(".")
     if not directory.is_dir():
         raise UsageError(f"cannot write {output!r}: the directory {str(directory)!r} does not exist")
-    handle, temporary = tempfile.mkstemp(prefix=f".{target.name}.", dir=directory)
+    if target.is_dir():
+        raise UsageError(f"cannot write {output!r}: it is a directory", notes=["give a file name, e.g. -o model.pomdpx"])
+    try:
+        handle, temporary = tempfile.mkstemp(prefix=f".{target.name}.", dir=directory)
+    except OSError as error:
+        raise UsageError(f"cannot write {output!r}: {error.strerror or error}",
+                         notes=[f"pbcp-dd writes a temporary file in {str(directory)!r} first; choose a writable directory"]) from None
     try:
         with os.fdopen(handle, "w", encoding=encoding, errors="xmlcharrefreplace") as out:
             writer(out)
@@ -289,6 +295,9 @@ def _write_file(writer: Callable[[TextIO], None], output: str, encoding: str) ->
         os.umask(umask)
         os.chmod(temporary, 0o666 & ~umask)
         os.replace(temporary, target)
+    except OSError as error:
+        Path(temporary).unlink(missing_ok=True)
+        raise UsageError(f"cannot write {output!r}: {error.strerror or error}") from None
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise

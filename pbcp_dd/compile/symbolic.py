@@ -134,14 +134,17 @@ class CompiledProgram:
             return value_cubes([None, atoms.get(TRUE)], True)
         return value_cubes([atoms.get(v) for v in domain], False)
 
-    def block(self, variable: int, literal_cubes: Sequence[Sequence[int]]) -> tuple[KeptBlock | None, list[bool]]:
+    def block(self, variable: int, literal_cubes: Sequence[Sequence[int]],
+              also: Iterable[int] = ()) -> tuple[KeptBlock | None, list[bool]]:
         """The kept block of an ADD variable whose values are the given literal cubes.
 
+        `also` are further atoms of the block, false in every value (a constant's atoms for
+        values outside the vocabulary: checked absent before, they sit inside its run of levels).
         Returns the block (None if none of its atoms has a BDD variable) and, per value,
         whether the atoms fixed by the grounding allow it.
         """
         fixed = self.answer_sets.fixed
-        mentioned: set[int] = set()
+        mentioned: set[int] = set(also)
         for cube in literal_cubes:
             mentioned.update(map(abs, cube))
         atoms = sorted((a for a in mentioned if a not in fixed), key=self.answer_sets.level_of.__getitem__)
@@ -416,25 +419,26 @@ class SymbolicCompilation:
                     continue
                 slots = self.fluents if block.kind == Kind.FLUENT.value else self.observations_slots
                 if block.constant in slots.constants:
-                    wanted.append((f"{block.constant}@{block.step}", len(slots.domains[slots.constants.index(block.constant)])))
+                    wanted.append((_add_name(block.constant, block.step),
+                                   len(slots.domains[slots.constants.index(block.constant)])))
         names = {name for name, _ in wanted}
         if "action" not in names:
             wanted.insert(0, ("action", max(1, len(self.actions))))
         for constant, domain in zip(self.fluents.constants, self.fluents.domains, strict=True):
             for step in (0, 1):
-                if f"{constant}@{step}" not in names:
-                    wanted.append((f"{constant}@{step}", len(domain)))
+                if _add_name(constant, step) not in names:
+                    wanted.append((_add_name(constant, step), len(domain)))
         for constant, domain in zip(self.observations_slots.constants, self.observations_slots.domains, strict=True):
-            if f"{constant}@1" not in names:
-                wanted.append((f"{constant}@1", len(domain)))
+            if _add_name(constant, 1) not in names:
+                wanted.append((_add_name(constant, 1), len(domain)))
         for constant, domain in zip(self.observations_slots.constants, self.observations_slots.domains, strict=True):
-            wanted.append((f"{constant}@0", len(domain)))
+            wanted.append((_add_name(constant, 0), len(domain)))
         for name, size in wanted:
             manager.declare(name, size)
-        now = [manager.variable(f"{c}@0") for c in self.fluents.constants]
-        nxt = [manager.variable(f"{c}@1") for c in self.fluents.constants]
-        obs_next = [manager.variable(f"{c}@1") for c in self.observations_slots.constants]
-        obs_now = [manager.variable(f"{c}@0") for c in self.observations_slots.constants]
+        now = [manager.variable(_add_name(c, 0)) for c in self.fluents.constants]
+        nxt = [manager.variable(_add_name(c, 1)) for c in self.fluents.constants]
+        obs_next = [manager.variable(_add_name(c, 1)) for c in self.observations_slots.constants]
+        obs_now = [manager.variable(_add_name(c, 0)) for c in self.observations_slots.constants]
         return manager, manager.variable("action"), now, nxt, obs_next, obs_now
 
     def _count(self, compiled: CompiledProgram, blocks: Sequence[tuple[KeptBlock | None, list[bool], int]],
@@ -452,7 +456,8 @@ class SymbolicCompilation:
     def _fluent_blocks(self, compiled: CompiledProgram, step: int, variables: Sequence[int]) -> list[tuple[KeptBlock | None, list[bool], int]]:
         result = []
         for constant, domain, variable in zip(self.fluents.constants, self.fluents.domains, variables, strict=True):
-            block, allowed = compiled.block(variable, compiled.constant_cubes(constant, step, domain))
+            block, allowed = compiled.block(variable, compiled.constant_cubes(constant, step, domain),
+                                            compiled.signature.constant_atoms(constant, step).values())
             result.append((block, allowed, variable))
         return result
 
@@ -460,7 +465,8 @@ class SymbolicCompilation:
         result = []
         slots = self.observations_slots
         for constant, domain, variable in zip(slots.constants, slots.domains, variables, strict=True):
-            block, allowed = compiled.block(variable, compiled.constant_cubes(constant, step, domain))
+            block, allowed = compiled.block(variable, compiled.constant_cubes(constant, step, domain),
+                                            compiled.signature.constant_atoms(constant, step).values())
             result.append((block, allowed, variable))
         return result
 
@@ -729,7 +735,7 @@ class SymbolicCompilation:
         return triples
 
     def _obs_now_vars(self) -> list[int]:
-        return [self.manager.variable(f"{c}@0") for c in self.observations_slots.constants]
+        return [self.manager.variable(_add_name(c, 0)) for c in self.observations_slots.constants]
 
     def _pf_part(self, pf: tuple[int, ...]) -> str:
         return f" and pf assignment {{{self.pfs.describe(pf)}}}" if pf else ""
@@ -922,6 +928,12 @@ class SymbolicCompilation:
             observation_constants=tuple(str(c) for c in vocabulary.observation_constants),
             notes=tuple(self.d1.signature.warnings),
         )
+
+
+def _add_name(constant: Constant, step: int) -> str:
+    """The ADD variable of a constant at a step; the kind keeps a fluent Q and an observation
+    constant Q apart."""
+    return f"{constant.kind.prefix}{constant}@{step}"
 
 
 # ---------------------------------------------------------------------------------------

@@ -73,6 +73,9 @@ def _resident_bytes() -> int:
         return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
 
+_EMBEDDED_NOTE = re.compile(r"\s(?P<where>\S+:\d+:\d+)(?:-\d+(?::\d+)?)?: note: (?P<text>.*)$", re.S)
+
+
 class _Observer:
     """Collects the ground program clingo produces."""
 
@@ -120,6 +123,9 @@ class _Observer:
     def minimize(self, priority: int, literals: Sequence[tuple[int, int]]) -> None:
         if literals:
             self.unsupported.append("a weak constraint or #minimize statement")
+
+    def acyc_edge(self, *args: object) -> None:
+        self.unsupported.append("an #edge directive (acyclicity constraints)")
 
     def theory_atom(self, *args: object) -> None:
         self.unsupported.append("a theory atom")
@@ -223,8 +229,13 @@ class Grounding:
             match = _MESSAGE.match(message)
             if match and match.group("kind") == "error":
                 location = SourceLocation(match.group("path"), int(match.group("line")), int(match.group("column")))
-                text = match.group("text").strip()
-                notes = [f"clingo could not ground the program (with m = {self.horizon})"]
+                text = match.group("text").strip().replace("[#inc_base];", "").replace("[#inc_base]", "")
+                notes = []
+                embedded = _EMBEDDED_NOTE.search(text)
+                if embedded:  # clingo's "note: 'V' is unsafe" comes inside the message
+                    text = text[:embedded.start()].strip()
+                    notes.append(f"{embedded.group('where')}: {' '.join(embedded.group('text').split())}")
+                notes.append(f"clingo could not ground the program (with m = {self.horizon})")
                 if "unsafe variables" in text:
                     notes.append("every variable of a rule must occur in a positive body literal")
                 return GroundingError(" ".join(text.split()), location, notes)

@@ -20,6 +20,7 @@ Everything else is an auxiliary atom.
 from __future__ import annotations
 
 import enum
+import warnings
 from collections import defaultdict
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -27,7 +28,7 @@ from fractions import Fraction
 
 from clingo.symbol import Function, Symbol, SymbolType
 
-from ..errors import InputError, SourceLocation
+from ..errors import InputError, PbcpWarning, SourceLocation
 from ..lang.program import UNSAT_PREDICATE, LpmlnProgram
 from .program import Atom, GroundProgram
 
@@ -228,12 +229,17 @@ def classify(program: GroundProgram, source: LpmlnProgram) -> Signature:
     for constant, seen in values.items():
         domains[constant] = (FALSE, TRUE) if constant.by_presence else sort_values(seen)
     constants = tuple(sorted(domains, key=lambda c: c.sort_key))
-    warnings = tuple(
+    if not constants:
+        where = ", ".join(source.sources) or "the program"
+        warnings.warn(PbcpWarning(
+            f"{where}: no atom names a constant (fl_, act_, obs_, pf_, initpf_ prefixes, the time step "
+            "last), so the POMDP has one state, the action none and one observation"), stacklevel=2)
+    remarks = tuple(
         f"{count} {what} atom(s) at step m = {horizon} lie outside D{horizon}'s signature "
         f"(actions and pf constants exist at steps 0..m-1) and are treated as auxiliary atoms"
         for what, count in sorted(outside.items())
     )
-    return Signature(program, constants, domains, roles, {k: dict(v) for k, v in atoms.items()}, warnings)
+    return Signature(program, constants, domains, roles, {k: dict(v) for k, v in atoms.items()}, remarks)
 
 
 def _kind_of(name: str) -> Kind | None:

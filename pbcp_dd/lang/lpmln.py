@@ -26,12 +26,14 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
+import clingo
 from clingo import ast
 from clingo.ast import Location, Position
 from clingo.symbol import Number
 
 from ..errors import InputError, SourceLocation, UnsupportedError, UsageError
 from .program import BASE_PART, INIT_PART, UNSAT_PREDICATE, LpmlnProgram, SoftRule
+from .source import read_source
 
 _NUMBER = re.compile(r"[+-]?(?:\d+\.\d+|\d+\.(?![.\d])|\.\d+|\d+)(?:[eE][+-]?\d+)?")
 _INTEGER = re.compile(r"[+-]?\d+")
@@ -99,6 +101,14 @@ def parse_constant_assignment(text: str) -> tuple[str, str]:
             "the constant m is the maximum time step and is set by pbcp-dd itself",
             notes=["m is 0 when D0 is grounded and 1 for D1; remove -c m=..."],
         )
+    term = clingo_constant_arguments({name: value})[1].split("=", 1)[1]
+    try:
+        clingo.parse_term(term, logger=lambda code, message: None)
+    except (RuntimeError, ValueError):
+        raise UsageError(
+            f"cannot read the value of -c {name}={value.strip()}",
+            notes=["write a number (3, 0.85, 1/3), a name (a), a string (\"x\") or a term such as f(1,2)"],
+        ) from None
     return name, value.strip()
 
 
@@ -113,16 +123,8 @@ def _read_with_includes(
     seen: set[Path],
     including: SourceLocation | None,
 ) -> None:
-    try:
-        resolved = path.resolve()
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(
-            f"cannot open {str(path)!r}: no such file", including,
-            notes=["check the path; #include paths are relative to the including file"],
-        ) from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise InputError(f"cannot read {str(path)!r}: {error}", including) from None
+    resolved = path.resolve()
+    text = read_source(path, including)
     if resolved in seen:
         return
     seen.add(resolved)
@@ -423,6 +425,11 @@ def _numeric_constants(
     values: dict[str, Fraction] = {}
     for statement in statements:
         if statement.ast_type == ast.ASTType.Definition:
+            if statement.name == "m":
+                raise InputError(
+                    "the constant m is the maximum time step and is set by pbcp-dd itself",
+                    _location(statement.location),
+                    notes=["m is 0 when D0 is grounded and 1 for D1; remove this #const"])
             value = _numeric_term(statement.value)
             if value is not None:
                 values[statement.name] = value
@@ -451,6 +458,23 @@ def _numeric_term(term: ast.AST) -> Fraction | None:
 
 
 def _evaluate_weight(weight: _Weight, constants: Mapping[str, Fraction]) -> tuple[float, Fraction | None]:
+    try:
+        value, probability = _weight_value(weight, constants)
+    except (OverflowError, ValueError):
+        value = math.inf
+    if not math.isfinite(value) or abs(value) > _WEIGHT_LIMIT:
+        raise InputError(
+            f"the weight {weight.text.strip()} is out of range", weight.location,
+            notes=[f"weights must lie within ±{_WEIGHT_LIMIT:g} (a probability within e^-{_WEIGHT_LIMIT:g}..1); "
+                   "for a rule that must hold, drop the weight"])
+    return value, probability
+
+
+_WEIGHT_LIMIT = 700.0
+"""|w| beyond this makes e^w overflow or underflow a double."""
+
+
+def _weight_value(weight: _Weight, constants: Mapping[str, Fraction]) -> tuple[float, Fraction | None]:
     if weight.expression is None:
         return float(Fraction(weight.text)), None
     if not weight.expression.strip():

@@ -70,6 +70,12 @@ ERRORS = [
      "error: the factored model comes from the symbolic compiler, not from --method enumerate"),
     (["frobnicate"], "error: argument COMMAND: invalid choice: 'frobnicate'"),
     (["compile", TIGER, "-o", "no/such/dir/x.pomdp"], "error: cannot write 'no/such/dir/x.pomdp': the directory 'no/such/dir' does not exist"),
+    (["compile", TIGER, "-o", "/proc/x.json"], "error: cannot write '/proc/x.json': No such file or directory"),
+    (["compile", TIGER, "--format", "json", "-o", "."], "error: cannot write '.': it is a directory"),
+    (["compile", TIGER, "-o", "x.json", "-c", "n=3)"], "error: cannot read the value of -c n=3)"),
+    (["compile", TIGER, "-o", "x.json", "-c", "n=a b"], "error: cannot read the value of -c n=a b"),
+    (["compile", "missing.lpmln", "-o", "x.json"], "error: cannot open 'missing.lpmln': no such file"),
+    (["compile", ".", "-o", "x.json", "--format", "json"], "error: cannot tell the input language of '.' from its extension"),
 ]
 
 
@@ -141,3 +147,9 @@ def test_clingo_warnings_are_shown_with_their_location(tmp_path: Path, capsys) -
         assert f"warning: {source}:5:29: atom does not occur in any rule head: fl_x(t,I)" in err, method
     code, _, err = run(capsys, "compile", source, "-o", tmp_path / "x.json", "-q")
     assert code == 1 and "warning" not in err
+
+
+@pytest.mark.parametrize("value", ["0.85", "1/3", ".5", "2e-1", "-3", '"x"', "f(1,2)", "a"])
+def test_constant_values_clingo_accepts_or_numbers(value: str, capsys, tmp_path: Path) -> None:
+    code, _, err = run(capsys, "compile", TIGER, "-o", tmp_path / "x.json", "-c", f"unused={value}", "-q")
+    assert code == 0, err

@@ -106,6 +106,11 @@ ERRORS = [
     ("%* never closed", "t.lpmln:1:1: error: unterminated block comment %* ... *%"),
     ('#include <incmode>.', "t.lpmln:1:1: error: only `#include \"file\".` is supported"),
     ('2.0 #sum{ 1: a } :- b.', "t.lpmln:1:5: error: a weighted rule with a #sum/#count head is not supported"),
+    ("@log(1e-400) a.", "t.lpmln:1:1: error: the weight @log(1e-400) is out of range"),
+    ("@log(1e400) a.", "t.lpmln:1:1: error: the weight @log(1e400) is out of range"),
+    ("1e400 a.", "t.lpmln:1:1: error: the weight 1e400 is out of range"),
+    ("800 a.", "t.lpmln:1:1: error: the weight 800 is out of range"),
+    ("a.\n#const m = 3.", "t.lpmln:2:1: error: the constant m is the maximum time step and is set by pbcp-dd itself"),
 ]
 
 
@@ -151,3 +156,21 @@ def test_head_locations_for_messages() -> None:
     program = parse_lpmln("x.\nfl_A(v, 0) :- x.", "t.lpmln")
     location = program.location_of("fl_A", 2)
     assert location is not None and location.line == 2
+
+
+def test_files_that_are_not_utf8_get_a_location(tmp_path) -> None:
+    path = tmp_path / "latin1.lpmln"
+    path.write_bytes(b"a.\nb :- caf\xe9.\n")
+    with pytest.raises(InputError) as info:
+        load_lpmln([path])
+    assert info.value.render().splitlines()[0] == f"{path}:2:9: error: cannot read '{path}': byte 0xe9 is not UTF-8"
+
+
+def test_unsafe_variables_read_cleanly() -> None:
+    from pbcp_dd.errors import GroundingError
+    from pbcp_dd.ground.grounder import ground
+
+    with pytest.raises(GroundingError) as info:
+        ground(parse_lpmln("p(X,Y) :- q(X).\nq(1).\n", "t.lpmln"), 0)
+    assert info.value.render().splitlines()[:2] == [
+        "t.lpmln:1:1: error: unsafe variables in: p(X,Y):-q(X).", "  note: t.lpmln:1:5: 'Y' is unsafe"]

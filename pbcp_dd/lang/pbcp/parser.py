@@ -21,6 +21,7 @@ from lark.exceptions import (
 )
 
 from ...errors import InputError, SourceLocation
+from ..source import read_source
 from .syntax import (
     And,
     Arithmetic,
@@ -95,13 +96,7 @@ def parse_pbcp(text: str, path: str = "<input>") -> Program:
 
 
 def load_pbcp_file(path: str | Path) -> Program:
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"cannot open {str(path)!r}: no such file", notes=["check the path"]) from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise InputError(f"cannot read {str(path)!r}: {error}") from None
-    return parse_pbcp(text, str(path))
+    return parse_pbcp(read_source(Path(path)), str(path))
 
 
 def _syntax_error(error: UnexpectedInput, text: str, path: str) -> InputError:
