@@ -230,9 +230,9 @@ def classify(program: GroundProgram, source: LpmlnProgram) -> Signature:
         domains[constant] = (FALSE, TRUE) if constant.by_presence else sort_values(seen)
     constants = tuple(sorted(domains, key=lambda c: c.sort_key))
     if not constants:
-        where = ", ".join(source.sources) or "the program"
+        files = ", ".join(source.sources) or "the program"
         warnings.warn(PbcpWarning(
-            f"{where}: no atom names a constant (fl_, act_, obs_, pf_, initpf_ prefixes, the time step "
+            f"{files}: no atom names a constant (fl_, act_, obs_, pf_, initpf_ prefixes, the time step "
             "last), so the POMDP has one state, the action none and one observation"), stacklevel=2)
     remarks = tuple(
         f"{count} {what} atom(s) at step m = {horizon} lie outside D{horizon}'s signature "
