@@ -21,6 +21,7 @@ from ..errors import GroundingError, PbcpWarning, SourceLocation, UnsupportedErr
 from ..lang.lpmln import clingo_constant_arguments
 from ..lang.program import BASE_PART, INIT_PART, LpmlnProgram
 from .program import GroundProgram, GroundRule, GroundWeightRule
+from .termination import suspect_rules
 
 _MESSAGE = re.compile(
     r"^(?P<path>.+?):(?P<line>\d+):(?P<column>\d+)(?:-\d+(?::\d+)?)?: "
@@ -31,6 +32,9 @@ _MESSAGE = re.compile(
 
 MEMORY_LIMIT_VARIABLE = "PBCP_DD_GROUNDING_MEMORY_GIB"
 _CHECK_EVERY = 1 << 16
+_SUSPECT_GROWTH = 2**29
+"""How much a grounding may grow when a rule looks unbounded (see :mod:`.termination`): the
+error then comes in seconds, not minutes."""
 
 
 def _one_line(message: str) -> str:
@@ -151,7 +155,16 @@ class Grounding:
         self.undefined: list[str] = []
         arguments = ["-c", f"m={horizon}", *clingo_constant_arguments(program.constants), *extra_arguments]
         self.control = clingo.Control(arguments, logger=self._log, message_limit=100)
-        observer = _Observer(grounding_memory_limit())
+        limit = grounding_memory_limit()
+        suspects = suspect_rules(program.statements)
+        for suspect in suspects:
+            warnings.warn(PbcpWarning(
+                f"{suspect.location}: this rule may have no finite grounding: {suspect.variable} grows in the "
+                f"head, and only {suspect.predicate} itself binds it (bound it, e.g. `{suspect.variable} < m`)"),
+                stacklevel=2)
+        if suspects:
+            limit = min(limit, _resident_bytes() + _SUSPECT_GROWTH)
+        observer = _Observer(limit)
         self.control.register_observer(observer)  # type: ignore[arg-type]
         try:
             with clingo.ast.ProgramBuilder(self.control) as builder:
@@ -165,7 +178,8 @@ class Grounding:
             if observer.exceeded:
                 raise GroundingError(
                     f"grounding stopped after {observer.exceeded} (with m = {self.horizon})",
-                    notes=["the program may have no finite grounding: every rule that derives an atom at "
+                    notes=[*(f"{s.location}: {s.variable} grows without a bound" for s in suspects),
+                           "the program may have no finite grounding: every rule that derives an atom at "
                            "a later step must bound the step, e.g. `fl_c(V, I+1) :- ..., I < m` or "
                            "`step(I)` in the body",
                            f"if the program is just large, raise the limit with {MEMORY_LIMIT_VARIABLE}=GIB"],

@@ -36,3 +36,36 @@ def test_memory_limit_setting(monkeypatch: pytest.MonkeyPatch) -> None:
             grounding_memory_limit()
     monkeypatch.delenv(MEMORY_LIMIT_VARIABLE)
     assert 0 < grounding_memory_limit() <= 8 * 2**30
+
+
+@pytest.mark.parametrize(("text", "suspects"), [
+    ("p(0). p(X+1) :- p(X).", [(1, "X", "p/1")]),
+    ("{fl_X(V,0)} :- V = 1..2.\nfl_X(V,I+1) :- fl_X(V,I).", [(2, "I", "fl_X/2")]),
+    ("q(1). q(2*X) :- q(X).", [(1, "X", "q/1")]),
+    ("a(0). a(X+1) :- b(X). b(X) :- a(X).", [(1, "X", "a/1")]),
+    ("c(0). -c(X-1) :- -c(X). -c(0).", [(1, "X", "-c/1")]),
+    ("p(0). p(X+1) :- p(X), X < 10.", []),
+    ("astep(0..m-1). {fl_X(V,0)} :- V = 1..2.\nfl_X(V,I+1) :- fl_X(V,I), astep(I).", []),
+    ("p(0). p((X+1)\\4) :- p(X).", []),
+    ("p(0). p(1-X) :- p(X).", []),
+    ("q(1..3). p(X+1) :- q(X).", []),
+])
+def test_rules_that_may_not_terminate(text: str, suspects: list[tuple[int, str, str]]) -> None:
+    from pbcp_dd.ground.termination import suspect_rules
+
+    found = suspect_rules(parse_lpmln(text, "t.lpmln").statements)
+    assert [(s.location.line, s.variable, s.predicate) for s in found] == suspects
+
+
+def test_a_suspect_rule_fails_fast_and_is_named(monkeypatch: pytest.MonkeyPatch) -> None:
+    import warnings
+
+    from pbcp_dd.errors import PbcpWarning
+    from pbcp_dd.ground import grounder
+
+    monkeypatch.setattr(grounder, "_SUSPECT_GROWTH", 100 * 2**20)
+    with warnings.catch_warnings(record=True) as caught, pytest.raises(GroundingError) as error:
+        warnings.simplefilter("always", PbcpWarning)
+        ground(parse_lpmln("{fl_X(t,0); fl_X(f,0)} = 1.\nfl_X(V,I+1) :- fl_X(V,I).\n", "loop.lpmln"), 1)
+    assert any("loop.lpmln:2:1: this rule may have no finite grounding: I grows" in str(w.message) for w in caught)
+    assert "loop.lpmln:2:1: I grows without a bound" in error.value.render()
