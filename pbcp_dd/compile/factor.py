@@ -4,6 +4,8 @@
   next-state variables are independent given (s, a).  Independence is decided exactly on
   the ADDs: the joint T(a, s, ·) must equal the product of the group marginals (within
   1e-12), first pairwise to find the candidate groups, then for the whole partition.
+  Groups are merged further until S is the product of the variables' value sets, so the
+  factored state space is S itself (no unreachable combinations for the solver to carry).
 * Parents: a CPT keeps a parent only if it depends on it for some valid state (states
   outside S are don't-cares); the action is a parent only if the table depends on it.
 * Observation variables: the observation constants, merged the same way given (a, s'),
@@ -20,6 +22,7 @@ compound variable.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -104,6 +107,35 @@ def independent_groups(manager: AddManager, joint: Node, variables: Sequence[int
     return groups
 
 
+def product_groups(manager: AddManager, mask: Node, variables: Sequence[int], groups: list[list[int]]) -> list[list[int]]:
+    """Coarsen `groups` (positions into `variables`) until the set `mask` (a 0/1 ADD) is the
+    product of its projections on the groups, so that a factored state space holds exactly
+    the states: groups whose values constrain each other (two tigers never behind one
+    door) are merged, the first pair that fails at a time."""
+    n = len(variables)
+
+    def projection(keep: Sequence[int]) -> Node:
+        return manager.threshold(manager.sum_out(mask, [variables[i] for i in range(n) if i not in keep]))
+
+    groups = sorted(sorted(g) for g in groups)
+    while len(groups) > 1:
+        product = manager.one
+        for group in groups:
+            product = manager.multiply(product, projection(group))
+        if manager.max_abs_difference(product, mask) <= TOLERANCE:
+            break
+        merged = False
+        for a, b in itertools.combinations(range(len(groups)), 2):
+            both = groups[a] + groups[b]
+            if manager.max_abs_difference(projection(both), manager.multiply(projection(groups[a]), projection(groups[b]))) > TOLERANCE:
+                groups = sorted([g for k, g in enumerate(groups) if k not in (a, b)] + [sorted(both)])
+                merged = True
+                break
+        if not merged:
+            groups = [sorted(itertools.chain.from_iterable(groups))]
+    return groups
+
+
 def reduce_parents(
     manager: AddManager, f: Node, mask: Node, candidates: Sequence[tuple[int, ...]]
 ) -> tuple[list[int], Node]:
@@ -151,6 +183,7 @@ class _Factoring:
     def state_groups(self) -> list[_Group]:
         d = self.d
         positions = independent_groups(self.m, d.transition, list(d.fluent_next))
+        positions = product_groups(self.m, d.states, list(d.fluent_now), positions)
         groups = []
         for members in positions:
             combos = self._combos(d.states, members)
@@ -261,10 +294,12 @@ class _Factoring:
 
         rewards = self._rewards(groups, variables, action_candidate)
         initial = self._initial(groups, variables)
+        variables = _mark_fully_observable(variables, transitions, initial)
         notes = []
         compound = [v.name for v in variables if v.is_compound]
         if compound:
-            notes.append("merged fluents whose next values are correlated: " + ", ".join(compound))
+            notes.append("merged fluents whose next values are correlated or whose values constrain each "
+                         "other: " + ", ".join(compound))
         return FactoredPomdp(
             discount=self.discount,
             actions=tuple(action_name(a) for a in c.actions),
@@ -378,6 +413,23 @@ class _Factoring:
             tables.append(Table(tuple(p for p, _, _ in parents), values, variable.name))
             del earlier
         return tables
+
+
+def _mark_fully_observable(variables: Sequence[Variable], transitions: Sequence[Table],
+                           initial: Sequence[Table]) -> list[Variable]:
+    """Mark the state variables the agent always knows: a certain initial value, and a next
+    value that the action and the variable's own value determine (Terminated in the dialog
+    domain).  SARSOP then plans over the remaining hidden variables only (a MOMDP)."""
+    by_child = {t.child: t for t in initial}
+    marked = []
+    for variable, transition in zip(variables, transitions, strict=True):
+        start = by_child.get(variable.name)
+        own = {ACTION_PARENT, Parent("state", variable.name)}
+        known = (start is not None and not start.parents and int(np.count_nonzero(start.values)) == 1
+                 and set(transition.parents) <= own
+                 and bool(np.all((transition.values == 0.0) | (transition.values == 1.0))))
+        marked.append(dataclasses.replace(variable, fully_observable=True) if known else variable)
+    return marked
 
 
 def _rename(manager: AddManager, f: Node, mapping: dict[int, int]) -> Node:

@@ -32,6 +32,15 @@ def assert_flattens_to(factored, flat) -> None:
 def test_encodings(path) -> None:
     flat, factored = both(load_lpmln([path]))
     assert_flattens_to(factored, flat)
+    # the factored state space is S itself: the two tigers are never behind one door
+    assert factored.state_space_size == len(flat.states)
+
+
+def test_constrained_fluents_share_a_variable_unconstrained_ones_do_not() -> None:
+    _, factored = both(load_lpmln([TWO_TIGERS]))
+    assert [v.constants for v in factored.state_variables] == [("TigerPosition(t1)", "TigerPosition(t2)")]
+    _, factored = both(load_lpmln([DIALOG]))
+    assert all(not v.is_compound for v in factored.state_variables)
 
 
 def test_dialog_structure() -> None:
@@ -78,3 +87,4 @@ def test_generated_programs_flatten_to_the_flat_model(text: str) -> None:
     except PbcpError:
         return
     assert_flattens_to(factored, flat)
+    assert factored.state_space_size == len(flat.states)
