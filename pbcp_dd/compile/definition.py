@@ -22,7 +22,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from ..errors import AssumptionViolation, ModelError
+from ..errors import AssumptionViolation, InputError, ModelError
 from ..model.flat import FlatPomdp
 from ..model.sparse import SparseTensor3
 from .vocabulary import Vocabulary, action_name
@@ -55,6 +55,17 @@ class TransitionWeights:
         self.w_as2o[a, s2, o] += weight
 
 
+def weights_underflow(action: str, state: str) -> InputError:
+    """Stable models exist but their weights are all 0.0 in double precision."""
+    return InputError(
+        f"the weights of the stable models of D1 with action {action} in state {{{state}}} underflow to 0 "
+        "in double precision",
+        notes=["soft rules with large weights that cannot all hold (two values of one constant, each "
+               "with a weight of 100) leave every model a tiny weight; write the distribution as "
+               "@log(p) probabilities, or make the weights smaller"])
+
+
+
 def assemble(
     vocabulary: Vocabulary,
     weights: TransitionWeights,
@@ -66,6 +77,9 @@ def assemble(
     n_s, n_a, n_o = len(vocabulary.states), len(vocabulary.actions), len(vocabulary.observations)
     for a in range(n_a):
         for s in range(n_s):
+            if (s, a) in weights.w_sa and weights.w_sa[s, a] <= 0:
+                raise weights_underflow(action_name(vocabulary.actions[a]),
+                                        vocabulary.describe_state(vocabulary.states[s]))
             if weights.w_sa.get((s, a), 0) <= 0:
                 raise AssumptionViolation(
                     2,

@@ -58,6 +58,7 @@ from ..model.flat import FlatPomdp
 from ..model.sparse import SparseTensor3
 from ..progress import QUIET, Progress
 from .canonical import concurrency_violation, lexmin, value_cubes
+from .definition import weights_underflow
 from .engine import (
     D0_HINT,
     D0_WITHOUT_MODELS,
@@ -393,6 +394,9 @@ class SymbolicCompilation:
 
         # the ratios of Definition 1
         w_sa = manager.sum_out(weight, nxt)
+        underflow = manager.multiply(states, manager.subtract(manager.one, manager.threshold(w_sa)))
+        for key, _ in manager.items(underflow, [action_var, *now]):
+            raise weights_underflow(action_name(self.actions[key[0]]), self.fluents.describe(tuple(key[1:])))
         transition = manager.divide(weight, w_sa)
         indirect_reward = manager.divide(value, weight)
         w_as2 = manager.sum_out(obs_weight, obs_next)

@@ -234,12 +234,51 @@ def classify(program: GroundProgram, source: LpmlnProgram) -> Signature:
         warnings.warn(PbcpWarning(
             f"{files}: no atom names a constant (fl_, act_, obs_, pf_, initpf_ prefixes, the time step "
             "last), so the POMDP has one state, the action none and one observation"), stacklevel=2)
+    _warn_unnormalized(program, source, roles, atoms, domains)
     remarks = tuple(
         f"{count} {what} atom(s) at step m = {horizon} lie outside D{horizon}'s signature "
         f"(actions and pf constants exist at steps 0..m-1) and are treated as auxiliary atoms"
         for what, count in sorted(outside.items())
     )
     return Signature(program, constants, domains, roles, {k: dict(v) for k, v in atoms.items()}, remarks)
+
+
+def _warn_unnormalized(program: GroundProgram, source: LpmlnProgram, roles: Mapping[Atom, Role],
+                       atoms: Mapping[tuple[Constant, int], Mapping[Symbol, Atom]],
+                       domains: Mapping[Constant, tuple[Symbol, ...]]) -> None:
+    """Warn when the `@log(p)` facts of a pf or initpf instance give probabilities that do
+    not sum to 1: LPMLN normalizes them, which is rarely what the author meant."""
+    fact_probability: dict[Atom, Fraction] = {}
+    derived: set[Atom] = set()
+    for rule in program.rules:
+        for head in rule.head:
+            derived.add(head)
+        if len(rule.head) != 1 or rule.choice or len(rule.body) != 1 or rule.body[0] > 0:
+            continue
+        role = roles.get(-rule.body[0])
+        head_role = roles.get(rule.head[0])
+        if (isinstance(role, SoftAtom) and isinstance(head_role, ConstantAtom)
+                and head_role.constant.kind in (Kind.PF, Kind.INITPF)):
+            probability = source.soft_rules[role.rule].probability
+            if probability is not None:
+                fact_probability[rule.head[0]] = fact_probability.get(rule.head[0], Fraction(0)) + probability
+    for (constant, step), by_value in atoms.items():
+        if constant.kind not in (Kind.PF, Kind.INITPF) or constant.by_presence:
+            continue
+        instance = [by_value.get(v) for v in domains[constant]]
+        if any(a is None or a not in fact_probability for a in instance):
+            continue
+        if sum(1 for rule in program.rules if any(h in instance for h in rule.head)) != len(instance):
+            continue  # other rules derive the values too: not a plain distribution
+        total = sum((fact_probability[a] for a in instance if a is not None), Fraction(0))
+        if abs(total - 1) > Fraction(1, 10**9):
+            shares = ", ".join(f"{v}: {float(fact_probability[a] / total):.6g}"
+                               for v, a in zip(domains[constant], instance, strict=True) if a is not None)
+            location = source.location_of(constant.kind.prefix + constant.name, len(constant.arguments) + 2)
+            where = f"{location}: " if location else ""
+            warnings.warn(PbcpWarning(
+                f"{where}the @log probabilities of {constant.kind.prefix}{constant} at step {step} sum to "
+                f"{float(total):.6g}, not 1; LPMLN normalizes them, so they act as {shares}"), stacklevel=3)
 
 
 def _kind_of(name: str) -> Kind | None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import pytest
@@ -9,7 +10,7 @@ import pytest
 from pbcp_dd.compile import compile_flat
 from pbcp_dd.compile.factor import factored_model
 from pbcp_dd.compile.symbolic import SymbolicCompilation
-from pbcp_dd.errors import PbcpWarning, UnsupportedError
+from pbcp_dd.errors import InputError, PbcpWarning, UnsupportedError
 from pbcp_dd.lang.lpmln import parse_lpmln
 from pbcp_dd.model.factored import flatten
 from tests.compile.test_generated import assert_agree
@@ -64,3 +65,27 @@ def test_a_program_without_constants_is_compiled_with_a_warning() -> None:
         model = compile_flat(parse_lpmln("a.\n", "empty.lpmln"), 0.9, "symbolic")
     assert model.sizes == (1, 1, 1)
     assert any("no atom names a constant" in str(w.message) for w in caught)
+
+
+def test_weights_that_underflow_are_an_error_not_a_broken_row() -> None:
+    """Eight pf constants with conflicting weights 100 and 99: every model weighs about e^-800."""
+    text = """
+    astep(0..m-1). step(0..m).
+    :- fl_X(V1,I), fl_X(V2,I), V1!=V2.
+    :- not fl_X(0,I), not fl_X(1,I), step(I).
+    {fl_X(0,0); fl_X(1,0)}.
+    {fl_X(V,I+1)} :- fl_X(V,I), astep(I).
+    k(1..8).
+    :- pf_P(K,V1,I), pf_P(K,V2,I), V1!=V2.
+    :- not pf_P(K,0,I), not pf_P(K,1,I), k(K), astep(I).
+    fl_X(V,I+1) :- pf_P(1,V,I), astep(I).
+    100 pf_P(K,0,I) :- k(K), astep(I).
+    99 pf_P(K,1,I) :- k(K), astep(I).
+    """
+    program = parse_lpmln(text, "heavy.lpmln")
+    for method in ("symbolic", "enumerate"):
+        with pytest.raises(InputError, match="underflow to 0 in double precision"):
+            compile_flat(program, 0.9, method)
+    # leaving out the pf constants that do not matter, the compositional method can divide
+    model = compile_flat(program, 0.9, "compositional")
+    assert model.trans_a_s_s2.as_dict()[(0, 0, 0)] == pytest.approx(1 / (1 + math.exp(-1)), abs=1e-12)

@@ -93,3 +93,25 @@ def test_weight_rules_and_aux_atoms_are_read() -> None:
     ground_program = ground(program, 0)
     assert ground_program.weight_rules
     assert any(atom not in ground_program.symbols for atom in ground_program.atoms())
+
+
+def test_pf_probabilities_that_do_not_sum_to_one_are_reported() -> None:
+    import warnings
+
+    from pbcp_dd.errors import PbcpWarning
+
+    text = """
+    astep(0..m-1).
+    :- pf_P(V1,I), pf_P(V2,I), V1 != V2.
+    :- not pf_P(0,I), not pf_P(1,I), astep(I).
+    @log(0.5) pf_P(0,I) :- astep(I).
+    @log(0.3) pf_P(1,I) :- astep(I).
+    @log(0.25) pf_Q(0,I) :- astep(I).
+    @log(0.75) pf_Q(1,I) :- astep(I).
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", PbcpWarning)
+        signature(text)
+    messages = [str(w.message) for w in caught]
+    assert messages == ["t.lpmln:5:15: the @log probabilities of pf_P at step 0 sum to 0.8, not 1; "
+                        "LPMLN normalizes them, so they act as 0: 0.625, 1: 0.375"]
