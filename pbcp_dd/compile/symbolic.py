@@ -175,7 +175,10 @@ def _compile(name: str, grounding: Grounding, source: LpmlnProgram, excluded: fr
     variables = [a for a in grounding.program.atoms() if a not in excluded]
     order = choose_order(grounding.program, signature, variables)
     actions = {a for a, r in signature.roles.items() if isinstance(r, ConstantAtom) and r.constant.kind == Kind.ACTION}
-    answer_sets = build_answer_sets(grounding.program, order, excluded=excluded, care=actions,
+    # the actions, then each fluent's and observation constant's values at one step
+    care = [actions, *(set(block.atoms) for block in order.blocks
+                       if block.kind in (Kind.FLUENT.value, Kind.OBSERVATION.value) and len(block.atoms) > 1)]
+    answer_sets = build_answer_sets(grounding.program, order, excluded=excluded, care=care,
                                     determined=determined or {})
     return CompiledProgram(name, grounding, signature, order, answer_sets, excluded)
 

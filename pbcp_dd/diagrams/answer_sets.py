@@ -97,18 +97,20 @@ def build_answer_sets(
     order: VariableOrder,
     *,
     excluded: Iterable[Atom] = (),
-    care: Iterable[Atom] = (),
+    care: Iterable[Iterable[Atom]] = (),
     determined: Mapping[Atom, bool] | None = None,
     deadline: Callable[[], None] | None = None,
 ) -> AnswerSetBdd:
     """Compile the answer sets of `program` (without the rules of `excluded` atoms).
 
-    `care` names atoms (the actions) whose own subprogram -- the rules that mention only
-    them and the auxiliary atoms defined from them -- is conjoined into every rule that
-    mentions them before the big conjunction.  This is exact (the subprogram is part of the
-    program) and keeps, for instance, the completion of an observation that many actions
-    cause linear instead of exponential in the number of actions: the subprogram says
-    that at most one action is true.
+    `care` names groups of atoms (the actions; the values of one constant at one step) whose
+    own subprogram -- the rules that mention only them and the auxiliary atoms defined from
+    them -- is conjoined into every rule that mentions them before the big conjunction.
+    This is exact (the subprogram is part of the program) and keeps intermediate results
+    small: the completion of an observation that many actions cause stays linear in the
+    number of actions (their subprogram says at most one is true), and a deterministic move
+    over 40 cells does not make the conjunction remember every subset of cells (each step's
+    subprogram says exactly one cell holds).
 
     `determined` gives atoms known to have the same value in every answer set (rigid
     constants, Assumption 4).  Outside positive loops they become constants: every part is
@@ -151,22 +153,35 @@ def build_answer_sets(
 
     builder = _Builder(result, program.free_externals)
     rule_atoms = {id(rule): frozenset(a for a in _atoms_of(rule) if a not in fixed) for rule in rules}
-    closure = _care_closure(set(care) - set(fixed), heads, rule_atoms)
-    builder.closure = closure
     builder.rule_atoms = rule_atoms
     parts: list[Function] = []
-    # the subprogram of the care atoms
-    local_parts = [builder.completion(atom, heads.get(atom, [])) for atom in variables if atom in closure]
-    local_parts += [builder.rule_constraint(rule) for rule in rules if rule_atoms[id(rule)] <= closure]
-    local = conjoin(bdd, local_parts, deadline)
-    builder.care = local if closure else None
-    parts.append(local)
+    # the subprogram of each care group, conjoined first
+    group_of: dict[Atom, int] = {}
+    locals_: list[Function] = []
+    defined_inside: set[Atom] = set()
+    for group in care:
+        closure = _care_closure(set(group) - set(fixed) - set(group_of), heads, rule_atoms) - set(group_of)
+        if not closure:
+            continue
+        index = len(locals_)
+        # atoms defined inside the group (an action's choice); the others (a fluent's next
+        # value, defined from the previous step) keep their completion in the big conjunction
+        inside = {atom for atom in closure if all(rule_atoms[id(r)] <= closure for r in heads.get(atom, []))}
+        local_parts = [builder.completion(atom, heads.get(atom, [])) for atom in variables if atom in inside]
+        local_parts += [builder.rule_constraint(rule) for rule in rules if rule_atoms[id(rule)] <= closure]
+        locals_.append(conjoin(bdd, local_parts, deadline))
+        group_of.update((atom, index) for atom in closure)
+        defined_inside.update(inside)
+    builder.group_of, builder.locals = group_of, locals_
+    parts.extend(locals_)
+    in_group = set(group_of)
     for atom in variables:
-        if atom not in closure:
+        if atom not in defined_inside:
             parts.append(builder.completion(atom, heads.get(atom, [])))
     parts.extend(builder.completion(atom, heads[atom]) for atom in constant_completions)
     for rule in rules:
-        if not rule_atoms[id(rule)] <= closure:
+        atoms = rule_atoms[id(rule)]
+        if not (atoms and atoms <= in_group and len({group_of[a] for a in atoms}) == 1):
             parts.append(builder.rule_constraint(rule))
     components = _positive_components(rules, fixed)
     _check_head_cycle_free(rules, components)
@@ -199,7 +214,8 @@ def _care_closure(care: set[Atom], heads: Mapping[Atom, Sequence[Rule]],
         for atom in candidates:
             if atom in closure:
                 continue
-            if all(rule_atoms[id(rule)] - {atom} <= closure for rule in heads[atom]):
+            # defined from the group only: every rule mentions the group, and nothing else
+            if all(rule_atoms[id(rule)] - {atom} and rule_atoms[id(rule)] - {atom} <= closure for rule in heads[atom]):
                 closure.add(atom)
                 changed = True
     return closure
@@ -215,21 +231,30 @@ class _Builder:
         self.bdd = target.bdd
         self.free = frozenset(free)
         self._bodies: dict[int, Function] = {}
-        self.care: Function | None = None
-        self.closure: set[Atom] = set()
+        self.group_of: Mapping[Atom, int] = {}
+        self.locals: Sequence[Function] = ()
         self.rule_atoms: Mapping[int, frozenset[Atom]] = {}
+        self._care_cache: dict[frozenset[int], Function] = {}
 
-    def _mentions_care(self, rule: Rule) -> bool:
-        return self.care is not None and not self.rule_atoms[id(rule)].isdisjoint(self.closure)
+    def care_of(self, rule: Rule) -> Function | None:
+        """The conjoined subprograms of the care groups `rule` mentions (None: none)."""
+        groups = frozenset(self.group_of[a] for a in self.rule_atoms[id(rule)] if a in self.group_of)
+        if not groups:
+            return None
+        cached = self._care_cache.get(groups)
+        if cached is None:
+            cached = self.bdd.true
+            for index in sorted(groups):
+                cached &= self.locals[index]
+            self._care_cache[groups] = cached
+        return cached
 
     def rule_constraint(self, rule: Rule) -> Function:
         """What a rule says besides the completion: `¬B` for a constraint, `B → ∨ heads` for a
         disjunction; true otherwise."""
         if not rule.head and not rule.choice:
-            if self._mentions_care(rule):
-                assert self.care is not None
-                return self.care & ~self.body(rule)
-            return ~self.body(rule)
+            care = self.care_of(rule)
+            return ~self.body(rule) if care is None else care & ~self.body(rule)
         if not rule.choice and len(rule.head) > 1:
             return ~self.body(rule) | self.disjunction(rule.head)
         return self.bdd.true
@@ -282,20 +307,19 @@ class _Builder:
         a = self.t.var(atom)
         supports = self.bdd.true if atom in self.free else self.bdd.false
         forcing = self.bdd.false
-        restricted = False
+        cares: list[Function] = []
         for rule in rules:
             body = self.support(atom, rule)
-            if self._mentions_care(rule):
-                assert self.care is not None
-                body &= self.care
-                restricted = True
+            care = self.care_of(rule)
+            if care is not None:
+                body &= care
+                cares.append(care)
             supports |= body
             if not rule.choice and len(rule.head) == 1:
                 forcing |= body
         part = (~forcing | a) & (~a | supports)
-        if restricted:
-            assert self.care is not None
-            part &= self.care
+        for care in dict.fromkeys(cares):
+            part &= care
         return part
 
     def founded(self, component: frozenset[Atom], heads: Mapping[Atom, Sequence[Rule]]) -> Function:

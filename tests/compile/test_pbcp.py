@@ -184,3 +184,70 @@ def test_translation_errors_found_after_translation_point_at_the_law(tmp_path: P
         compile_flat(load_program([ground_problem]), 0.9)
     assert str(caught.value.location).startswith(f"{ground_problem}:5:1")
     assert "operation undefined" in caught.value.message
+
+
+def _model_of(tmp_path, text: str, name: str = "case.pbcp"):
+    from pbcp_dd.compile import compile_flat
+    from pbcp_dd.frontend import load_program
+
+    path = tmp_path / name
+    path.write_text(text)
+    return compile_flat(load_program([str(path)]), 0.9, "symbolic")
+
+
+CORRIDOR = """\
+:- sorts cell.
+:- objects 1..3 :: cell.
+:- constants Pos :: inertialFluent(cell); Right :: exogenousAction; Pf :: pf.
+:- variables {a}, {b} :: cell.
+caused Pf = {{true: 1/2, false: 1/2}}.
+caused Pos = {b} after Right & Pos = {a} & Pf where {b} = {a} + 1.
+"""
+
+
+def test_variables_named_like_the_translations_own_do_not_clash(tmp_path) -> None:
+    from tests.compile.test_generated import assert_agree
+
+    reference = _model_of(tmp_path, CORRIDOR.format(a="c", b="d"), "ref.pbcp")
+    for a, b in (("I", "J"), ("V", "W"), ("X_I", "X_V")):
+        assert_agree(reference, _model_of(tmp_path, CORRIDOR.format(a=a, b=b)))
+
+
+def test_fractional_parameters_in_comparisons_are_exact(tmp_path) -> None:
+    model = _model_of(tmp_path, """\
+:- parameters thr = 3/2.
+:- sorts level.
+:- objects 0..3 :: level.
+:- constants Level :: inertialFluent(level); Alarm :: sdFluent; Fill :: exogenousAction.
+:- variables n, n1 :: level.
+noconcurrency.
+caused Level = n1 after Fill & Level = n where n1 = n + 1.
+caused Alarm if Level = n where n > thr.
+caused ~Alarm if Level = n where thr > n.
+""")
+    assert [(s["Level"], s["Alarm"]) for s in map(dict, model.states)] == [("0", "f"), ("1", "f"), ("2", "t"), ("3", "t")]
+
+
+def test_a_deterministic_corridor_of_40_cells(tmp_path) -> None:
+    """Without a pf constant the conjunction once remembered every subset of cells (minutes,
+    gigabytes); each step's own subprogram (exactly one cell) now keeps it small."""
+    from tests.compile.test_generated import assert_agree
+
+    text = """\
+:- sorts cell.
+:- objects 1..40 :: cell.
+:- constants Pos :: inertialFluent(cell); Left, Right :: exogenousAction.
+:- variables c, c1 :: cell.
+noconcurrency.
+caused Pos = c1 after Right & Pos = c where c1 = c + 1.
+caused Pos = c1 after Left & Pos = c where c1 = c - 1.
+"""
+    from pbcp_dd.compile import compile_flat
+    from pbcp_dd.frontend import load_program
+
+    path = tmp_path / "corridor.pbcp"
+    path.write_text(text)
+    program = load_program([str(path)])
+    reference = compile_flat(program, 0.9, "enumerate")
+    assert reference.sizes == (40, 3, 1)
+    assert_agree(reference, compile_flat(program, 0.9, "symbolic"))

@@ -190,6 +190,22 @@ CASES = [
      '  note: {path}:6:1: caused Level = Left.\n'
      '  note: {path}:12:1: caused Level = Right.\n'
      '  note: check the static laws and constraints at step 0'),
+    ('boolean-number', 'caused Loud = 1.', {},
+     '{path}:12:15: error: 1 is not a truth value (Loud)\n  note: Boolean values are true and false'),
+    ('undeclared-in-comparison', 'caused Pos = Left after Listen & Pos = d & d = Lefft.', {},
+     "{path}:12:48: error: undeclared name 'Lefft'\n  note: declare it as an object, constant, variable or parameter"),
+    ('variable-two-sorts', ':- variables d :: boolean.', {},
+     "{path}:12:14: error: the variable d is declared again, now over boolean (before: door)\n  note: give each variable one sort; declare another name, e.g. d'"),
+    ('fraction-arithmetic', '!:- parameters price = 0.5.\n:- sorts level.\n:- objects 0..3 :: level.\n:- constants L :: inertialFluent(level); A :: exogenousAction.\n:- variables n :: level.\nreward price * n after A & L = n.', {},
+     '{path}:6:8: error: 1/2 is not an integer, and arithmetic with variables is integer arithmetic\n  note: use integer parameters where variables are involved (scale the values, e.g. prices in cents)'),
+    ('object-na', '!:- sorts element.\n:- objects Na, K :: element.', {},
+     '{path}:2:12: error: the object Na would be the clingo name na, the value NA of observation constants\n  note: rename the object (for instance Na1)'),
+    ('object-m', '!:- sorts size.\n:- objects S, M, L :: size.', {},
+     '{path}:2:15: error: the object M would be the clingo name m, the maximum step of D0 and D1\n  note: rename the object (for instance M1)'),
+    ('object-not', '!:- sorts s.\n:- objects Not :: s.', {},
+     '{path}:2:12: error: the object Not would be the clingo name not, a clingo keyword\n  note: rename the object (for instance Not1)'),
+    ('object-underscore', '!:- sorts s.\n:- objects _Hidden :: s.', {},
+     '{path}:2:12: error: the object _Hidden would be the clingo name _Hidden, which clingo reads as a variable\n  note: rename the object (for instance Hidden1)'),
 ]
 
 

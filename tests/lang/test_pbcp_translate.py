@@ -41,11 +41,11 @@ def law_rules(law: str, constants: dict[str, str] | None = None) -> list[str]:
      ["fl_Pos(left,X_I) :- pbcp_step(X_I), rigid_Noise(t), fl_Lit(t,X_I)."]),
     # fluent dynamic law: i+1:F <- i+1:G & i:H
     ("caused Pos = d if ~Lit after Open(d) & Pf_L.",
-     ["fl_Pos(X_d,X_I+1) :- pbcp_astep(X_I), pbcp_sort_door(X_d), fl_Lit(f,X_I+1), act_Open(X_d,t,X_I), pf_Pf_L(t,X_I)."]),
+     ["fl_Pos(X_u_d,X_I+1) :- pbcp_astep(X_I), pbcp_sort_door(X_u_d), fl_Lit(f,X_I+1), act_Open(X_u_d,t,X_I), pf_Pf_L(t,X_I)."]),
     # observation law
     ("observed Heard = d1 if Pos = d after Listen & ~Pf_L where d != d1.",
-     ["obs_Heard(X_d1,X_I+1) :- pbcp_astep(X_I), pbcp_sort_door(X_d1), pbcp_sort_door(X_d), fl_Pos(X_d,X_I+1), "
-      "act_Listen(t,X_I), pf_Pf_L(f,X_I), X_d != X_d1."]),
+     ["obs_Heard(X_u_d1,X_I+1) :- pbcp_astep(X_I), pbcp_sort_door(X_u_d1), pbcp_sort_door(X_u_d), fl_Pos(X_u_d,X_I+1), "
+      "act_Listen(t,X_I), pf_Pf_L(f,X_I), X_u_d != X_u_d1."]),
     # pf declaration with a rigid condition: ln(p): i:c=v <- F, through one atom that says the
     # declaration applies (so that a disjunctive condition does not repeat the weights)
     ("caused Pf_L = {true: 6/10, false: 4/10} if Noise | Level = Right unless ab.",
@@ -54,17 +54,17 @@ def law_rules(law: str, constants: dict[str, str] | None = None) -> list[str]:
       "@log(3/5) pf_Pf_L(t,X_I) :- pbcp_applies(2, pf_Pf_L, (), (), X_I).",
       "@log(2/5) pf_Pf_L(f,X_I) :- pbcp_applies(2, pf_Pf_L, (), (), X_I)."]),
     ("caused Pf_L = {true: 0.5, false: 0.5} if Level = d where d != Right.",
-     ["pbcp_applies(2, pf_Pf_L, (), (X_d,), X_I) :- pbcp_astep(X_I), pbcp_sort_door(X_d), rigid_Level(X_d), X_d != right.",
-      "@log(1/2) pf_Pf_L(t,X_I) :- pbcp_applies(2, pf_Pf_L, (), (X_d,), X_I).",
-      "@log(1/2) pf_Pf_L(f,X_I) :- pbcp_applies(2, pf_Pf_L, (), (X_d,), X_I)."]),
+     ["pbcp_applies(2, pf_Pf_L, (), (X_u_d,), X_I) :- pbcp_astep(X_I), pbcp_sort_door(X_u_d), rigid_Level(X_u_d), X_u_d != right.",
+      "@log(1/2) pf_Pf_L(t,X_I) :- pbcp_applies(2, pf_Pf_L, (), (X_u_d,), X_I).",
+      "@log(1/2) pf_Pf_L(f,X_I) :- pbcp_applies(2, pf_Pf_L, (), (X_u_d,), X_I)."]),
     # utility law: utility(v, i+1, id, variables) <- i+1:F & i:G
     ("reward -100 if Pos = d after Open(d).",
-     ["utility(-100, X_I+1, 0, (X_d,)) :- pbcp_astep(X_I), pbcp_sort_door(X_d), fl_Pos(X_d,X_I+1), act_Open(X_d,t,X_I)."]),
+     ["utility(-100, X_I+1, 0, (X_u_d,)) :- pbcp_astep(X_I), pbcp_sort_door(X_u_d), fl_Pos(X_u_d,X_I+1), act_Open(X_u_d,t,X_I)."]),
     ("reward 1/4 after Listen.", ['utility("1/4", X_I+1, 0, ()) :- pbcp_astep(X_I), act_Listen(t,X_I).']),
     # abbreviations
     ("default Pos = Left.", ["{fl_Pos(left,X_I)} :- pbcp_step(X_I)."]),
     ("nonexecutable Open(d) if Pos = d.",
-     [":- pbcp_astep(X_I), pbcp_sort_door(X_d), act_Open(X_d,t,X_I), fl_Pos(X_d,X_I)."]),
+     [":- pbcp_astep(X_I), pbcp_sort_door(X_u_d), act_Open(X_u_d,t,X_I), fl_Pos(X_u_d,X_I)."]),
     ("caused Pos = Left after Listen unless ab.",
      ["fl_Pos(left,X_I+1) :- pbcp_astep(X_I), act_Listen(t,X_I), not pbcp_ab_ab(X_I+1)."]),
     ("exogenous Pos.", ["{fl_Pos(X_V,X_I)} :- pbcp_step(X_I), pbcp_sort_door(X_V)."]),
@@ -75,7 +75,7 @@ def law_rules(law: str, constants: dict[str, str] | None = None) -> list[str]:
       "fl_Pos(left,X_I+1) :- pbcp_astep(X_I), not fl_Lit(t,X_I).",
       "fl_Pos(left,X_I+1) :- pbcp_astep(X_I), not rigid_Noise(t)."]),
     ("caused false if Heard = d & Pos = d.",
-     [":- pbcp_step(X_I), pbcp_sort_door(X_d), obs_Heard(X_d,X_I), fl_Pos(X_d,X_I)."]),
+     [":- pbcp_step(X_I), pbcp_sort_door(X_u_d), obs_Heard(X_u_d,X_I), fl_Pos(X_u_d,X_I)."]),
     ("noconcurrency.", [":- pbcp_astep(X_I), 2 { act_Open(Y0,t,X_I) : pbcp_sort_door(Y0); act_Listen(t,X_I) }."]),
 ])
 def test_law_translation(law: str, expected: list[str]) -> None:
@@ -87,7 +87,7 @@ def test_initial_laws_go_to_d_init() -> None:
     text = translate_programs([program], {}).text
     init = text.split("#program init.")[1]
     assert "@log(1/2) initpf_Init(left,0) :- pbcp_applies(0, initpf_Init, (), (), 0)." in init
-    assert ":- not fl_Pos(X_d,0), pbcp_sort_door(X_d), initpf_Init(X_d,0)." in init
+    assert ":- not fl_Pos(X_u_d,0), pbcp_sort_door(X_u_d), initpf_Init(X_u_d,0)." in init
     assert "initpf_Init" not in text.split("#program init.")[0]
 
 
@@ -114,7 +114,7 @@ def test_parameters_objects_and_sizes() -> None:
     text = translate_programs([program], {}).text
     assert "pbcp_sort_item(coffee; coke; i(4))." in text
     assert "pbcp_applies(0, pf_P, (), (), X_I) :- pbcp_astep(X_I)." in text
-    assert "@log(1/3) pf_P(X_i,X_I) :- pbcp_applies(0, pf_P, (), (), X_I), pbcp_sort_item(X_i)." in text
+    assert "@log(1/3) pf_P(X_u_i,X_I) :- pbcp_applies(0, pf_P, (), (), X_I), pbcp_sort_item(X_u_i)." in text
     assert "pbcp_sort_item(coffee; coke; tea; i(4); i(5))." in translate_programs([program], {"n": "4"}).text
     with pytest.raises(UsageError, match="no parameter m_items"):
         translate_programs([program], {"m_items": "2"})

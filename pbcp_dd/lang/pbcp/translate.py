@@ -31,11 +31,12 @@ from __future__ import annotations
 
 import itertools
 import re
+import warnings
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 
-from ...errors import AssumptionViolation, InputError, UsageError
+from ...errors import AssumptionViolation, InputError, PbcpWarning, UsageError
 from .syntax import (
     And,
     Arithmetic,
@@ -145,6 +146,16 @@ class Symbols:
         return values
 
 
+_RESERVED_OBJECTS = {
+    "na": "the value NA of observation constants",
+    "m": "the maximum step of D0 and D1",
+    "not": "a clingo keyword",
+    "t": "the value true of Boolean constants",
+    "f": "the value false of Boolean constants",
+}
+"""Objects whose clingo names the translation uses for something else."""
+
+
 def _clingo_name(name: str) -> str:
     """An object's clingo constant: its name with a lowercase first letter."""
     return name[0].lower() + name[1:] if name[0].isupper() else name
@@ -206,6 +217,11 @@ def _holds(condition: Condition, symbols: Symbols, variables: Mapping[str, Value
     if not (isinstance(left, Fraction) and isinstance(right, Fraction)):
         raise _error(f"{operator} compares numbers", condition.span, "objects can be compared with = and !=")
     return {"<": left < right, "<=": left <= right, ">": left > right, ">=": left >= right}[operator]
+
+
+_USER = "X_u_"
+"""Prefix of the clingo variables that stand for the description's variables; the
+translation's own variables (X_I for the step, X_V for a value) can never be written so."""
 
 
 def _format_number(value: Fraction) -> str:
@@ -296,6 +312,10 @@ def collect_symbols(programs: Sequence[Program], constants: Mapping[str, str]) -
                         raise _error(f"{name} is declared both as a constant and as a variable", group.span)
                     if name in symbols.object_names:
                         raise _error(f"{name} is declared both as an object and as a variable", group.span)
+                    if symbols.variables.get(name, group.sort) != group.sort:
+                        raise _error(f"the variable {name} is declared again, now over {group.sort} "
+                                     f"(before: {symbols.variables[name]})", group.span,
+                                     "give each variable one sort; declare another name, e.g. " + name + "'")
                     symbols.variables[name] = group.sort
     for name in symbols.constants:
         if name in symbols.object_names:
@@ -322,6 +342,11 @@ def _expand_object(term: Term, symbols: Symbols) -> Iterator[Value]:
     assert isinstance(term, Name)
     if not term.arguments:
         clingo = _clingo_name(term.name)
+        reserved = _RESERVED_OBJECTS.get(clingo)
+        if reserved is not None or clingo.startswith("_"):
+            raise _error(f"the object {term.name} would be the clingo name {clingo}, "
+                         f"{reserved or 'which clingo reads as a variable'}", term.span,
+                         f"rename the object (for instance {term.name.lstrip('_') or 'Object'}1)")
         previous = next((written for written, c in symbols.object_names.items() if c == clingo and written != term.name), None)
         if previous is not None:
             raise _error(f"the objects {previous} and {term.name} would have the same name {clingo}", term.span,
@@ -499,7 +524,10 @@ class Translator:
         if isinstance(term, NotApplicable):
             raise _error(f"NA is only a value of observation constants, not of {what}", term.span)
         if isinstance(term, Number):
-            if sort is not None and sort != BOOLEAN and term.value not in symbols.sorts.get(sort, []):
+            if sort == BOOLEAN:
+                raise _error(f"{_format_number(term.value)} is not a truth value ({what})", term.span,
+                             "Boolean values are true and false")
+            if sort is not None and term.value not in symbols.sorts.get(sort, []):
                 raise _error(f"{_format_number(term.value)} is not an object of the sort {sort} ({what})", term.span,
                              self._objects_note(sort))
             return _format_number(term.value)
@@ -511,7 +539,7 @@ class Translator:
                 raise _error(f"the variable {term.name} ranges over {variable_sort}, but {what} takes values in {sort}",
                              term.span, "declare a variable of the right sort in `:- variables`")
             context.variables.setdefault(term.name, variable_sort)
-            return f"X_{term.name}"
+            return f"{_USER}{term.name}"
         if term.name in symbols.constants:
             raise _error(f"the constant {term.name} cannot be an argument or a value", term.span,
                          "compare constants through variables: `A = X & B = X`")
@@ -520,16 +548,20 @@ class Translator:
             if sort is not None and value not in symbols.sorts.get(sort, []):
                 raise _error(f"the parameter {term.name} = {value} is not an object of {sort}", term.span)
             return _format_number(value)
+        if sort != BOOLEAN and not term.arguments and term.name not in symbols.object_names:
+            raise _error(f"undeclared name {_written(term)!r}", term.span,
+                         "declare it as an object, constant, variable or parameter",
+                         *([self._objects_note(sort)] if sort is not None else []))
         text = self._object_text(term, context)
         if sort == BOOLEAN:
             if text in ("true", "false"):
                 return "t" if text == "true" else "f"
             raise _error(f"{_written(term)} is not a truth value ({what})", term.span, "Boolean values are true and false")
         if sort is not None and text not in symbols.sorts.get(sort, []):
-            if not any(text in objects for objects in symbols.sorts.values()) and "X_" not in text:
+            if not any(text in objects for objects in symbols.sorts.values()) and _USER not in text:
                 raise _error(f"undeclared name {_written(term)!r}", term.span,
                              "declare it as an object, constant, variable or parameter", self._objects_note(sort))
-            if "X_" not in text:
+            if _USER not in text:
                 raise _error(f"{_written(term)} is not an object of the sort {sort} ({what})", term.span,
                              self._objects_note(sort))
         return text
@@ -670,8 +702,31 @@ class Translator:
         return [[("not " if depth == 1 else "not not " if depth == 2 else "") + atom]]
 
     def _where(self, conditions: Sequence[Condition], context: _Context) -> list[str]:
-        return [f"{self._expression(c.left, context)} {'=' if c.operator == '==' else c.operator} "
-                f"{self._expression(c.right, context)}" for c in conditions]
+        return [self._comparison(c, context) for c in conditions]
+
+    def _comparison(self, condition: Condition, context: _Context) -> str:
+        """A `where` comparison; a non-integer constant against an integer expression is
+        rewritten exactly (n > 3/2 is n > 1), since clingo compares integers only."""
+        operator = "=" if condition.operator == "==" else condition.operator
+        left, right = condition.left, condition.right
+        sides = [(left, _mentions_variables(left, self.symbols)), (right, _mentions_variables(right, self.symbols))]
+        constant_side = 1 if sides[0][1] else 0
+        constant = (left, right)[constant_side]
+        is_object = (isinstance(constant, Reference) and constant.name in self.symbols.object_names
+                     and constant.name not in self.symbols.parameters)
+        if sides[0][1] != sides[1][1] and not is_object:
+            value = _evaluate(constant, self.symbols)
+            if value.denominator != 1:
+                variable_text = self._expression((left, right)[1 - constant_side], context)
+                if constant_side == 0:  # q OP x  is  x OP' q
+                    operator = {"<": ">", "<=": ">=", ">": "<", ">=": "<="}.get(operator, operator)
+                floor = value.numerator // value.denominator
+                if operator in (">", ">="):
+                    return f"{variable_text} > {floor}"
+                if operator in ("<", "<="):
+                    return f"{variable_text} <= {floor}"
+                return "0 = 0" if operator == "!=" else "0 != 0"
+        return f"{self._expression(left, context)} {operator} {self._expression(right, context)}"
 
     def _expression(self, expression: Expression, context: _Context) -> str:
         """Clingo text of an arithmetic expression (exact value if it has no variables)."""
@@ -684,11 +739,17 @@ class Translator:
         if isinstance(expression, Reference):
             if expression.name in self.symbols.variables:
                 context.variables.setdefault(expression.name, self.symbols.variables[expression.name])
-                return f"X_{expression.name}"
+                return f"{_USER}{expression.name}"
             return self._term(Name(expression.name, (), expression.span), context, None, "an expression")
         if isinstance(expression, Minus):
             return f"-({self._expression(expression.operand, context)})"
         if isinstance(expression, Arithmetic):
+            for operand in (expression.left, expression.right):
+                if not _mentions_variables(operand, self.symbols) and _evaluate(operand, self.symbols).denominator != 1:
+                    raise _error(f"{_format_number(_evaluate(operand, self.symbols)).strip(chr(34))} is not an integer, "
+                                 "and arithmetic with variables is integer arithmetic", getattr(operand, "span", expression.span),
+                                 "use integer parameters where variables are involved (scale the values, "
+                                 "e.g. prices in cents)")
             if expression.operator == "/":
                 raise _error("a division whose operands depend on variables would be rounded to an integer",
                              expression.span, "divide constants only (numbers, parameters, size(SORT)), "
@@ -697,7 +758,7 @@ class Translator:
         raise _error("this expression cannot depend on variables", getattr(expression, "span", None))
 
     def _sort_atoms(self, context: _Context) -> list[str]:
-        return [f"pbcp_sort_{sort}(X_{name})" for name, sort in context.variables.items()]
+        return [f"pbcp_sort_{sort}({_USER}{name})" for name, sort in context.variables.items()]
 
     # --- laws --------------------------------------------------------------------------
 
@@ -986,7 +1047,7 @@ class Translator:
         assert law.value is not None
         value = self._expression(law.value, context)
         identifier = next(self.utility_ids)
-        names = tuple(f"X_{name}" for name in context.variables)
+        names = tuple(f"{_USER}{name}" for name in context.variables)
         head = f"utility({value}, X_I+1, {identifier}, ({','.join(names)}{',' if len(names) == 1 else ''}))"
         return [_Rule(head, ["pbcp_astep(X_I)", *self._sort_atoms(context), *body]) for body in bodies]
 
@@ -1028,7 +1089,7 @@ class Translator:
         # or several bindings of its variables must not repeat the weights
         identifier = len(self.declarations)
         self.declarations.append((law.span, constant.name))
-        others = [f"X_{name}" for name in context.variables if f"X_{name}" not in arguments]
+        others = [f"{_USER}{name}" for name in context.variables if f"{_USER}{name}" not in arguments]
         applies = (f"{DECLARATION_PREDICATE}({identifier}, {predicate}, {_tuple(arguments)}, "
                    f"{_tuple(others)}, {step})")
         guards = ([] if init else ["pbcp_astep(X_I)"]) + self._sort_atoms(context)
@@ -1092,6 +1153,13 @@ class Translator:
             if abs(float(total) - 1.0) > 1e-9:
                 raise _error(f"the probabilities of {instance} sum to {total} ({float(total):.12g}), not 1",
                              distribution.span, "pbcp-dd never renormalizes a distribution")
+            if total != 1:
+                span = distribution.span
+                where = f"{span.location()}: " if span is not None and span.line else ""
+                warnings.warn(PbcpWarning(
+                    f"{where}the probabilities of {instance} sum to {float(total):.12g}, not exactly 1 (within "
+                    "1e-9, taken as rounding); LPMLN normalizes them; write fractions such as 1/3 to be exact"),
+                    stacklevel=2)
 
     # --- implicit rules ----------------------------------------------------------------
 
