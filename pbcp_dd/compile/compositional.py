@@ -52,6 +52,7 @@ from .engine import (
     require_d1_models,
     solve_models,
     symbol_rep,
+    warn_never_executable,
 )
 from .enumerate import analyse_d0, feed, initial_weights
 from .rigid import check_rigid_constants
@@ -370,6 +371,7 @@ def compile_compositional(
         statistics("d1_models", accumulator.model_count)
         statistics("groups", solved_groups)
     vocabulary, weights = accumulator.finish(sorted(d0.observation_set), relevant)
+    warn_never_executable(signature.of_kind(Kind.ACTION), vocabulary.actions)
     return assemble(vocabulary, weights, {vocabulary.state_index[s]: w for s, w in initial.items()},
                     discount, tuple(signature.warnings))
 

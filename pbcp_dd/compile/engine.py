@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import itertools
 import time
+import warnings
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -22,7 +23,7 @@ import numpy as np
 from clingo._internal import _ffi  # the symbol array of a model, read without wrapping each atom
 from clingo.symbol import Symbol
 
-from ..errors import AssumptionViolation, InputError, PbcpError
+from ..errors import AssumptionViolation, InputError, PbcpError, PbcpWarning
 from ..ground.grounder import Grounding
 from ..ground.signature import Constant, ConstantAtom, Kind, Signature, SoftAtom, UtilityAtom
 from ..lang.program import LpmlnProgram
@@ -309,6 +310,17 @@ def clingo_satisfiable(control: clingo.Control) -> Callable[[list[int]], bool]:
         return bool(control.solve(assumptions=assumptions).satisfiable)
 
     return satisfiable
+
+
+def warn_never_executable(candidates: Iterable[Action], found: Iterable[Action]) -> None:
+    """Warn about the actions no state allows: they are left out of A, which is rarely meant."""
+    present = set(found)
+    never = sort_actions([a for a in candidates if a is not None and a not in present])
+    if never:
+        names = ", ".join(action_name(a) for a in never[:8]) + (", ..." if len(never) > 8 else "")
+        warnings.warn(PbcpWarning(
+            f"{len(never)} action(s) can be executed in no state and are left out of A: {names} "
+            "(a nonexecutable law or a constraint that always applies)"), stacklevel=3)
 
 
 D0_WITHOUT_MODELS = "D0 has no stable model, so there are no states"

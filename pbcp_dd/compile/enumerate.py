@@ -40,6 +40,7 @@ from .engine import (
     decode_all,
     require_d1_models,
     solve_models,
+    warn_never_executable,
     without_models,
 )
 from .rigid import check_rigid_constants
@@ -168,6 +169,7 @@ def compile_enumerate(
         statistics("d0_models", d0.model_count)
         statistics("d1_models", accumulator.model_count)
     vocabulary, weights = accumulator.finish(sorted(d0.observation_set))
+    warn_never_executable(signature.of_kind(Kind.ACTION), vocabulary.actions)
     notes = tuple(signature.warnings)
     return assemble(
         vocabulary, weights, {vocabulary.state_index[s]: w for s, w in initial.items()}, discount, notes,

@@ -74,6 +74,7 @@ from .engine import (
     conflict_notes,
     require_d0_models,
     require_d1_models,
+    warn_never_executable,
     without_models,
 )
 from .rigid import check_rigid_constants
@@ -518,6 +519,7 @@ class SymbolicCompilation:
             found = [a for (a, _), end in zip(self._candidates, ends, strict=True) if not flat.is_false(end)]
         else:
             found = [a for a, literals in self._candidates if self.d1.satisfiable(literals)]
+        warn_never_executable((a for a, _ in self._candidates), found)
         return sort_actions(found)
 
     def _action_block(self, variable: int) -> tuple[KeptBlock | None, list[bool], int]:

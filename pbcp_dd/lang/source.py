@@ -10,7 +10,7 @@ from ..errors import InputError, SourceLocation
 def read_source(path: Path, including: SourceLocation | None = None) -> str:
     """The text of an input file; a missing, unreadable or non-UTF-8 file is an InputError."""
     try:
-        return path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8-sig")  # a byte-order mark is not part of the text
     except FileNotFoundError:
         raise InputError(
             f"cannot open {str(path)!r}: no such file", including,

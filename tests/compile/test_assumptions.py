@@ -88,7 +88,15 @@ def test_no_states() -> None:
         compile_text(":- fl_X(V, 0).", "enumerate")
 
 
-def test_nonexecutable_everywhere_means_the_action_is_not_in_A() -> None:
-    # an action that no state allows is simply not an action of the POMDP
-    model = compile_text(":- act_Go(I).", "enumerate")
+@pytest.mark.parametrize("method", ["enumerate", "symbolic", "compositional"])
+def test_nonexecutable_everywhere_means_the_action_is_not_in_A(method: str) -> None:
+    # an action that no state allows is not an action of the POMDP, and we say so
+    import warnings
+
+    from pbcp_dd.errors import PbcpWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", PbcpWarning)
+        model = compile_text(":- act_Go(I).", method)
     assert model.actions == ("none",)
+    assert any("1 action(s) can be executed in no state and are left out of A: Go" in str(w.message) for w in caught)

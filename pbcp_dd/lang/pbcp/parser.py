@@ -116,7 +116,10 @@ def _syntax_error(error: UnexpectedInput, text: str, path: str) -> InputError:
     assert isinstance(error, UnexpectedToken)
     token = error.token
     notes = [f"expected {_one_of(expected)}"]
-    if "`.` (the end of the statement)" in expected:
+    lines = text.splitlines()
+    starts_line = bool(token.line and token.line <= len(lines)
+                       and not lines[token.line - 1][: max(0, (token.column or 1) - 1)].strip())
+    if "`.` (the end of the statement)" in expected and starts_line:
         notes.append("is a `.` missing at the end of the previous law?")
     if token.type == "NAME" and str(token) in ("and", "or"):
         notes.append("write conjunction as & and disjunction as |")
