@@ -179,7 +179,8 @@ def test_translation_errors_found_after_translation_point_at_the_law(tmp_path: P
     assert all(location.startswith(str(path)) for name, location in heads.items() if not name.startswith("pbcp_"))
     ground_problem = tmp_path / "undefined.pbcp"
     ground_problem.write_text(":- sorts n.\n:- objects Z, 1 :: n.\n:- variables k :: n.\n"
-                              ":- constants A :: exogenousAction.\nreward k + 1 after A.\n")  # z + 1 is undefined
+                              ":- constants A :: exogenousAction; F :: inertialFluent.\n"
+                              "caused F after A where k + 1 > 1.\n")  # z + 1 is undefined
     with pytest.raises(PbcpError) as caught:
         compile_flat(load_program([ground_problem]), 0.9)
     assert str(caught.value.location).startswith(f"{ground_problem}:5:1")

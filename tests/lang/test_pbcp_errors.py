@@ -206,6 +206,8 @@ CASES = [
      '{path}:2:12: error: the object Not would be the clingo name not, a clingo keyword\n  note: rename the object (for instance Not1)'),
     ('object-underscore', '!:- sorts s.\n:- objects _Hidden :: s.', {},
      '{path}:2:12: error: the object _Hidden would be the clingo name _Hidden, which clingo reads as a variable\n  note: rename the object (for instance Hidden1)'),
+    ('reward-over-objects', 'reward d after Open(d).', {},
+     '{path}:12:8: error: the reward depends on the variable d, which ranges over door, a sort that is not all numbers\n  note: a reward is a number: use a variable over a numeric sort, or a parameter'),
 ]
 
 

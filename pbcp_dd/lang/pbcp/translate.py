@@ -1046,6 +1046,13 @@ class Translator:
         bodies = self._bodies(law, context, "X_I+1", "X_I")
         assert law.value is not None
         value = self._expression(law.value, context)
+        for name in _variables_in(law.value, self.symbols):
+            sort = self.symbols.variables[name]
+            objects = self.symbols.sorts.get(sort, []) if sort != BOOLEAN else ["t", "f"]
+            if any(not isinstance(o, Fraction) for o in objects):
+                raise _error(f"the reward depends on the variable {name}, which ranges over {sort}, "
+                             "a sort that is not all numbers", getattr(law.value, "span", law.span),
+                             "a reward is a number: use a variable over a numeric sort, or a parameter")
         identifier = next(self.utility_ids)
         names = tuple(f"{_USER}{name}" for name in context.variables)
         head = f"utility({value}, X_I+1, {identifier}, ({','.join(names)}{',' if len(names) == 1 else ''}))"
@@ -1287,6 +1294,19 @@ def _written(term: Term) -> str:
     if isinstance(term, Number):
         return str(term.value)
     return "NA"
+
+
+def _variables_in(expression: Expression, symbols: Symbols) -> list[str]:
+    """The description's variables an expression mentions."""
+    if isinstance(expression, Reference):
+        return [expression.name] if expression.name in symbols.variables else []
+    if isinstance(expression, Minus):
+        return _variables_in(expression.operand, symbols)
+    if isinstance(expression, Arithmetic):
+        return _variables_in(expression.left, symbols) + _variables_in(expression.right, symbols)
+    if isinstance(expression, Call) and expression.name != "size":
+        return [n for a in expression.arguments for n in _variables_in(a, symbols)]
+    return []
 
 
 def _mentions_variables(expression: Expression, symbols: Symbols) -> bool:
