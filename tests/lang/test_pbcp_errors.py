@@ -208,6 +208,8 @@ CASES = [
      '{path}:2:12: error: the object _Hidden would be the clingo name _Hidden, which clingo reads as a variable\n  note: rename the object (for instance Hidden1)'),
     ('reward-over-objects', 'reward d after Open(d).', {},
      '{path}:12:8: error: the reward depends on the variable d, which ranges over door, a sort that is not all numbers\n  note: a reward is a number: use a variable over a numeric sort, or a parameter'),
+    ('dnf-too-large', 'caused Pos = Left after Listen & (Pos = Left | Pos = Right) & (Pos = Left | Pos = Right) & (Pos = Left | Pos = Right) & (Pos = Left | Pos = Right) & (Pos = Left | Pos = Right) & (Pos = Left | Pos = Right) & (Pos = Left | Pos = Right) & (Pos = Left | Pos = Right) & (Pos = Left | Pos = Right) & (Pos = Left | Pos = Right) & (Pos = Left | Pos = Right).', {},
+     '{path}:12:25: error: this condition has more than 1,024 alternatives when multiplied out (each becomes a rule)\n  note: split the law, or name a sub-condition with a statically determined fluent (caused Helper if ...) and use it here'),
 ]
 
 

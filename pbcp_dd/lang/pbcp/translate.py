@@ -219,6 +219,9 @@ def _holds(condition: Condition, symbols: Symbols, variables: Mapping[str, Value
     return {"<": left < right, "<=": left <= right, ">": left > right, ">=": left >= right}[operator]
 
 
+_DNF_LIMIT = 1024
+"""The most rules one law may become: conditions are multiplied out into disjunctive normal form."""
+
 _USER = "X_u_"
 """Prefix of the clingo variables that stand for the description's variables; the
 translation's own variables (X_I for the step, X_V for a value) can never be written so."""
@@ -687,6 +690,11 @@ class Translator:
             if conjunctive:
                 result: list[list[str]] = [[]]
                 for alternatives in parts:
+                    if len(result) * len(alternatives) > _DNF_LIMIT:
+                        raise _error(f"this condition has more than {_DNF_LIMIT:,} alternatives when multiplied out "
+                                     "(each becomes a rule)", getattr(formula, "span", None),
+                                     "split the law, or name a sub-condition with a statically determined "
+                                     "fluent (caused Helper if ...) and use it here")
                     result = [left + right for left in result for right in alternatives]
                 return result
             return [c for alternatives in parts for c in alternatives]
