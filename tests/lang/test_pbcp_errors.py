@@ -210,6 +210,8 @@ CASES = [
      '{path}:12:8: error: the reward depends on the variable d, which ranges over door, a sort that is not all numbers\n  note: a reward is a number: use a variable over a numeric sort, or a parameter'),
     ('dnf-too-large', 'caused Pos = Left after Listen & (Pos = Left | Pos = Right) & (Pos = Left | Pos = Right) & (Pos = Left | Pos = Right) & (Pos = Left | Pos = Right) & (Pos = Left | Pos = Right) & (Pos = Left | Pos = Right) & (Pos = Left | Pos = Right) & (Pos = Left | Pos = Right) & (Pos = Left | Pos = Right) & (Pos = Left | Pos = Right) & (Pos = Left | Pos = Right).', {},
      '{path}:12:25: error: this condition has more than 1,024 alternatives when multiplied out (each becomes a rule)\n  note: split the law, or name a sub-condition with a statically determined fluent (caused Helper if ...) and use it here'),
+    ('removed-object-still-named', ':- remove Right.', {},
+     '{path}:7:46: error: Right was removed by `:- remove` at {path}:12:11\n  note: an elaboration that removes an object must also drop or change the laws that name it\n  note: the objects of door are Left'),
 ]
 
 

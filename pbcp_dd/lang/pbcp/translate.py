@@ -138,6 +138,7 @@ class Symbols:
     variables: dict[str, str] = field(default_factory=dict)
     abnormalities: dict[str, tuple[str, ...]] = field(default_factory=dict)
     object_names: dict[str, str] = field(default_factory=dict)  # written name -> clingo name
+    removed: dict[Value, Span | None] = field(default_factory=dict)  # object -> its `:- remove`
 
     def domain(self, constant: ConstantInfo) -> list[Value]:
         values: list[Value] = ["t", "f"] if constant.boolean else list(self.sorts[constant.sort])
@@ -293,6 +294,7 @@ def collect_symbols(programs: Sequence[Program], constants: Mapping[str, str]) -
                         raise _error(f"{value} is not an object", getattr(term, "span", None),
                                      "`:- remove` takes objects declared with `:- objects`")
                     removed.add(value)
+                    symbols.removed.setdefault(value, getattr(term, "span", None))
     for sort in symbols.sorts:
         symbols.sorts[sort] = [v for v in symbols.sorts[sort] if v not in removed]
     for declaration in declarations:
@@ -561,6 +563,11 @@ class Translator:
                 return "t" if text == "true" else "f"
             raise _error(f"{_written(term)} is not a truth value ({what})", term.span, "Boolean values are true and false")
         if sort is not None and text not in symbols.sorts.get(sort, []):
+            if text in symbols.removed:
+                span = symbols.removed[text]
+                raise _error(f"{_written(term)} was removed" + (f" by `:- remove` at {span.location()}" if span else ""),
+                             term.span, "an elaboration that removes an object must also drop or change the laws "
+                             "that name it", self._objects_note(sort))
             if not any(text in objects for objects in symbols.sorts.values()) and _USER not in text:
                 raise _error(f"undeclared name {_written(term)!r}", term.span,
                              "declare it as an object, constant, variable or parameter", self._objects_note(sort))
