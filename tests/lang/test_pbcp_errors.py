@@ -212,6 +212,8 @@ CASES = [
      '{path}:12:25: error: this condition has more than 1,024 alternatives when multiplied out (each becomes a rule)\n  note: split the law, or name a sub-condition with a statically determined fluent (caused Helper if ...) and use it here'),
     ('removed-object-still-named', ':- remove Right.', {},
      '{path}:7:46: error: Right was removed by `:- remove` at {path}:12:11\n  note: an elaboration that removes an object must also drop or change the laws that name it\n  note: the objects of door are Left'),
+    ('initpf-two-declarations', 'caused Init = {Left: 0.3, Right: 0.7}.', {},
+     "{path}:12:1: error: two initpf declarations give Init a distribution; the declaration at {path}:9:1 applies too\n  note: make them exclusive: `... unless ab` on the default declaration and `caused ab if CONDITION` (as in the paper's Elaboration 3)\n  note: pbcp-dd does not multiply two distributions"),
 ]
 
 

@@ -72,21 +72,22 @@ def _check(translation: Translation, instances: dict[Instance, str], brave: set[
         if key in undetermined:
             continue
         laws = sorted({identifier for identifier, _ in applying.get(key, set())})
+        kind = "initpf" if key[0].startswith("initpf_") else "pf"
         if not laws:
             declared = [span for span, constant in translation.declarations if constant == name.split("(")[0]]
             if not declared:
                 continue  # no declaration at all: the translator reports it
             raise InputError(
-                f"no pf declaration applies to {name}: the conditions of its declarations are false",
+                f"no {kind} declaration applies to {name}: the conditions of its declarations are false",
                 declared[0].location(),
                 notes=["every instance of a pf constant needs one distribution; add a declaration for the "
                        "remaining case (for instance a default one, `... unless ab`)"])
         if len(applying[key]) > 1:
             span = translation.declarations[laws[-1]][0]
             first = translation.declarations[laws[0]][0]
-            message = (f"two pf declarations give {name} a distribution; the declaration at "
+            message = (f"two {kind} declarations give {name} a distribution; the declaration at "
                        f"{first.location()} applies too" if len(laws) > 1 else
-                       f"the pf declaration gives {name} a distribution more than once: it applies with "
+                       f"the {kind} declaration gives {name} a distribution more than once: it applies with "
                        "several values of the variables of its condition")
             raise InputError(
                 message, span.location(),

@@ -451,13 +451,14 @@ _LAW_WORDS = {"static": "a static law", "constraint": "a static constraint", "ri
               "nonexecutable": "a nonexecutable law"}
 _WHY = {
     "pf": "pf constants occur in the `after` part of dynamic laws and observation laws",
-    "initpf": "initpf constants occur only in initpf declarations and `initially` laws",
+    "initpf": "initpf constants occur only in initpf declarations and in the `if` part of `initially` laws",
     "observation": "observation constants occur in the head of `observed` laws and in static constraints "
                    "(`caused false if ...`)",
     "action": "actions occur only in `after` parts (and in nonexecutable laws)",
     "rigid": "rigid constants never change",
     "sd": "statically determined fluents are defined by static laws on the same step",
-    "regular": "regular fluents belong to the state",
+    "regular": "regular fluents belong to the state: they occur in heads of static and dynamic laws and in "
+               "`if` parts (and in the `after` part of dynamic laws)",
     "ab": "abnormality atoms",
 }
 
