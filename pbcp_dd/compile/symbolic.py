@@ -19,7 +19,6 @@ report the same canonical counterexamples as the enumeration.
 
 from __future__ import annotations
 
-import itertools
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -331,8 +330,10 @@ class SymbolicCompilation:
                 for f in functions:
                     none &= ~f
                 suspect |= none
-                for f, g in itertools.combinations(functions, 2):
-                    suspect |= f & g
+                later = bdd.false  # two values at once, in a linear number of operations
+                for f in reversed(functions):
+                    suspect |= f & later
+                    later |= f
         if (compiled.answer_sets.root & suspect) == bdd.false:
             return
         error = canonical_input_error(decoder, lambda literals: compiled.satisfiable(literals))
