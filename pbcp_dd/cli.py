@@ -226,14 +226,10 @@ def _compile(arguments: argparse.Namespace) -> int:
     source = " ".join(arguments.inputs)
     target = "stdout" if arguments.output == "-" else arguments.output
     if factored:
-        from .compile.factor import factored_model
-        from .compile.symbolic import SymbolicCompilation
+        from .compile import compile_factored
         from .io.pomdpx import write_pomdpx
-        from .model.factored import check_factored
 
-        compilation = SymbolicCompilation(program, progress=progress)
-        model = factored_model(compilation, arguments.discount)
-        check_factored(model)
+        model = compile_factored(program, arguments.discount, progress=progress)
         _write_file(lambda out: write_pomdpx(model, out, source=source), arguments.output, "ISO-8859-1")
         notes = model.notes
         summary = (f"{len(model.state_variables)} state variables ({model.state_space_size} states), "

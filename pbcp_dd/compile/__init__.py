@@ -11,6 +11,7 @@ from collections.abc import Callable
 
 from ..errors import UsageError
 from ..lang.program import LpmlnProgram
+from ..model.factored import FactoredPomdp, check_factored
 from ..model.flat import FlatPomdp
 from ..progress import QUIET, Progress
 
@@ -43,3 +44,25 @@ def compile_flat(
 
         return compile_symbolic(program, discount, progress=progress, statistics=statistics)
     raise UsageError(f"unknown method {method!r}", notes=["choose one of " + ", ".join(METHODS)])
+
+
+def compile_factored(
+    program: LpmlnProgram,
+    discount: float,
+    *,
+    progress: Progress = QUIET,
+    statistics: Callable[[str, int], None] | Callable[[str, float], None] | None = None,
+) -> FactoredPomdp:
+    """The factored POMDP of `program` (state and observation variables, CPTs, reward terms).
+
+    Only the symbolic compiler gives factored models; the result is checked with
+    :func:`pbcp_dd.model.factored.check_factored`.
+    """
+    if not 0.0 <= discount <= 1.0:
+        raise UsageError(f"the discount {discount} is not in [0, 1]")
+    from .factor import factored_model
+    from .symbolic import SymbolicCompilation
+
+    model = factored_model(SymbolicCompilation(program, progress=progress, statistics=statistics), discount)
+    check_factored(model)
+    return model

@@ -253,8 +253,8 @@ class _Factoring:
         groups = self.state_groups()
         variables = [self._variable(g.members, g.combos, fluents.constants, fluents.domains) for g in groups]
         action_candidate = (ACTION_PARENT, (d.action,), [(a,) for a in range(len(c.actions))])
-        state_candidates = [(Parent("state", v.name), g.now, g.combos) for g, v in zip(groups, variables, strict=True)]
-        next_candidates = [(Parent("next", v.name), g.nxt, g.combos) for g, v in zip(groups, variables, strict=True)]
+        state_candidates = [(Parent.state(v.name), g.now, g.combos) for g, v in zip(groups, variables, strict=True)]
+        next_candidates = [(Parent.next(v.name), g.nxt, g.combos) for g, v in zip(groups, variables, strict=True)]
 
         # transitions
         transitions = []
@@ -364,15 +364,15 @@ class _Factoring:
             if d.action in support:
                 parents.append(action_candidate)
             for k in sorted({group_of_now[v] for v in support if v in group_of_now}):
-                parents.append((Parent("state", variables[k].name), groups[k].now, groups[k].combos))
+                parents.append((Parent.state(variables[k].name), groups[k].now, groups[k].combos))
             for k in sorted({group_of_next[v] for v in support if v in group_of_next}):
-                parents.append((Parent("next", variables[k].name), groups[k].nxt, groups[k].combos))
+                parents.append((Parent.next(variables[k].name), groups[k].nxt, groups[k].combos))
             add_term(parents, f)
         if m.max_abs_difference(d.indirect_reward, m.zero) > 0.0:
             mask = m.threshold(d.transition)
             candidates = [action_candidate,
-                          *[(Parent("state", v.name), g.now, g.combos) for g, v in zip(groups, variables, strict=True)],
-                          *[(Parent("next", v.name), g.nxt, g.combos) for g, v in zip(groups, variables, strict=True)]]
+                          *[(Parent.state(v.name), g.now, g.combos) for g, v in zip(groups, variables, strict=True)],
+                          *[(Parent.next(v.name), g.nxt, g.combos) for g, v in zip(groups, variables, strict=True)]]
             kept, reduced = reduce_parents(m, d.indirect_reward, mask, [c[1] for c in candidates])
             add_term([candidates[i] for i in kept], reduced)
         return [Table(parents, values) for parents, values in sorted(terms.items(), key=lambda t: [str(p) for p in t[0]])]
@@ -402,7 +402,7 @@ class _Factoring:
             earlier = [v for g in groups[:k] for v in g.now]
             condition = m.sum_out(joint, list(group.now))
             conditional = m.divide(joint, condition)
-            candidates = [(Parent("state", variables[j].name), groups[j].now, groups[j].combos) for j in range(k)]
+            candidates = [(Parent.state(variables[j].name), groups[j].now, groups[j].combos) for j in range(k)]
             kept, reduced = reduce_parents(m, conditional, m.threshold(condition), [c[1] for c in candidates])
             parents = [candidates[i] for i in kept]
             values = self._table(reduced, parents, (group.now, group.combos))
@@ -424,7 +424,7 @@ def _mark_fully_observable(variables: Sequence[Variable], transitions: Sequence[
     marked = []
     for variable, transition in zip(variables, transitions, strict=True):
         start = by_child.get(variable.name)
-        own = {ACTION_PARENT, Parent("state", variable.name)}
+        own = {ACTION_PARENT, Parent.state(variable.name)}
         known = (start is not None and not start.parents and int(np.count_nonzero(start.values)) == 1
                  and set(transition.parents) <= own
                  and bool(np.all((transition.values == 0.0) | (transition.values == 1.0))))

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TextIO
 from xml.sax.saxutils import escape
@@ -37,6 +37,7 @@ from ..model.factored import (
     ACTION_PARENT,
     FactoredPomdp,
     Parent,
+    Slice,
     Table,
     Variable,
     check_factored,
@@ -64,12 +65,12 @@ class _Names:
         self.actions = unique_identifiers(model.actions, "a", frozenset({"null"}))
 
     def parent(self, parent: Parent) -> str:
-        if parent.slice == ACTION:
+        if parent.slice is Slice.ACTION:
             return ACTION
-        return f"{self.state[parent.variable]}_{0 if parent.slice == 'state' else 1}"
+        return f"{self.state[parent.variable]}_{0 if parent.slice is Slice.STATE else 1}"
 
     def parent_values(self, model: FactoredPomdp, parent: Parent) -> list[str]:
-        return self.actions if parent.slice == ACTION else self.values[parent.variable]
+        return self.actions if parent.slice is Slice.ACTION else self.values[parent.variable]
 
 
 def _with_required_parents(model: FactoredPomdp) -> list[Table]:
@@ -81,7 +82,7 @@ def _with_required_parents(model: FactoredPomdp) -> list[Table]:
         values = np.broadcast_to(first.values, (len(model.actions), *first.values.shape)).copy()
         tables[0] = Table((ACTION_PARENT, *first.parents), values, first.child)
     for variable in model.state_variables:
-        needed = Parent("state", variable.name)
+        needed = Parent.state(variable.name)
         if any(needed in t.parents for t in tables):
             continue
         k = next(i for i, t in enumerate(tables) if t.child == variable.name)
@@ -106,7 +107,7 @@ def write_pomdpx(model: FactoredPomdp, out: TextIO, *, source: str | None = None
     write(f"<Discount>{format_number(model.discount)}</Discount>\n")
     write("<Variable>\n")
     for variable in model.state_variables:
-        prev, curr = names.parent(Parent("state", variable.name)), names.parent(Parent("next", variable.name))
+        prev, curr = names.parent(Parent.state(variable.name)), names.parent(Parent.next(variable.name))
         write(f'<StateVar vnamePrev="{prev}" vnameCurr="{curr}" fullyObs="{str(variable.fully_observable).lower()}">'
               f"<ValueEnum>{' '.join(names.values[variable.name])}</ValueEnum></StateVar>\n")
         write(f"<!-- {escape(variable.name)}: {escape(', '.join(f'{n}={v}' for n, v in zip(names.values[variable.name], variable.values, strict=True)))} -->\n")
@@ -124,12 +125,12 @@ def write_pomdpx(model: FactoredPomdp, out: TextIO, *, source: str | None = None
     write("<InitialStateBelief>\n")
     for table in model.initial:
         assert table.child is not None
-        _write_cpt(write, model, names, table, names.parent(Parent("state", table.child)), overlap=False)
+        _write_cpt(write, model, names, table, names.parent(Parent.state(table.child)), overlap=False)
     write("</InitialStateBelief>\n")
     write("<StateTransitionFunction>\n")
     for table in _with_required_parents(model):
         assert table.child is not None
-        _write_cpt(write, model, names, table, names.parent(Parent("next", table.child)), overlap=True)
+        _write_cpt(write, model, names, table, names.parent(Parent.next(table.child)), overlap=True)
     write("</StateTransitionFunction>\n")
     write("<ObsFunction>\n")
     for table in model.observations:
@@ -160,10 +161,10 @@ def _numbers(values: npt.NDArray[np.float64]) -> str:
     return " ".join(format_number(float(x)) for x in values.reshape(-1))
 
 
-def _write_cpt(write: object, model: FactoredPomdp, names: _Names, table: Table, var: str, *, overlap: bool) -> None:
+def _write_cpt(write: Callable[[str], object], model: FactoredPomdp, names: _Names, table: Table, var: str, *, overlap: bool) -> None:
     out = write  # a callable
     parents = " ".join(names.parent(p) for p in table.parents) or "null"
-    out(f"<CondProb><Var>{var}</Var><Parent>{parents}</Parent><Parameter type=\"TBL\">\n")  # type: ignore[operator]
+    out(f"<CondProb><Var>{var}</Var><Parent>{parents}</Parent><Parameter type=\"TBL\">\n")
     values = table.values
     k = len(table.parents)
     if overlap and k and table.parents[0] == ACTION_PARENT and values.size > _DENSE_LIMIT:
@@ -173,35 +174,35 @@ def _write_cpt(write: object, model: FactoredPomdp, names: _Names, table: Table,
         common_key, _ = Counter(keys).most_common(1)[0]
         common = blocks[keys.index(common_key)]
         dashes = " ".join(["-"] * k)
-        out(f"<Entry><Instance>* {dashes}</Instance><ProbTable>{_numbers(common)}</ProbTable></Entry>\n")  # type: ignore[operator]
+        out(f"<Entry><Instance>* {dashes}</Instance><ProbTable>{_numbers(common)}</ProbTable></Entry>\n")
         for a, (block, key) in enumerate(zip(blocks, keys, strict=True)):
             if key != common_key:
-                out(f"<Entry><Instance>{names.actions[a]} {dashes}</Instance>"  # type: ignore[operator]
+                out(f"<Entry><Instance>{names.actions[a]} {dashes}</Instance>"
                     f"<ProbTable>{_numbers(block)}</ProbTable></Entry>\n")
     else:
         dashes = " ".join(["-"] * (k + 1))
-        out(f"<Entry><Instance>{dashes}</Instance><ProbTable>{_numbers(values)}</ProbTable></Entry>\n")  # type: ignore[operator]
-    out("</Parameter></CondProb>\n")  # type: ignore[operator]
+        out(f"<Entry><Instance>{dashes}</Instance><ProbTable>{_numbers(values)}</ProbTable></Entry>\n")
+    out("</Parameter></CondProb>\n")
 
 
-def _write_reward(write: object, model: FactoredPomdp, names: _Names, table: Table, var: str) -> None:
+def _write_reward(write: Callable[[str], object], model: FactoredPomdp, names: _Names, table: Table, var: str) -> None:
     out = write
     parents = " ".join(names.parent(p) for p in table.parents)
-    out(f"<Func><Var>{var}</Var><Parent>{parents or 'null'}</Parent><Parameter type=\"TBL\">\n")  # type: ignore[operator]
+    out(f"<Func><Var>{var}</Var><Parent>{parents or 'null'}</Parent><Parameter type=\"TBL\">\n")
     values = table.values
     nonzero = np.argwhere(values != 0.0)
     if not table.parents:
-        out(f"<Entry><Instance>-</Instance><ValueTable>{format_number(float(values))}</ValueTable></Entry>\n")  # type: ignore[operator]
+        out(f"<Entry><Instance>-</Instance><ValueTable>{format_number(float(values))}</ValueTable></Entry>\n")
     elif values.size <= _DENSE_LIMIT or len(nonzero) * (len(table.parents) + 1) > values.size:
         dashes = " ".join(["-"] * len(table.parents))
-        out(f"<Entry><Instance>{dashes}</Instance><ValueTable>{_numbers(values)}</ValueTable></Entry>\n")  # type: ignore[operator]
+        out(f"<Entry><Instance>{dashes}</Instance><ValueTable>{_numbers(values)}</ValueTable></Entry>\n")
     else:
         value_names = [names.parent_values(model, p) for p in table.parents]
         for index in nonzero:
             instance = " ".join(value_names[i][int(v)] for i, v in enumerate(index))
-            out(f"<Entry><Instance>{instance}</Instance>"  # type: ignore[operator]
+            out(f"<Entry><Instance>{instance}</Instance>"
                 f"<ValueTable>{format_number(float(values[tuple(index)]))}</ValueTable></Entry>\n")
-    out("</Parameter></Func>\n")  # type: ignore[operator]
+    out("</Parameter></Func>\n")
 
 
 # ---------------------------------------------------------------------------------------
@@ -231,7 +232,7 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
     prev_name: dict[str, str] = {}
     curr_name: dict[str, str] = {}
     for element in variable_element.findall("StateVar"):
-        values = _values(element, path)
+        values = _values(element, path, "s")
         previous, current = element.get("vnamePrev", ""), element.get("vnameCurr", "")
         # ItemReq_0 / ItemReq_1 is the state variable ItemReq
         name = previous[:-2] if previous.endswith("_0") and current == previous[:-2] + "_1" else previous
@@ -239,13 +240,13 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
         curr_name[current] = name
         state_vars.append(Variable(name, tuple(values), (name,), tuple((v,) for v in values),
                                    element.get("fullyObs") == "true"))
-    obs_vars = [Variable(e.get("vname", ""), tuple(_values(e, path)), (e.get("vname", ""),),
-                         tuple((v,) for v in _values(e, path))) for e in variable_element.findall("ObsVar")]
+    obs_vars = [Variable(e.get("vname", ""), tuple(_values(e, path, "o")), (e.get("vname", ""),),
+                         tuple((v,) for v in _values(e, path, "o"))) for e in variable_element.findall("ObsVar")]
     action_elements = variable_element.findall("ActionVar")
     if len(action_elements) != 1:
         raise FormatError(f"{path}: pbcp-dd reads models with exactly one action variable")
     action_var = action_elements[0].get("vname", "")
-    actions = tuple(_values(action_elements[0], path))
+    actions = tuple(_values(action_elements[0], path, "a"))
     domains: dict[str, tuple[str, ...]] = {action_var: actions}
     for v in state_vars:
         domains[v.name] = v.values
@@ -258,9 +259,9 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
         if token == action_var:
             return ACTION_PARENT
         if token in prev_name:
-            return Parent("state", prev_name[token])
+            return Parent.state(prev_name[token])
         if token in curr_name:
-            return Parent("next", curr_name[token])
+            return Parent.next(curr_name[token])
         raise FormatError(f"{path}: unknown parent variable {token!r}")
 
     def tables(section: str, tag: str, value_tag: str, child_kind: str) -> list[Table]:
@@ -303,13 +304,19 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
     return model
 
 
-def _values(element: ET.Element, path: str) -> list[str]:
+def _values(element: ET.Element, path: str, prefix: str) -> list[str]:
+    """The values of a variable: its <ValueEnum>, or for <NumValues>n</NumValues> the names
+    SARSOP's parser gives them (prefix s for states, a for actions, o for observations)."""
     enum = element.find("ValueEnum")
     if enum is not None:
         return (enum.text or "").split()
     count = element.find("NumValues")
     if count is not None:
-        return [f"s{i}" for i in range(int((count.text or "0").strip()))]
+        text = (count.text or "").strip()
+        if not text.isdigit() or int(text) < 1:
+            raise FormatError(f"{path}: <NumValues> of {element.get('vname') or element.get('vnamePrev')} "
+                              f"must be a positive integer, not {text!r}")
+        return [f"{prefix}{i}" for i in range(int(text))]
     raise FormatError(f"{path}: variable {element.get('vname') or element.get('vnamePrev')} has no values")
 
 

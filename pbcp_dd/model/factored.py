@@ -6,13 +6,14 @@ a pf constant or a joint constraint): then no CPT needs a parent in its own time
 which SARSOP forbids for hidden variables.  Each CPT lists only the parents it really
 depends on.  The reward is a sum of terms, each over its own parents.
 
-Parents name a slice: ``Parent("action")``, ``Parent("state", v)`` (the current value of
-state variable v) or ``Parent("next", v)`` (its next value).  A table's array has one axis
+Parents name a slice: ``Parent(Slice.ACTION)``, ``Parent(Slice.STATE, v)`` (the current value
+of state variable v) or ``Parent(Slice.NEXT, v)`` (its next value).  A table's array has one axis
 per parent, in order, and for CPTs a last axis over the child's values.
 """
 
 from __future__ import annotations
 
+import enum
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -26,6 +27,16 @@ from .flat import Assignment, FlatPomdp
 from .sparse import SparseTensor3
 
 ACTION = "action"
+
+
+class Slice(enum.Enum):
+    """The time slice a parent of a table lives in."""
+
+    ACTION = "action"
+    STATE = "state"
+    """The current value of a state variable (time step i)."""
+    NEXT = "next"
+    """The next value of a state variable (time step i + 1)."""
 
 
 @dataclass(frozen=True)
@@ -54,14 +65,28 @@ class Variable:
 class Parent:
     """A parent of a table: the action, or a state variable now (`state`) or next (`next`)."""
 
-    slice: str
+    slice: Slice
     variable: str = ACTION
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.slice, Slice):
+            raise TypeError(f"Parent.slice must be a Slice, not {self.slice!r}")
+
     def __str__(self) -> str:
-        return ACTION if self.slice == ACTION else f"{self.variable}@{0 if self.slice == 'state' else 1}"
+        return ACTION if self.slice is Slice.ACTION else f"{self.variable}@{0 if self.slice is Slice.STATE else 1}"
+
+    @staticmethod
+    def state(variable: str) -> Parent:
+        """The current value of `variable`."""
+        return Parent(Slice.STATE, variable)
+
+    @staticmethod
+    def next(variable: str) -> Parent:
+        """The next value of `variable`."""
+        return Parent(Slice.NEXT, variable)
 
 
-ACTION_PARENT = Parent(ACTION)
+ACTION_PARENT = Parent(Slice.ACTION)
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,7 +124,7 @@ class FactoredPomdp:
         return next(v for v in self.observation_variables if v.name == name)
 
     def size(self, parent: Parent) -> int:
-        if parent.slice == ACTION:
+        if parent.slice is Slice.ACTION:
             return len(self.actions)
         return self.state_variable(parent.variable).size
 
@@ -119,11 +144,11 @@ def check_factored(model: FactoredPomdp, tolerance: float = ROW_TOLERANCE) -> No
     if not model.actions:
         raise ModelError("the factored model has no actions")
 
-    def check_table(table: Table, kind: str, allowed: set[str], children: dict[str, Variable] | None) -> None:
+    def check_table(table: Table, kind: str, allowed: set[Slice], children: dict[str, Variable] | None) -> None:
         for parent in table.parents:
             if parent.slice not in allowed:
                 raise ModelError(f"the {kind} table of {table.child} has a parent {parent} in a slice it may not use")
-            if parent.slice != ACTION and parent.variable not in states:
+            if parent.slice is not Slice.ACTION and parent.variable not in states:
                 raise ModelError(f"unknown state variable {parent.variable} among the parents of {table.child}")
         shape = tuple(model.size(p) for p in table.parents)
         if children is not None:
@@ -145,9 +170,9 @@ def check_factored(model: FactoredPomdp, tolerance: float = ROW_TOLERANCE) -> No
                 raise ModelError(f"the {kind} row of {table.child} for {{{where}}} sums to {float(sums[index])!r}, not 1")
 
     for kind, tables, allowed, children in (
-        ("initial", model.initial, {"state"}, states),
-        ("transition", model.transitions, {ACTION, "state"}, states),
-        ("observation", model.observations, {ACTION, "next"}, observations),
+        ("initial", model.initial, {Slice.STATE}, states),
+        ("transition", model.transitions, {Slice.ACTION, Slice.STATE}, states),
+        ("observation", model.observations, {Slice.ACTION, Slice.NEXT}, observations),
     ):
         seen = [t.child for t in tables]
         if sorted(seen) != sorted(children):  # type: ignore[type-var]
@@ -155,11 +180,11 @@ def check_factored(model: FactoredPomdp, tolerance: float = ROW_TOLERANCE) -> No
         for table in tables:
             check_table(table, kind, allowed, children)
     for table in model.rewards:
-        check_table(table, "reward", {ACTION, "state", "next"}, None)
+        check_table(table, "reward", {Slice.ACTION, Slice.STATE, Slice.NEXT}, None)
 
 
 def _parent_value(model: FactoredPomdp, parent: Parent, index: int) -> str:
-    if parent.slice == ACTION:
+    if parent.slice is Slice.ACTION:
         return model.actions[index]
     return model.state_variable(parent.variable).values[index]
 
@@ -199,9 +224,9 @@ def flatten(
     def lookup(table: Table, action: int, now: Sequence[int] | None, nxt: Sequence[int] | None) -> npt.NDArray[np.float64]:
         index = []
         for parent in table.parents:
-            if parent.slice == ACTION:
+            if parent.slice is Slice.ACTION:
                 index.append(action)
-            elif parent.slice == "state":
+            elif parent.slice is Slice.STATE:
                 assert now is not None
                 index.append(now[position[parent.variable]])
             else:

@@ -9,7 +9,7 @@ from pbcp_dd.compile.factor import factored_model
 from pbcp_dd.compile.symbolic import SymbolicCompilation
 from pbcp_dd.errors import PbcpError
 from pbcp_dd.lang.lpmln import load_lpmln, parse_lpmln
-from pbcp_dd.model.factored import Parent, check_factored, flatten
+from pbcp_dd.model.factored import ACTION_PARENT, Parent, check_factored, flatten
 from tests.compile.test_generated import assert_agree
 from tests.conftest import DIALOG, TIGER, TWO_TIGERS
 from tests.generators import action_descriptions
@@ -75,7 +75,7 @@ def test_correlated_next_values_become_one_compound_variable() -> None:
     flat, factored = both(parse_lpmln(text, "t.lpmln"))
     assert [v.name for v in factored.state_variables] == ["X*Y"]
     assert factored.state_variables[0].values == ("f|f", "f|t", "t|f", "t|t")
-    assert factored.transitions[0].parents == (Parent("action"), Parent("state", "X*Y"))
+    assert factored.transitions[0].parents == (ACTION_PARENT, Parent.state("X*Y"))
     assert_flattens_to(factored, flat)
 
 
