@@ -16,7 +16,8 @@ DIALOG = ENCODINGS / "dialog" / "dialog.lpmln"
 TIGER_PBCP = ENCODINGS / "tiger" / "tiger.pbcp"
 TWO_TIGERS_PBCP = ENCODINGS / "two_tigers" / "two_tigers.pbcp"
 DIALOG_PBCP = ENCODINGS / "dialog" / "dialog.pbcp"
-ELABORATIONS = {name: ENCODINGS / "dialog" / f"{name}.pbcp" for name in ("unavailable", "interchangeable", "noise")}
+ELABORATIONS = {name: ENCODINGS / "dialog" / f"{name}.pbcp" for name in ("unavailable", "interchangeable", "noise", "busy")}
+BUSY_LPMLN = ENCODINGS / "dialog" / "busy.lpmln"
 PBCP_FILES = [TIGER_PBCP, TWO_TIGERS_PBCP, DIALOG_PBCP, *ELABORATIONS.values()]
 
 

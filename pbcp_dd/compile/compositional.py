@@ -13,6 +13,15 @@ program rebuilt through clingo's backend without its nuisance modules.
 A nuisance module is still solved on its own, to check Assumption 2 for its pf constants
 (every assignment of them must be possible).  Assumption 1 is checked on the full D1 by
 one call that looks for two simultaneous actions.
+
+A constraint over all actions needs nothing special.  pBC+'s `exactly one action` gives
+``pbcp_some_action(0) ← 0:a=t`` for every action and ``⊥ ← not pbcp_some_action(0)``: in
+the group of `none` alone every action is fixed false, the auxiliary atom has no live rule
+and its constraint forms a nuisance module without models, so `none` gets no transitions;
+when `none` shares a group with other actions, their live rules tie the constraint to those
+actions and the group's enumeration leaves out the models without an action.  A
+hand-written ``⊥ ← not 0:a1=t ∧ ... ∧ not 0:an=t`` (tiger.pbcp) becomes a rule without
+free atoms, kept in the core program, with the same effect.
 """
 
 from __future__ import annotations

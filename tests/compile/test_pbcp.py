@@ -12,6 +12,7 @@ from pbcp_dd.errors import AssumptionViolation, PbcpError
 from pbcp_dd.frontend import load_program
 from pbcp_dd.model.flat import FlatPomdp
 from tests.conftest import (
+    BUSY_LPMLN,
     DIALOG,
     DIALOG_PBCP,
     ELABORATIONS,
@@ -113,6 +114,130 @@ def test_elaboration_3_noise() -> None:
 def test_elaborations_agree_across_methods(elaboration: str) -> None:
     program = load_program([DIALOG_PBCP, ELABORATIONS[elaboration]], {"n_items": "4", "n_persons": "2", "n_rooms": "2"})
     assert_same(compile_flat(program, 0.9, "symbolic"), compile_flat(program, 0.9, "compositional"), 1e-12)
+
+
+# --- an action at every step: `exactly one action.` and the busy dialog -------------------------
+
+BUSY = ELABORATIONS["busy"]
+SIZES_4I3P2R = {"n_items": "4", "n_persons": "3", "n_rooms": "2"}
+
+
+def _action_rows(model: FlatPomdp, action: str) -> tuple[dict, dict, dict]:
+    """T, O and R of one action by state indices (the action's own index dropped)."""
+    a = model.actions.index(action)
+    return tuple({key[1:]: value for key, value in getattr(model, name).as_dict().items() if key[0] == a}  # type: ignore[return-value]
+                 for name in ("trans_a_s_s2", "obs_a_s2_o", "reward_a_s_s2"))
+
+
+@pytest.mark.parametrize(("constants", "sizes"), [({}, (16, 17, 9)), (SIZES_4I3P2R, (48, 36, 12))],
+                         ids=["2i2p2r", "4i3p2r"])
+def test_busy_dialog_has_no_idle_action(constants: dict[str, str], sizes: tuple[int, int, int]) -> None:
+    base = compile_flat(load_program([DIALOG_PBCP], constants), 0.9)
+    busy = compile_flat(load_program([DIALOG_PBCP, BUSY], constants), 0.9)
+    assert busy.sizes == sizes and base.sizes == (sizes[0], sizes[1] + 1, sizes[2])
+    assert "none" in base.actions and busy.actions == tuple(a for a in base.actions if a != "none")
+    assert (busy.states, busy.observations) == (base.states, base.observations)
+    assert abs(busy.initial - base.initial).max() == 0
+    for action in busy.actions:  # the other actions are untouched
+        assert _action_rows(busy, action) == _action_rows(base, action), action
+
+
+@pytest.mark.parametrize("size", [(2, 2, 2), (4, 3, 2)], ids=lambda s: f"{s[0]}i{s[1]}p{s[2]}r")
+def test_busy_dialog_twins(size: tuple[int, int, int]) -> None:
+    """busy.pbcp after dialog.pbcp and busy.lpmln after dialog.lpmln: the same POMDP."""
+    constants = dict(zip(("n_items", "n_persons", "n_rooms"), map(str, size), strict=True))
+    pbcp = compile_flat(load_program([DIALOG_PBCP, BUSY], constants), 0.9)
+    lpmln = compile_flat(load_program([DIALOG, BUSY_LPMLN], constants), 0.9)
+    assert_same(pbcp, lpmln)
+    assert "none" not in lpmln.actions
+
+
+@pytest.mark.slow
+def test_busy_dialog_methods_agree() -> None:
+    """All three methods give the busy 2i2p2r model entry by entry (the enumeration: ~20 s)."""
+    program = load_program([DIALOG_PBCP, BUSY])
+    enumerated = compile_flat(program, 0.9, "enumerate")
+    assert enumerated.sizes == (16, 17, 9)
+    assert_same(enumerated, compile_flat(program, 0.9, "compositional"))
+    assert_same(enumerated, compile_flat(program, 0.9, "symbolic"), 1e-12)
+    assert_same(enumerated, compile_flat(load_program([DIALOG, BUSY_LPMLN]), 0.9, "compositional"))
+
+
+@pytest.mark.parametrize("constants", [{}, SIZES_4I3P2R], ids=["2i2p2r", "4i3p2r"])
+def test_busy_dialog_factored(constants: dict[str, str]) -> None:
+    from pbcp_dd.compile.factor import factored_model
+    from pbcp_dd.compile.symbolic import SymbolicCompilation
+    from pbcp_dd.model.factored import check_factored, flatten
+    from tests.compile.test_generated import assert_agree
+
+    compilation = SymbolicCompilation(load_program([DIALOG_PBCP, BUSY], constants))
+    flat = compilation.flat(0.9)
+    factored = factored_model(compilation, 0.9)
+    check_factored(factored)
+    assert factored.state_space_size == len(flat.states)
+    assert_agree(flat, flatten(factored, flat.states, flat.observations, flat.filled_observation_rows))
+
+
+def test_busy_dialog_pomdpx_from_the_command_line(tmp_path: Path) -> None:
+    from pbcp_dd.cli import main
+
+    out = tmp_path / "busy.pomdpx"
+    assert main(["compile", str(DIALOG_PBCP), str(BUSY), "--factored", "-o", str(out), "-q"]) == 0
+    text = out.read_text(encoding="utf-8")
+    actions = text.split('<ActionVar vname="action"><ValueEnum>')[1].split("<")[0].split()
+    assert len(actions) == 17 and "none" not in actions
+
+
+TIGER_WITHOUT_IDLE = "nonexecutable ~Listen & ~Open(Left) & ~Open(Right).\n"
+
+
+@pytest.mark.parametrize("replacement", ["exactly one action.\n", "at least one action.\n",
+                                         "exactly one action.\nnoconcurrency.\n"],
+                         ids=["exactly", "at-least", "exactly-and-noconcurrency"])
+@pytest.mark.parametrize("method", METHODS)
+def test_exactly_one_action_is_the_tiger_s_hand_written_constraint(tmp_path: Path, replacement: str, method: str) -> None:
+    """tiger.pbcp rules out `none` by hand (a nonexecutable law over every action); the law
+    says the same, with or without noconcurrency beside it."""
+    text = TIGER_PBCP.read_text(encoding="utf-8")
+    assert TIGER_WITHOUT_IDLE in text
+    path = tmp_path / "tiger.pbcp"
+    path.write_text(text.replace(TIGER_WITHOUT_IDLE, replacement), encoding="utf-8")
+    reference = compile_flat(load_program([TIGER_PBCP]), 0.95, method)
+    assert "none" not in reference.actions
+    assert_same(compile_flat(load_program([path]), 0.95, method), reference)
+
+
+STUCK = """\
+:- constants F :: inertialFluent; A, B :: exogenousAction.
+exactly one action.
+caused F after A.
+nonexecutable A if F.
+nonexecutable B if F.
+"""
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_a_state_that_allows_no_action_is_reported(tmp_path: Path, method: str) -> None:
+    """With `exactly one action` a state where every action is nonexecutable has no
+    transition at all (Definition 1 leaves T undefined there): the Assumption 2 violation of
+    any action that some state does not allow, naming the state and the first action."""
+    path = tmp_path / "stuck.pbcp"
+    path.write_text(STUCK, encoding="utf-8")
+    with pytest.raises(AssumptionViolation) as caught:
+        compile_flat(load_program([path]), 0.9, method)
+    message = ("error: Assumption 2 violated: state {F=t}, action A have no successor state\n"
+               "  note: every action must be executable in every state, for every value of the pf constants "
+               "(a `nonexecutable` law or a constraint across steps breaks this)")
+    assert caught.value.render() == message
+    # the same report as for one nonexecutable action, with or without `exactly one action`
+    for text in (STUCK.replace("nonexecutable B if F.\n", ""),
+                 STUCK.replace("exactly one action.", "noconcurrency.").replace("nonexecutable B if F.\n", "")):
+        path.write_text(text, encoding="utf-8")
+        with pytest.raises(AssumptionViolation) as caught:
+            compile_flat(load_program([path]), 0.9, method)
+        assert caught.value.render() == message
+    path.write_text(STUCK.replace("nonexecutable A if F.\nnonexecutable B if F.\n", ""), encoding="utf-8")
+    assert compile_flat(load_program([path]), 0.9, method).actions == ("A", "B")
 
 
 # --- rigid constants and Assumption 4 --------------------------------------------------------

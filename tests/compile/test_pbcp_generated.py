@@ -4,8 +4,9 @@ Each description draws a domain (a sort of two or three objects, a multi-valued 
 Boolean inertial fluent, optionally a statically determined fluent and a rigid constant),
 pf constants with random exact distributions, and a random set of laws from every
 family: effects, observations, rewards, nonexecutable laws, static constraints,
-initial laws, defeasible pf declarations.  Both methods must give the same POMDP or fail
-with the same message.
+initial laws, defeasible pf declarations, and sometimes `exactly one action`.  Both methods
+must give the same POMDP or fail with the same message; the compositional enumeration is
+held to the enumeration on fewer descriptions.
 """
 
 from __future__ import annotations
@@ -38,6 +39,8 @@ def descriptions(draw: st.DrawFn) -> str:
         ":- variables d, e :: v.",
         "noconcurrency.",
     ]
+    if draw(st.booleans()):
+        lines.append("exactly one action.")  # no `none`; with nonexecutable Y, states without actions
     probability = draw(st.sampled_from([Fraction(1, 10), Fraction(1, 4), Fraction(1, 2), Fraction(17, 20)]))
     if with_rigid:
         noisy = draw(st.sampled_from([Fraction(1, 3), Fraction(3, 5)]))
@@ -92,3 +95,23 @@ def test_symbolic_agrees_with_enumeration(tmp_path: Path, text: str) -> None:
         assert symbolic == enumerated, text
         return
     assert_same(symbolic, enumerated, 1e-9)
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(descriptions())
+def test_compositional_agrees_with_enumeration(tmp_path: Path, text: str) -> None:
+    path = tmp_path / "generated.pbcp"
+    path.write_text(text, encoding="utf-8")
+    compositional, enumerated = _outcome(path, "compositional"), _outcome(path, "enumerate")
+    if isinstance(compositional, str) or isinstance(enumerated, str):
+        # compositional enumeration leaves the pf constants an action cannot affect out of
+        # its Assumption 2 counterexample; the rest of the message is the same
+        assert _without_pf_part(compositional) == _without_pf_part(enumerated), text
+        return
+    assert_same(compositional, enumerated)
+
+
+def _without_pf_part(outcome) -> str:
+    import re
+
+    return outcome if not isinstance(outcome, str) else re.sub(r" and pf assignment \{[^}]*\}", "", outcome)

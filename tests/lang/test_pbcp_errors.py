@@ -212,6 +212,34 @@ CASES = [
      '{path}:12:25: error: this condition has more than 1,024 alternatives when multiplied out (each becomes a rule)\n  note: split the law, or name a sub-condition with a statically determined fluent (caused Helper if ...) and use it here'),
     ('removed-object-still-named', ':- remove Right.', {},
      '{path}:7:46: error: Right was removed by `:- remove` at {path}:12:11\n  note: an elaboration that removes an object must also drop or change the laws that name it\n  note: the objects of door are Left'),
+    ('exactly-one-action-without-actions', '!:- constants F :: inertialFluent.\nexactly one action.', {},
+     '{path}:2:1: error: `exactly one action` needs actions\n  note: declare them in `:- constants`, e.g. `Listen, Open(door) :: exogenousAction`'),
+    ('at-least-one-action-without-actions', '!:- constants F :: inertialFluent.\ncaused F after F.\nat least one action.', {},
+     '{path}:3:1: error: `at least one action` needs actions\n  note: declare them in `:- constants`, e.g. `Listen, Open(door) :: exogenousAction`'),
+    ('exactly-one-actions', 'exactly one actions.', {},
+     "{path}:12:13: error: unexpected name 'actions'\n  note: expected `action`"),
+    ('exactly-two-actions', 'exactly two actions.', {},
+     "{path}:12:9: error: unexpected name 'two'\n  note: expected `one`"),
+    ('exactly-misspelled', 'exactlyy one action.', {},
+     "{path}:12:1: error: unexpected name 'exactlyy'\n  note: expected one of `:-`, `at`, `caused`, `default`, `exactly`, `exogenous`, `inertial`, `initially`, `noconcurrency`, `nonexecutable`, `observed`, `reward`, the end of the file"),
+    ('at-most-one-action', 'at most one action.', {},
+     "{path}:12:4: error: unexpected name 'most'\n  note: expected `least`\n  note: at most one action at a time is written `noconcurrency.`"),
+    ('exactly-one-action-with-condition', 'exactly one action if Pos = Left.', {},
+     "{path}:12:20: error: unexpected 'if'\n  note: expected `.` (the end of the statement)"),
+    # a state where every action is nonexecutable has no transition at all: Assumption 2, as
+    # for a single action that some state does not allow (the canonical first action named)
+    ('exactly-one-action-none-executable-in-a-state',
+     'exactly one action.\nnonexecutable Listen if Pos = Left.\nnonexecutable Open(d) if Pos = Left.', {},
+     'error: Assumption 2 violated: state {Pos=left, Sd=t}, action Listen and pf assignment {Pf_L=f} have no successor state\n  note: every action must be executable in every state, for every value of the pf constants (a `nonexecutable` law or a constraint across steps breaks this)'),
+    ('exactly-one-action-none-executable', 'exactly one action.\nnonexecutable Listen.\nnonexecutable Open(d).', {},
+     'error: D1 has no stable model, so there is no transition from any state, not even without an action\n'
+     '  note: these laws cannot hold together (whatever the other laws say):\n'
+     '  note: {path}:12:1: exactly one action.\n'
+     '  note: {path}:13:1: nonexecutable Listen.\n'
+     '  note: {path}:14:1: nonexecutable Open(d).\n'
+     '  note: check the dynamic laws, the nonexecutable laws and that every pf constant has a distribution; the fluents at step 1 need a value (inertia or a law)'),
+    ('at-least-one-action-concurrency', '!:- constants A, B :: exogenousAction; F :: inertialFluent.\nat least one action.\ncaused F after A.', {},
+     'error: Assumption 1 violated: actions A and B are executed together in a stable model of D1 (in state {F=f})\n  note: at most one action may be true at a time: write `noconcurrency.` in pBC+, or add a constraint such as :- act_A(t, I), act_B(t, I). in LPMLN'),
     ('initpf-two-declarations', 'caused Init = {Left: 0.3, Right: 0.7}.', {},
      "{path}:12:1: error: two initpf declarations give Init a distribution; the declaration at {path}:9:1 applies too\n  note: make them exclusive: `... unless ab` on the default declaration and `caused ab if CONDITION` (as in the paper's Elaboration 3)\n  note: pbcp-dd does not multiply two distributions"),
 ]
@@ -241,7 +269,8 @@ def test_message(tmp_path: Path, name: str, text: str, constants: dict[str, str]
     assert caught.value.render() == expected.replace("{path}", str(path))
 
 
-@pytest.mark.parametrize("name", ["missing-dot-between", "pf-condition-fluent", "rigid-undetermined", "concurrency"])
+@pytest.mark.parametrize("name", ["missing-dot-between", "pf-condition-fluent", "rigid-undetermined", "concurrency",
+                                  "exactly-one-actions", "exactly-one-action-without-actions"])
 def test_command_line_prints_the_message_and_no_traceback(tmp_path: Path, capsys, name: str) -> None:
     _, text, constants, expected = next(c for c in CASES if c[0] == name)
     path = _write(tmp_path, text)

@@ -81,6 +81,31 @@ def test_numbers_are_exact() -> None:
     assert law.head[0].entries[0].probability == Number(Fraction(17, 20))
 
 
+def test_exactly_one_action_and_its_span() -> None:
+    program = parse_pbcp("noconcurrency.\n  exactly  one\n  action .\nat least one action. % a comment\n", "t.pbcp")
+    assert program.statements == (Law("noconcurrency"), Law("exactly_one_action"), Law("at_least_one_action"))
+    span = program.statements[1].span
+    assert (span.path, span.line, span.column, span.end_line, span.end_column) == ("t.pbcp", 2, 3, 3, 11)
+    assert format_program(program) == "noconcurrency.\nexactly one action.\nat least one action.\n"
+
+
+def test_the_words_of_exactly_one_action_remain_names() -> None:
+    """`exactly`, `one`, `action`, `at` and `least` are keywords only where the law is
+    written: `action` is still a kind of constant, and the words may name sorts, variables,
+    constants and objects."""
+    (sorts, constants, variables, law) = parse_pbcp(
+        ":- sorts one; at.\n:- constants action, Exactly(one) :: action.\n"
+        ":- variables least, exactly :: one.\nexactly one action.\n").statements
+    assert sorts == Declaration("sorts", (SortName("one"), SortName("at")))
+    assert constants == Declaration("constants", (ConstantGroup(
+        (ConstantSignature("action"), ConstantSignature("Exactly", ("one",))), Kind("action")),))
+    assert variables == Declaration("variables", (VariableGroup(("least", "exactly"), "one"),))
+    assert law == Law("exactly_one_action")
+    (caused,) = parse_pbcp("caused action if one & exactly after at(least).").statements
+    assert caused == Law("caused", (Literal(Name("action")),), And((Literal(Name("one")), Literal(Name("exactly")))),
+                         Literal(Name("at", (Name("least"),))))
+
+
 @pytest.mark.parametrize("value", [Fraction(0), Fraction(17, 20), Fraction(-5, 4), Fraction(1, 1024), Fraction(12345)])
 def test_format_number_is_exact(value: Fraction) -> None:
     assert Fraction(format_number(value)) == value
@@ -155,6 +180,8 @@ laws = st.one_of(
     st.builds(lambda h, i, a, w: Law("observed", (h,), i, a, where=w), literals, optional_formula, optional_formula, wheres),
     st.builds(lambda v, i, a, w: Law("reward", if_=i, after=a, where=w, value=v), expressions, optional_formula, optional_formula, wheres),
     st.just(Law("noconcurrency")),
+    st.just(Law("exactly_one_action")),
+    st.just(Law("at_least_one_action")),
 )
 object_items = st.builds(ObjectItem, st.one_of(terms, st.builds(Interval, expressions, expressions)),
                          st.one_of(st.none(), conditions))

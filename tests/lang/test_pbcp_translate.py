@@ -77,6 +77,17 @@ def law_rules(law: str, constants: dict[str, str] | None = None) -> list[str]:
     ("caused false if Heard = d & Pos = d.",
      [":- pbcp_step(X_I), pbcp_sort_door(X_u_d), obs_Heard(X_u_d,X_I), fl_Pos(X_u_d,X_I)."]),
     ("noconcurrency.", [":- pbcp_astep(X_I), 2 { act_Open(Y0,t,X_I) : pbcp_sort_door(Y0); act_Listen(t,X_I) }."]),
+    # an action at every step i < m: some action is true (an auxiliary atom per step, which
+    # must hold), and at most one (the rule of noconcurrency)
+    ("exactly one action.",
+     ["pbcp_some_action(X_I) :- pbcp_astep(X_I), pbcp_sort_door(Y0), act_Open(Y0,t,X_I).",
+      "pbcp_some_action(X_I) :- pbcp_astep(X_I), act_Listen(t,X_I).",
+      ":- pbcp_astep(X_I), not pbcp_some_action(X_I).",
+      ":- pbcp_astep(X_I), 2 { act_Open(Y0,t,X_I) : pbcp_sort_door(Y0); act_Listen(t,X_I) }."]),
+    ("at least one action.",
+     ["pbcp_some_action(X_I) :- pbcp_astep(X_I), pbcp_sort_door(Y0), act_Open(Y0,t,X_I).",
+      "pbcp_some_action(X_I) :- pbcp_astep(X_I), act_Listen(t,X_I).",
+      ":- pbcp_astep(X_I), not pbcp_some_action(X_I)."]),
 ])
 def test_law_translation(law: str, expected: list[str]) -> None:
     assert law_rules(law) == expected
@@ -131,3 +142,25 @@ def test_an_elaboration_file_may_change_a_parameter() -> None:
 def test_comments_name_the_law() -> None:
     program = parse_pbcp(DECLARATIONS + "reward -1 after Listen.\n", "t.pbcp")
     assert "% t.pbcp:9: reward -1 after Listen." in translate_programs([program], {}).text
+
+
+def test_exactly_one_action_beside_noconcurrency() -> None:
+    """Both laws: each emits its own copy of the at-most-one constraint (a hard rule twice is
+    the same hard rule), each located at its law; nothing else is repeated."""
+    program = parse_pbcp(DECLARATIONS + "noconcurrency.\nexactly one action.\n", "t.pbcp")
+    translation = translate_programs([program], {})
+    lines = translation.text.splitlines()
+    at_most = ":- pbcp_astep(X_I), 2 { act_Open(Y0,t,X_I) : pbcp_sort_door(Y0); act_Listen(t,X_I) }."
+    numbers = [number for number, line in enumerate(lines, start=1) if line == at_most]
+    assert [translation.span_of(n).line for n in numbers] == [9, 10]  # type: ignore[union-attr]
+    assert lines.count(":- pbcp_astep(X_I), not pbcp_some_action(X_I).") == 1
+
+
+def test_exactly_one_action_is_schematic_over_every_argument_sort() -> None:
+    program = parse_pbcp(":- sorts item; room.\n:- objects Coffee :: item; R1, R2 :: room.\n"
+                         ":- constants Deliver(item, room), Wait :: exogenousAction; F :: inertialFluent.\n"
+                         "exactly one action.\n", "t.pbcp")
+    text = translate_programs([program], {}).text
+    assert ("pbcp_some_action(X_I) :- pbcp_astep(X_I), pbcp_sort_item(Y0), pbcp_sort_room(Y1), "
+            "act_Deliver(Y0,Y1,t,X_I).") in text
+    assert "pbcp_some_action(X_I) :- pbcp_astep(X_I), act_Wait(t,X_I)." in text

@@ -60,6 +60,8 @@ GRAMMAR = Path(__file__).with_name("grammar.lark")
 _READABLE = {
     "NAME": "a name", "NUMBER": "a number", "DOT": "`.` (the end of the statement)", "$END": "the end of the file",
     "COMPARE": "a comparison (!=, <, <=, >, >=)", "SUM_OP": "+ or -", "PRODUCT_OP": "* or /", "EQUALS": "`=`",
+    # the words of `exactly one action.` and `at least one action.` (regular expressions)
+    "EXACTLY": "`exactly`", "AT": "`at`", "LEAST": "`least`", "ONE": "`one`", "ACTION": "`action`",
 }
 
 
@@ -123,6 +125,8 @@ def _syntax_error(error: UnexpectedInput, text: str, path: str) -> InputError:
         notes.append("is a `.` missing at the end of the previous law?")
     if token.type == "NAME" and str(token) in ("and", "or"):
         notes.append("write conjunction as & and disjunction as |")
+    if token.type == "NAME" and str(token) == "most" and "`least`" in expected:
+        notes.append("at most one action at a time is written `noconcurrency.`")
     return InputError(f"unexpected {_describe(token)}", SourceLocation(path, token.line or line, token.column or column), notes)
 
 
@@ -282,6 +286,14 @@ class _ToSyntax(Transformer):  # type: ignore[type-arg,unused-ignore]
     @v_args(meta=True)
     def noconcurrency(self, meta: Any, children: list[Any]) -> Law:
         return Law("noconcurrency", span=self._span(meta))
+
+    @v_args(meta=True)
+    def exactly_one_action(self, meta: Any, children: list[Any]) -> Law:
+        return Law("exactly_one_action", span=self._span(meta))
+
+    @v_args(meta=True)
+    def at_least_one_action(self, meta: Any, children: list[Any]) -> Law:
+        return Law("at_least_one_action", span=self._span(meta))
 
     def if_part(self, children: list[Any]) -> tuple[str, Any]:
         return ("if", children[-1])

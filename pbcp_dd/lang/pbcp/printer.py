@@ -126,6 +126,10 @@ def _law(law: Law) -> str:
     kind = law.kind
     if kind == "noconcurrency":
         return "noconcurrency."
+    if kind == "exactly_one_action":
+        return "exactly one action."
+    if kind == "at_least_one_action":
+        return "at least one action."
     if kind in ("inertial", "exogenous"):
         text = f"{kind} " + ", ".join(format_term(t) for t in law.constants)
     elif kind == "caused":

@@ -200,7 +200,8 @@ HeadItem = Literal | Choice | Truth | Distribution
 @dataclass(frozen=True)
 class Law:
     """Any causal law; `kind` is caused, inertial, exogenous, default, nonexecutable,
-    initially, observed, reward or noconcurrency.
+    initially, observed, reward, noconcurrency, exactly_one_action (`exactly one action.`)
+    or at_least_one_action (`at least one action.`).
 
     `head` holds the head items of `caused` (several for a conjunction), the literal of
     `default`, `initially` and `observed`; `formula` the formula of `nonexecutable`;

@@ -10,16 +10,23 @@ step as the last argument of every atom, as the LPMLN front end expects:
     initial static law    initially F if G             α: ⊥ ← ¬0:F ∧ 0:G            (in D_init)
     observation law       observed F if G after H      α: i+1:F ← i+1:G ∧ i:H
     utility law           reward v if F after G        α: utility(v, i+1, id, X⃗) ← i+1:F ∧ i:G
+    no concurrency        noconcurrency                α: ⊥ ← 2 {i:a=t : a an action}   (i = 0..m-1)
+    an action every step  exactly one action           α: pbcp_some_action(i) ← i:a=t   (each action a)
+                                                       α: ⊥ ← not pbcp_some_action(i)   (i = 0..m-1)
+                                                       and the rule of noconcurrency
+                          at least one action          the first two rules only
 
 plus choices for the initial value of regular fluents, for actions, for observations (NA
 by default), the uniqueness and existence of every constant's value, and the usual BC+
 abbreviations (`inertial`, `exogenous`, `default`, `nonexecutable`, `unless`, and
-`noconcurrency` for "at most one action at a time").  Schematic variables range over
-their sorts (domain atoms in the rule bodies); clingo does the grounding.  A pf
-declaration reaches its weighted rules through one atom per instance,
-``pbcp_applies(id, c, args, vars, i) ← i:F ∧ ¬ab``, so that a disjunctive condition does
-not repeat the weights; :mod:`.declarations` checks that exactly one declaration applies to
-every instance.
+`noconcurrency` for "at most one action at a time").  `exactly one action` removes the
+assignment with no action true (`none`) from A; with `noconcurrency` as well the
+at-most-one constraint is written twice, once for each law, which changes nothing (a hard
+rule).  Schematic variables range over their sorts (domain atoms in the rule bodies);
+clingo does the grounding.  A pf declaration reaches its weighted rules through one atom
+per instance, ``pbcp_applies(id, c, args, vars, i) ← i:F ∧ ¬ab``, so that a disjunctive
+condition does not repeat the weights; :mod:`.declarations` checks that exactly one
+declaration applies to every instance.
 
 Every law is checked first: names are declared, values lie in the constant's domain,
 constants of each kind occur only where the paper allows them, pf conditions mention only
@@ -74,6 +81,8 @@ BOOLEAN = "boolean"
 DECLARATION_PREDICATE = "pbcp_applies"
 """pbcp_applies(id, pf predicate, (instance arguments), (other variables), step): pf declaration
 `id` applies to that instance (its condition holds, it is not defeated)."""
+SOME_ACTION_PREDICATE = "pbcp_some_action"
+"""pbcp_some_action(step): some action is true at that step (`exactly one action`, `at least one action`)."""
 
 # kind name -> (pBC+ kind, LPMLN prefix)
 KINDS = {
@@ -1074,18 +1083,46 @@ class Translator:
         head = f"utility({value}, X_I+1, {identifier}, ({','.join(names)}{',' if len(names) == 1 else ''}))"
         return [_Rule(head, ["pbcp_astep(X_I)", *self._sort_atoms(context), *body]) for body in bodies]
 
-    def _law_noconcurrency(self, law: Law) -> list[_Rule]:
-        elements = []
+    def _action_atoms(self, law: Law, written: str) -> list[tuple[str, list[str]]]:
+        """Every action constant as the atom `i:a = t` (arguments Y0, Y1, ...) with the sort
+        atoms of its arguments; a located error if the description has no actions."""
+        atoms = []
         for constant in self.symbols.constants.values():
             if constant.kind != "action":
                 continue
             variables = [f"Y{i}" for i in range(len(constant.argument_sorts))]
             atom = self._format(constant.prefix + constant.name, variables, "t", "X_I")
-            conditions = [f"pbcp_sort_{s}({v})" for s, v in zip(constant.argument_sorts, variables, strict=True)]
-            elements.append(atom + (" : " + ", ".join(conditions) if conditions else ""))
-        if not elements:
-            raise _error("`noconcurrency` needs actions", law.span)
-        return [_Rule(None, ["pbcp_astep(X_I)", "2 { " + "; ".join(elements) + " }"])]
+            atoms.append((atom, [f"pbcp_sort_{s}({v})" for s, v in zip(constant.argument_sorts, variables, strict=True)]))
+        if not atoms:
+            raise _error(f"`{written}` needs actions", law.span,
+                         "declare them in `:- constants`, e.g. `Listen, Open(door) :: exogenousAction`")
+        return atoms
+
+    def _at_most_one_action(self, law: Law, written: str) -> _Rule:
+        """⊥ ← two actions at step i (i < m)."""
+        elements = [atom + (" : " + ", ".join(conditions) if conditions else "")
+                    for atom, conditions in self._action_atoms(law, written)]
+        return _Rule(None, ["pbcp_astep(X_I)", "2 { " + "; ".join(elements) + " }"])
+
+    def _at_least_one_action_rules(self, law: Law, written: str) -> list[_Rule]:
+        """pbcp_some_action(i) ← i:a = t for every action a, and ⊥ ← not pbcp_some_action(i)
+        (i < m): some action happens at every step."""
+        some = f"{SOME_ACTION_PREDICATE}(X_I)"
+        rules = [_Rule(some, ["pbcp_astep(X_I)", *conditions, atom]) for atom, conditions in self._action_atoms(law, written)]
+        rules.append(_Rule(None, ["pbcp_astep(X_I)", f"not {some}"]))
+        return rules
+
+    def _law_noconcurrency(self, law: Law) -> list[_Rule]:
+        return [self._at_most_one_action(law, "noconcurrency")]
+
+    def _law_exactly_one_action(self, law: Law) -> list[_Rule]:
+        # with `noconcurrency.` too the at-most-one constraint appears twice (once per law,
+        # each located at its own law): a hard rule twice is the same hard rule
+        return [*self._at_least_one_action_rules(law, "exactly one action"),
+                self._at_most_one_action(law, "exactly one action")]
+
+    def _law_at_least_one_action(self, law: Law) -> list[_Rule]:
+        return self._at_least_one_action_rules(law, "at least one action")
 
     # --- pf and initpf declarations -------------------------------------------------------------
 
