@@ -11,14 +11,22 @@ state, `include:` or `exclude:` lists; `T`, `O` and `R` entries with `*` wildcar
 matrices, `uniform` and `identity`; later entries overwrite earlier ones, as in Cassandra's
 and SARSOP's parsers.  Rewards that depend on the observation are turned into
 R(s, a, s2) = Σ_o O(s2, a, o) R(s, a, s2, o), which every solver sees the same way.
+
+The reader builds sparse tables: it records the entries in order (single cells, blocks, and
+for T and O the patterns an entry sets to zero) and resolves them with "last writer wins"
+per cell, with numpy; rewards are resolved only on the transitions T(s, a, s2) > 0, so
+`R: * : * : * : * -1` costs one pattern, not |A| |S|² |Ω| cells.  Flat models of 10^5 states
+load in seconds.  Only entries that set a whole block to nonzero values (a `uniform`
+matrix, a wildcard with a nonzero value) expand to that block, up to `_MAX_CELLS` cells.
 """
 
 from __future__ import annotations
 
+import bisect
+import itertools
 import json
 import re
 from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
 
@@ -28,7 +36,7 @@ from .. import __version__
 from ..errors import FormatError, SourceLocation
 from ..model.check import check_model
 from ..model.flat import Assignment, FlatPomdp
-from ..model.sparse import SparseTensor3
+from ..model.sparse import FloatArray, IntArray, SparseTensor3
 from .names import unique_identifiers
 
 _MARK = "# pbcp-dd:"
@@ -94,95 +102,188 @@ def _render(assignment: Assignment) -> str:
 # Reader
 # ---------------------------------------------------------------------------------------
 
-_TOKEN = re.compile(r"\s*(?:(#[^\n]*)|([-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?)(?![A-Za-z_])|([A-Za-z][A-Za-z0-9_-]*)|(:)|(\*))")
+_NUMBER = r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?(?![A-Za-z_])"
+_NAME = r"[A-Za-z][A-Za-z0-9_-]*"
+# One token, a comment, or (last) the rest of the text from a character that starts no token.
+_TOKEN = re.compile(rf"#[^\n]*|{_NUMBER}|{_NAME}|:|\*|\S[\s\S]*")
+_SINGLE = re.compile(rf"{_NUMBER}|{_NAME}|:|\*")
+_COMMENT = re.compile(r"#[^\n]*")
+_NUMBER_START = frozenset("0123456789+-.")
 
+_SMALL = 64
+"""Entries with a wildcard that set at most this many cells are expanded without numpy."""
 
-@dataclass(frozen=True)
-class _Token:
-    kind: str  # "num", "name", ":", "*"
-    text: str
-    line: int
-    column: int
+_MAX_CELLS = 50_000_000
+"""Most cells one entry of a file may set to nonzero values (a `uniform` matrix, or a wildcard
+with a nonzero value, sets a whole block of cells)."""
 
 
 class _Tokens:
+    """The tokens of a `.pomdp` text as strings; locations are computed when an error needs one.
+
+    Splitting the text at whitespace (with `:` and `*` spaced out and comments removed) gives
+    the tokens of the grammar whenever every piece is a single token, which is checked on the
+    distinct pieces only; otherwise the text is scanned with the token expression.
+    """
+
     def __init__(self, text: str, path: str) -> None:
+        self.text = text
         self.path = path
-        self.tokens: list[_Token] = []
-        self.marks: list[str] = []
-        line_starts = [0] + [i + 1 for i, c in enumerate(text) if c == "\n"]
-        position, line = 0, 0
-        n = len(text)
-        while position < n:
-            match = _TOKEN.match(text, position)
-            if match is None or match.end() == position:
-                rest = text[position:].lstrip()
-                if not rest:
-                    break
-                offset = n - len(rest)
-                while line + 1 < len(line_starts) and line_starts[line + 1] <= offset:
-                    line += 1
-                raise FormatError(f"unexpected character {rest[0]!r}",
-                                  SourceLocation(path, line + 1, offset - line_starts[line] + 1))
-            start = match.start(match.lastindex or 0)
-            while line + 1 < len(line_starts) and line_starts[line + 1] <= start:
-                line += 1
-            column = start - line_starts[line] + 1
-            comment, number, name, colon, star = match.groups()
-            if comment is not None:
-                if comment.startswith(_MARK):
-                    self.marks.append(comment[len(_MARK):].strip())
-            elif number is not None:
-                self.tokens.append(_Token("num", number, line + 1, column))
-            elif name is not None:
-                self.tokens.append(_Token("name", name, line + 1, column))
-            elif colon is not None:
-                self.tokens.append(_Token(":", ":", line + 1, column))
-            elif star is not None:
-                self.tokens.append(_Token("*", "*", line + 1, column))
-            position = match.end()
-        self.position = 0
+        self._starts: list[int] | None = None
+        self._line_starts: list[int] | None = None
+        self.marks = [c[len(_MARK):].strip() for c in _COMMENT.findall(text) if c.startswith(_MARK)]
+        body = _COMMENT.sub("", text) if "#" in text else text
+        tokens = body.replace(":", " : ").replace("*", " * ").split()
+        if not all(_SINGLE.fullmatch(token) for token in set(tokens)):
+            tokens = self._scan()
+        self.tokens = tokens
 
-    def peek(self) -> _Token | None:
-        return self.tokens[self.position] if self.position < len(self.tokens) else None
+    def _scan(self) -> list[str]:
+        found = _TOKEN.findall(self.text)
+        if found and found[-1][0] != "#" and not _SINGLE.fullmatch(found[-1]):
+            raise FormatError(f"unexpected character {found[-1][0]!r}", self._at(len(self.text) - len(found[-1])))
+        return [token for token in found if token[0] != "#"]
 
-    def take_optional(self) -> _Token | None:
-        token = self.peek()
-        if token is not None:
-            self.position += 1
-        return token
+    def _at(self, offset: int) -> SourceLocation:
+        if self._line_starts is None:
+            self._line_starts = [0] + [m.end() for m in re.finditer("\n", self.text)]
+        line = bisect.bisect_right(self._line_starts, offset) - 1
+        return SourceLocation(self.path, line + 1, offset - self._line_starts[line] + 1)
 
-    def take(self, expected: str = "a token") -> _Token:
-        token = self.peek()
-        if token is None:
-            raise FormatError(f"unexpected end of file, expected {expected}", SourceLocation(self.path, self._last_line(), 1))
-        self.position += 1
-        return token
+    def location(self, index: int) -> SourceLocation:
+        """Where token `index` starts (the end of the file for an index past the last token)."""
+        if index >= len(self.tokens):
+            return self.end()
+        if self._starts is None:
+            self._starts = [m.start() for m in _TOKEN.finditer(self.text) if m.group()[0] != "#"]
+        return self._at(self._starts[index])
 
-    def _last_line(self) -> int:
-        return self.tokens[-1].line if self.tokens else 1
+    def end(self) -> SourceLocation:
+        line = self.location(len(self.tokens) - 1).line if self.tokens else 1
+        return SourceLocation(self.path, line, 1)
 
-    def location(self, token: _Token) -> SourceLocation:
-        return SourceLocation(self.path, token.line, token.column)
 
-    def expect_colon(self) -> None:
-        token = self.take("`:`")
-        if token.kind != ":":
-            raise FormatError(f"expected `:` but found {token.text!r}", self.location(token))
+def _key(coordinates: IntArray, dims: tuple[int, ...], axes: list[int]) -> IntArray:
+    """Mixed-radix key of the columns `axes` of `coordinates` (order-preserving)."""
+    key = np.zeros(coordinates.shape[0], dtype=np.int64)
+    for axis in axes:
+        key = key * dims[axis] + coordinates[:, axis]
+    return key
 
-    def number(self) -> float:
-        token = self.take("a number")
-        if token.kind != "num":
-            raise FormatError(f"expected a number but found {token.text!r}", self.location(token))
-        return float(token.text)
 
-    def numbers(self, count: int) -> list[float]:
-        return [self.number() for _ in range(count)]
+def _last_per_key(key: IntArray, order: IntArray) -> tuple[IntArray, IntArray]:
+    """Distinct keys, sorted, each with the largest `order` it comes with."""
+    by_key = np.lexsort((order, key))
+    key, order = key[by_key], order[by_key]
+    last = np.ones(len(key), dtype=bool)
+    last[:-1] = key[1:] != key[:-1]
+    return key[last], order[last]
+
+
+def _lookup(keys: IntArray, found: IntArray, queries: IntArray) -> IntArray:
+    """`found` of each query's key among the sorted `keys`, -1 where it is absent."""
+    if len(keys) == 0:
+        return np.full(len(queries), -1, dtype=np.int64)
+    position = np.minimum(np.searchsorted(keys, queries), len(keys) - 1)
+    return np.where(keys[position] == queries, found[position], -1)
+
+
+def _product(ranges: list[IntArray]) -> IntArray:
+    """All combinations of the index ranges, in lexicographic order, as rows."""
+    grids = np.meshgrid(*ranges, indexing="ij")
+    return np.stack([grid.ravel() for grid in grids], axis=1).astype(np.int64, copy=False)
+
+
+class _Writes:
+    """The entries of one table in the order they were given, resolved with "last writer wins".
+
+    Entries are cells ``(index, value)`` (`run_index` and `run_values` collect single cells as
+    they are read; `block` adds arrays) and, for T and O, clears of a pattern (an index or
+    `-1` for `*` per axis) that set the whole pattern to zero.  A cell counts unless a later
+    cell has the same index or a later clear covers it.
+    """
+
+    def __init__(self, dims: tuple[int, ...]) -> None:
+        self.dims = dims
+        self.run_index: list[int] = []
+        self.run_values: list[float] = []
+        self.index_chunks: list[IntArray] = []
+        self.value_chunks: list[FloatArray] = []
+        self.count = 0
+        self.clears: list[tuple[int, ...]] = []
+
+    def _flush(self) -> None:
+        if self.run_values:
+            self.index_chunks.append(np.array(self.run_index, dtype=np.int64).reshape(-1, len(self.dims)))
+            self.value_chunks.append(np.array(self.run_values, dtype=np.float64))
+            self.count += len(self.run_values)
+            self.run_index.clear()
+            self.run_values.clear()
+
+    def block(self, index: IntArray, values: FloatArray) -> None:
+        self._flush()
+        self.index_chunks.append(index)
+        self.value_chunks.append(np.broadcast_to(np.asarray(values, dtype=np.float64), (len(index),)))
+        self.count += len(index)
+
+    def clear(self, pattern: tuple[int, ...]) -> None:
+        """Set every cell matching `pattern` to zero (cells written so far are overwritten)."""
+        self.clears.append((*pattern, self.count + len(self.run_values)))
+
+    def ranges(self, pattern: tuple[int, ...]) -> list[IntArray]:
+        return [np.arange(n, dtype=np.int64) if p < 0 else np.array([p], dtype=np.int64)
+                for p, n in zip(pattern, self.dims, strict=True)]
+
+    def cells(self) -> tuple[IntArray, FloatArray, IntArray]:
+        """All cells written (index, value, write number), before resolution."""
+        self._flush()
+        if not self.index_chunks:
+            return (np.zeros((0, len(self.dims)), dtype=np.int64), np.zeros(0), np.zeros(0, dtype=np.int64))
+        return (np.concatenate(self.index_chunks), np.concatenate(self.value_chunks),
+                np.arange(self.count, dtype=np.int64))
+
+    def resolve(self) -> SparseTensor3:
+        """The table after every write (three axes): its nonzero cells."""
+        index, values, order = self.cells()
+        dims = self.dims
+        if self.clears and len(index):
+            clears = np.array(self.clears, dtype=np.int64)
+            alive = np.ones(len(index), dtype=bool)
+            shapes = (clears[:, 0] < 0) | (clears[:, 1] < 0) << 1 | (clears[:, 2] < 0) << 2
+            for shape in np.unique(shapes).tolist():
+                chosen = clears[shapes == shape]
+                fixed = [axis for axis in range(3) if not shape >> axis & 1]
+                if not fixed:
+                    alive &= order >= chosen[:, 3].max()
+                    continue
+                keys, limits = _last_per_key(_key(chosen, dims, fixed), chosen[:, 3])
+                alive &= order >= _lookup(keys, limits, _key(index, dims, fixed))
+            index, values = index[alive], values[alive]
+        key = _key(index, dims, [0, 1, 2])
+        by_key = np.argsort(key, kind="stable")
+        key = key[by_key]
+        last = np.ones(len(key), dtype=bool)
+        last[:-1] = key[1:] != key[:-1]
+        chosen_cells = by_key[last]
+        chosen_cells = chosen_cells[values[chosen_cells] != 0.0]
+        return SparseTensor3((dims[0], dims[1], dims[2]), index[chosen_cells], values[chosen_cells])
+
+
+class _Names(dict[str, int]):
+    """Position of each name and of each index as written (``"3"``); ``"*"`` gives -1."""
+
+    def __init__(self, names: list[str]) -> None:
+        super().__init__((name, i) for i, name in enumerate(names))
+        self.update((str(i), i) for i in range(len(names)))
+        self["*"] = -1
+        self.count = len(names)
 
 
 class _Reader:
     def __init__(self, text: str, path: str) -> None:
         self.t = _Tokens(text, path)
+        self.tokens = self.t.tokens
+        self.i = 0
         self.path = path
         self.discount = 1.0
         self.cost = False
@@ -190,208 +291,433 @@ class _Reader:
         self.actions: list[str] = []
         self.observations: list[str] = []
 
+    # --- tokens ------------------------------------------------------------------------
+
+    def peek(self) -> str | None:
+        return self.tokens[self.i] if self.i < len(self.tokens) else None
+
+    def take(self, expected: str = "a token") -> str:
+        if self.i >= len(self.tokens):
+            raise FormatError(f"unexpected end of file, expected {expected}", self.t.end())
+        self.i += 1
+        return self.tokens[self.i - 1]
+
+    def here(self, back: int = 1) -> SourceLocation:
+        """The location of the token `back` tokens before the cursor (the one just taken)."""
+        return self.t.location(self.i - back)
+
+    def expect_colon(self) -> None:
+        token = self.take("`:`")
+        if token != ":":
+            raise FormatError(f"expected `:` but found {token!r}", self.here())
+
+    def number(self) -> float:
+        token = self.take("a number")
+        if token[0] not in _NUMBER_START:
+            raise FormatError(f"expected a number but found {token!r}", self.here())
+        return float(token)
+
+    def numbers(self, count: int) -> FloatArray:
+        chunk = self.tokens[self.i:self.i + count]
+        if len(chunk) == count:
+            try:
+                values = np.array(chunk, dtype=np.float64)
+            except ValueError:
+                pass
+            else:
+                if np.all(np.isfinite(values)) or all(token[0] in _NUMBER_START for token in chunk):
+                    self.i += count
+                    return values
+        return np.array([self.number() for _ in range(count)], dtype=np.float64)
+
+    # --- the file ----------------------------------------------------------------------
+
     def read(self) -> FlatPomdp:
-        t = self.t
         seen: set[str] = set()
-        while (token := t.peek()) is not None and token.kind == "name" and token.text in (
+        while (token := self.peek()) is not None and token in (
             "discount", "values", "states", "actions", "observations",
         ):
-            t.take()
-            t.expect_colon()
-            seen.add(token.text)
-            if token.text == "discount":
-                self.discount = t.number()
-            elif token.text == "values":
-                value = t.take("reward or cost")
-                if value.text not in ("reward", "cost"):
-                    raise FormatError(f"values must be reward or cost, not {value.text!r}", t.location(value))
-                self.cost = value.text == "cost"
+            self.take()
+            self.expect_colon()
+            seen.add(token)
+            if token == "discount":
+                self.discount = self.number()
+            elif token == "values":
+                value = self.take("reward or cost")
+                if value not in ("reward", "cost"):
+                    raise FormatError(f"values must be reward or cost, not {value!r}", self.here())
+                self.cost = value == "cost"
             else:
-                setattr(self, token.text, self._names(token.text[0]))
+                setattr(self, token, self._names())
         for needed in ("states", "actions", "observations"):
             if needed not in seen:
                 raise FormatError(f"missing `{needed}:` in the preamble", SourceLocation(self.path, 1, 1))
         n_s, n_a, n_o = len(self.states), len(self.actions), len(self.observations)
-        if n_a * n_s * n_s * n_o > 50_000_000:
-            raise FormatError(
-                f"the model is too large for the .pomdp reader ({n_s} states, {n_a} actions, {n_o} observations)",
-                SourceLocation(self.path, 1, 1),
-                notes=["the reader builds dense tables; use the factored .pomdpx format for large models"],
-            )
-        initial = np.full(n_s, 1.0 / n_s)
-        trans = np.zeros((n_a, n_s, n_s))
-        obs = np.zeros((n_a, n_s, n_o))
-        reward = np.zeros((n_a, n_s, n_s, n_o))
-        while (token := t.take_optional()) is not None:
-            if token.kind != "name":
-                raise FormatError(f"unexpected {token.text!r}", t.location(token))
-            if token.text == "start":
-                initial = self._start()
-            elif token.text == "T":
-                t.expect_colon()
-                self._matrix_entry(trans, self.actions, self.states, self.states)
-            elif token.text == "O":
-                t.expect_colon()
-                self._matrix_entry(obs, self.actions, self.states, self.observations)
-            elif token.text == "R":
-                t.expect_colon()
-                self._reward_entry(reward)
-            else:
-                raise FormatError(f"unexpected {token.text!r}: expected start:, T:, O: or R:", t.location(token))
-        if self.cost:
-            reward = -reward
-        # R(s, a, s2) = Σ_o O(s2, a, o) R(s, a, s2, o); exact where R does not depend on o
-        constant_in_o = np.all(reward == reward[..., :1], axis=-1)
-        expected = np.einsum("ato,asto->ast", obs, reward)
-        reward_a_s_s2 = np.where(trans > 0, np.where(constant_in_o, reward[..., 0], expected), 0.0)
+        self.action_map = _Names(self.actions)
+        self.state_map = _Names(self.states)
+        self.observation_map = _Names(self.observations)
+        self.initial = np.full(n_s, 1.0 / n_s)
+        self.trans = _Writes((n_a, n_s, n_s))
+        self.obs = _Writes((n_a, n_s, n_o))
+        self.reward = _Writes((n_a, n_s, n_s, n_o))
+        self._entries()
+        trans = self.trans.resolve()
+        obs = self.obs.resolve()
+        reward = self._expected_rewards(trans, obs)
         model = FlatPomdp(
             discount=self.discount,
             states=tuple(self._assignments("state", self.states)),
             actions=tuple(self._action_names()),
             observations=tuple(self._assignments("observation", self.observations)),
-            initial=initial,
-            trans_a_s_s2=SparseTensor3.from_dense(trans),
-            obs_a_s2_o=SparseTensor3.from_dense(obs),
-            reward_a_s_s2=SparseTensor3.from_dense(reward_a_s_s2),
+            initial=self.initial,
+            trans_a_s_s2=trans,
+            obs_a_s2_o=obs,
+            reward_a_s_s2=reward,
             filled_observation_rows=self._filled(),
         )
         check_model(model, tolerance=1e-5)
         return model
 
+    def _entries(self) -> None:
+        """All entries after the preamble; single cells without wildcards are read inline."""
+        tokens, n = self.tokens, len(self.tokens)
+        action, state, observation = self.action_map.get, self.state_map.get, self.observation_map.get
+        t_index, t_values = self.trans.run_index.extend, self.trans.run_values.append
+        o_index, o_values = self.obs.run_index.extend, self.obs.run_values.append
+        trans, obs = self.trans, self.obs
+        r_index, r_values = self.reward.run_index.extend, self.reward.run_values.append
+        number_start = _NUMBER_START
+        i = self.i
+        while i < n:
+            head = tokens[i]
+            if (head == "T" or head == "O") and i + 7 < n and tokens[i + 1] == ":" == tokens[i + 3] == tokens[i + 5]:
+                a = action(tokens[i + 2])
+                s = state(tokens[i + 4])
+                x = (state if head == "T" else observation)(tokens[i + 6])
+                value = tokens[i + 7]
+                if a is not None and s is not None and x is not None and value[0] in number_start:
+                    if a < 0 or s < 0 or x < 0:
+                        self._cell(trans if head == "T" else obs, (a, s, x), float(value), i)
+                    elif head == "T":
+                        t_index((a, s, x))
+                        t_values(float(value))
+                    else:
+                        o_index((a, s, x))
+                        o_values(float(value))
+                    i += 8
+                    continue
+            elif head == "R" and i + 9 < n and tokens[i + 1] == ":" == tokens[i + 3] == tokens[i + 5] == tokens[i + 7]:
+                a = action(tokens[i + 2])
+                s = state(tokens[i + 4])
+                s2 = state(tokens[i + 6])
+                o = observation(tokens[i + 8])
+                value = tokens[i + 9]
+                if a is not None and s is not None and s2 is not None and o is not None and value[0] in number_start:
+                    r_index((a, s, s2, o))
+                    r_values(float(value))
+                    i += 10
+                    continue
+            self.i = i
+            self._entry()
+            i = self.i
+        self.i = i
+
+    def _entry(self) -> None:
+        token = self.take()
+        if token == "start":
+            self.initial = self._start()
+        elif token == "T":
+            self.expect_colon()
+            self._matrix_entry(self.trans, self.state_map, "state")
+        elif token == "O":
+            self.expect_colon()
+            self._matrix_entry(self.obs, self.observation_map, "observation")
+        elif token == "R":
+            self.expect_colon()
+            self._reward_entry()
+        elif not token[0].isalpha():
+            raise FormatError(f"unexpected {token!r}", self.here())
+        else:
+            raise FormatError(f"unexpected {token!r}: expected start:, T:, O: or R:", self.here())
+
     # --- preamble --------------------------------------------------------------------
 
-    def _names(self, prefix: str) -> list[str]:
-        t = self.t
-        token = t.peek()
-        if token is not None and token.kind == "num":
-            t.take()
-            count = int(float(token.text))
-            if count <= 0 or float(token.text) != count:
-                raise FormatError(f"expected a positive count, found {token.text}", t.location(token))
+    def _names(self) -> list[str]:
+        token = self.peek()
+        if token is not None and token[0] in _NUMBER_START:
+            self.take()
+            count = int(float(token)) if np.isfinite(float(token)) else 0
+            if count <= 0 or float(token) != count:
+                raise FormatError(f"expected a positive count, found {token}", self.here())
             return [str(i) for i in range(count)]
         names: list[str] = []
-        while (token := t.peek()) is not None and token.kind == "name" and not self._keyword_ahead():
-            t.take()
-            names.append(token.text)
+        while (token := self.peek()) is not None and token[0].isalpha() and not self._keyword_ahead():
+            self.take()
+            names.append(token)
         if not names:
-            raise FormatError("expected a count or a list of names", t.location(token) if token else None)
+            raise FormatError("expected a count or a list of names", self.here(0) if token is not None else None)
         if len(set(names)) != len(names):
-            raise FormatError("a name is listed twice", t.location(token) if token else None)
+            raise FormatError("a name is listed twice", self.here(0) if token is not None else None)
         return names
 
     def _keyword_ahead(self) -> bool:
-        t = self.t
-        if t.position + 1 < len(t.tokens):
-            nxt = t.tokens[t.position + 1]
-            return nxt.kind == ":" or t.tokens[t.position].text in ("start",)
+        if self.i + 1 < len(self.tokens):
+            return self.tokens[self.i + 1] == ":" or self.tokens[self.i] == "start"
         return False
 
-    def _start(self) -> np.ndarray:
-        t = self.t
+    def _start(self) -> FloatArray:
         n_s = len(self.states)
-        token = t.take("`:`, include or exclude")
-        if token.kind == "name" and token.text in ("include", "exclude"):
-            t.expect_colon()
+        token = self.take("`:`, include or exclude")
+        if token in ("include", "exclude"):
+            where = self.here()
+            self.expect_colon()
             chosen = []
-            while (nxt := t.peek()) is not None and (nxt.kind in ("num",) or (nxt.kind == "name" and not self._keyword_ahead() and nxt.text in self.states)):
-                chosen.append(self._index(t.take(), self.states, "state"))
+            while (nxt := self.peek()) is not None and (
+                nxt[0] in _NUMBER_START or (nxt[0].isalpha() and not self._keyword_ahead() and nxt in self.state_map)
+            ):
+                self.take()
+                chosen.append(self._index(nxt, self.state_map, "state"))
             vector = np.zeros(n_s)
-            if token.text == "include":
+            if token == "include":
                 vector[chosen] = 1.0
             else:
                 vector[:] = 1.0
                 vector[chosen] = 0.0
             if vector.sum() == 0:
-                raise FormatError("the start distribution is empty", t.location(token))
+                raise FormatError("the start distribution is empty", where)
             return vector / vector.sum()
-        if token.kind != ":":
-            raise FormatError(f"expected `:` after start, found {token.text!r}", t.location(token))
-        nxt = t.peek()
-        if nxt is not None and nxt.kind == "name" and nxt.text == "uniform":
-            t.take()
+        if token != ":":
+            raise FormatError(f"expected `:` after start, found {token!r}", self.here())
+        nxt = self.peek()
+        if nxt == "uniform":
+            self.take()
             return np.full(n_s, 1.0 / n_s)
-        if nxt is not None and nxt.kind == "name":
-            t.take()
+        if nxt is not None and nxt[0].isalpha():
+            self.take()
             vector = np.zeros(n_s)
-            vector[self._index(nxt, self.states, "state")] = 1.0
+            vector[self._index(nxt, self.state_map, "state")] = 1.0
             return vector
-        return np.array(t.numbers(n_s))
+        return self.numbers(n_s)
 
     # --- entries ---------------------------------------------------------------------
 
-    def _index(self, token: _Token, names: list[str], what: str) -> int:
-        if token.kind == "num":
-            value = float(token.text)
-            if value != int(value) or not 0 <= int(value) < len(names):
-                raise FormatError(f"{what} index {token.text} is out of range", self.t.location(token))
+    def _index(self, token: str, names: _Names, what: str) -> int:
+        """The index of the token just taken (not `*`)."""
+        if token[0] in _NUMBER_START:
+            value = float(token)
+            if not value.is_integer() or not 0 <= value < names.count:
+                raise FormatError(f"{what} index {token} is out of range", self.here())
             return int(value)
-        if token.kind == "name" and token.text in names:
-            return names.index(token.text)
-        raise FormatError(f"unknown {what} {token.text!r}", self.t.location(token))
+        found = names.get(token)
+        if found is None or found < 0:
+            raise FormatError(f"unknown {what} {token!r}", self.here())
+        return found
 
-    def _selector(self, names: list[str], what: str) -> slice | int:
-        token = self.t.take(what)
-        if token.kind == "*":
-            return slice(None)
+    def _selector(self, names: _Names, what: str) -> int:
+        """An index, or -1 for `*`."""
+        token = self.take(what)
+        if token == "*":
+            return -1
         return self._index(token, names, what)
 
-    def _matrix_entry(self, table: np.ndarray, first: list[str], second: list[str], third: list[str]) -> None:
-        t = self.t
-        a = self._selector(first, "action")
-        if t.peek() is not None and t.peek().kind == ":":  # type: ignore[union-attr]
-            t.take()
-            s = self._selector(second, "state")
-            if t.peek() is not None and t.peek().kind == ":":  # type: ignore[union-attr]
-                t.take()
-                s2 = self._selector(third, "state" if third is second else "observation")
-                table[a, s, s2] = t.number()
+    def _check_size(self, count: int, table: str, start: int) -> None:
+        """Refuse an entry (starting at token `start`) that sets more than `_MAX_CELLS` cells."""
+        if count > _MAX_CELLS:
+            raise FormatError(
+                f"this entry sets {count} entries of {table} to nonzero values, more than the reader holds",
+                self.t.location(start), notes=[f"the .pomdp reader stores at most {_MAX_CELLS} entries per entry of the file"],
+            )
+
+    def _matrix_entry(self, table: _Writes, third: _Names, what: str) -> None:
+        """`T:` or `O:` (after the colon): a cell, a row, or a matrix."""
+        name = "T" if table is self.trans else "O"
+        where = self.i - 2
+        a = self._selector(self.action_map, "action")
+        n1, n2 = table.dims[1], table.dims[2]
+        if self.peek() == ":":
+            self.take()
+            s = self._selector(self.state_map, "state")
+            if self.peek() == ":":
+                self.take()
+                x = self._selector(third, what)
+                self._cell(table, (a, s, x), self.number(), where)
                 return
-            table[a, s, :] = self._row(len(third))
+            table.clear((a, s, -1))
+            if n2 <= _SMALL and (a >= 0 or table.dims[0] <= _SMALL) and (s >= 0 or n1 <= _SMALL):
+                entries = [(k, v) for k, v in enumerate(self._short_row(n2)) if v != 0.0]
+                for cell_a in range(table.dims[0]) if a < 0 else (a,):
+                    for cell_s in range(n1) if s < 0 else (s,):
+                        for k, v in entries:
+                            table.run_index.extend((cell_a, cell_s, k))
+                            table.run_values.append(v)
+                return
+            row = self._row(n2)
+            nonzero = np.flatnonzero(row)
+            ranges = table.ranges((a, s, -1))
+            self._check_size(len(ranges[0]) * len(ranges[1]) * len(nonzero), name, where)
+            cells = _product([ranges[0], ranges[1], nonzero])
+            table.block(cells, np.tile(row[nonzero], len(ranges[0]) * len(ranges[1])))
             return
-        token = t.peek()
-        if token is not None and token.kind == "name" and token.text == "identity":
-            t.take()
-            if len(second) != len(third):
-                raise FormatError("identity needs a square matrix", t.location(token))
-            table[a] = np.eye(len(second))
+        token = self.peek()
+        actions = table.ranges((a, -1, -1))[0]
+        if token == "identity":
+            self.take()
+            if n1 != n2:
+                raise FormatError("identity needs a square matrix", self.here())
+            table.clear((a, -1, -1))
+            diagonal = np.arange(n1, dtype=np.int64)
+            cells = np.stack([np.repeat(actions, n1), np.tile(diagonal, len(actions)), np.tile(diagonal, len(actions))], axis=1)
+            table.block(cells, np.array(1.0))
             return
-        if token is not None and token.kind == "name" and token.text == "uniform":
-            t.take()
-            table[a] = 1.0 / len(third)
+        if token == "uniform":
+            self.take()
+            self._check_size(len(actions) * n1 * n2, name, where)
+            table.block(_product(table.ranges((a, -1, -1))), np.array(1.0 / n2))
             return
-        table[a] = np.array(t.numbers(len(second) * len(third))).reshape(len(second), len(third))
+        matrix = self.numbers(n1 * n2).reshape(n1, n2)
+        table.clear((a, -1, -1))
+        rows, columns = np.nonzero(matrix)
+        self._check_size(len(actions) * len(rows), name, where)
+        cells = np.stack([np.repeat(actions, len(rows)), np.tile(rows, len(actions)), np.tile(columns, len(actions))], axis=1)
+        table.block(cells.astype(np.int64), np.tile(matrix[rows, columns], len(actions)))
 
-    def _row(self, length: int) -> np.ndarray:
-        t = self.t
-        token = t.peek()
-        if token is not None and token.kind == "name" and token.text == "uniform":
-            t.take()
+    def _cell(self, table: _Writes, pattern: tuple[int, int, int], value: float, start: int) -> None:
+        """`T: a : s : s2 value` or `O: a : s2 : o value` (-1 for `*`), starting at token `start`."""
+        if min(pattern) >= 0:
+            table.run_index.extend(pattern)
+            table.run_values.append(value)
+        elif value == 0.0:
+            table.clear(pattern)
+        else:
+            axes = [range(n) if p < 0 else range(p, p + 1) for p, n in zip(pattern, table.dims, strict=True)]
+            count = len(axes[0]) * len(axes[1]) * len(axes[2])
+            self._check_size(count, "T" if table is self.trans else "O", start)
+            if count <= _SMALL:
+                for cell in itertools.product(*axes):
+                    table.run_index.extend(cell)
+                table.run_values.extend([value] * count)
+            else:
+                table.block(_product(table.ranges(pattern)), np.array(value))
+
+    def _row(self, length: int) -> FloatArray:
+        if self.peek() == "uniform":
+            self.take()
             return np.full(length, 1.0 / length)
-        return np.array(t.numbers(length))
+        return self.numbers(length)
 
-    def _reward_entry(self, reward: np.ndarray) -> None:
-        t = self.t
-        a = self._selector(self.actions, "action")
-        t.expect_colon()
-        s = self._selector(self.states, "state")
-        if t.peek() is None or t.peek().kind != ":":  # type: ignore[union-attr]
-            reward[a, s] = np.array(t.numbers(len(self.states) * len(self.observations))).reshape(
-                len(self.states), len(self.observations))
+    def _short_row(self, length: int) -> list[float]:
+        """`_row` as a list, for short rows."""
+        if self.peek() == "uniform":
+            self.take()
+            return [1.0 / length] * length
+        return self._short_numbers(length)
+
+    def _short_numbers(self, count: int) -> list[float]:
+        """`numbers` as a list, for a few numbers."""
+        chunk = self.tokens[self.i:self.i + count]
+        if len(chunk) == count and all(token[0] in _NUMBER_START for token in chunk):
+            self.i += count
+            return [float(token) for token in chunk]
+        return [self.number() for _ in range(count)]
+
+    def _reward_entry(self) -> None:
+        """`R:` (after the colon): patterns over (a, s, s2, o) with -1 for `*`."""
+        n_s, n_o = len(self.states), len(self.observations)
+        a = self._selector(self.action_map, "action")
+        self.expect_colon()
+        s = self._selector(self.state_map, "state")
+        if self.peek() != ":":
+            matrix = self.numbers(n_s * n_o)
+            cells = _product([np.array([a]), np.array([s]), np.arange(n_s), np.arange(n_o)])
+            self.reward.block(cells, matrix)
             return
-        t.take()
-        s2 = self._selector(self.states, "state")
-        if t.peek() is None or t.peek().kind != ":":  # type: ignore[union-attr]
-            reward[a, s, s2] = np.array(t.numbers(len(self.observations)))
+        self.take()
+        s2 = self._selector(self.state_map, "state")
+        if self.peek() != ":":
+            if n_o <= _SMALL:
+                for o, value in enumerate(self._short_numbers(n_o)):
+                    self.reward.run_index.extend((a, s, s2, o))
+                    self.reward.run_values.append(value)
+                return
+            row = self.numbers(n_o)
+            self.reward.block(_product([np.array([a]), np.array([s]), np.array([s2]), np.arange(n_o)]), row)
             return
-        t.take()
-        o = self._selector(self.observations, "observation")
-        reward[a, s, s2, o] = t.number()
+        self.take()
+        o = self._selector(self.observation_map, "observation")
+        self.reward.run_index.extend((a, s, s2, o))
+        self.reward.run_values.append(self.number())
+
+    # --- rewards -----------------------------------------------------------------------
+
+    def _expected_rewards(self, trans: SparseTensor3, obs: SparseTensor3) -> SparseTensor3:
+        """R(s, a, s2) on the transitions T(s, a, s2) > 0 from the R entries (last one wins).
+
+        Where the reward depends on the observation, R(s, a, s2) = Σ_o O(s2, a, o) R(s, a, s2, o)
+        over the observations O gives; where it does not, the reward itself (exactly).
+        """
+        n_a, n_s, n_o = len(self.actions), len(self.states), len(self.observations)
+        positive = trans.values > 0
+        cells = trans.index[positive]
+        patterns, values, _ = self.reward.cells()
+        result = np.zeros(len(cells), dtype=np.float64)
+        if len(patterns) and len(cells):
+            by_observation = bool(np.any(patterns[:, 3] >= 0))
+            if by_observation:
+                # one query per (transition, observation with O(s2, a, o) > 0)
+                rows = obs.index[:, 0] * n_s + obs.index[:, 1]
+                wanted = cells[:, 0] * n_s + cells[:, 2]
+                low = np.searchsorted(rows, wanted, side="left")
+                counts = np.searchsorted(rows, wanted, side="right") - low
+                owner = np.repeat(np.arange(len(cells)), counts)
+                firsts = np.cumsum(counts) - counts
+                position = np.repeat(low - firsts, counts) + np.arange(int(counts.sum()))
+                queries = np.concatenate([cells[owner], obs.index[position, 2:3]], axis=1)
+                probabilities = obs.values[position]
+            else:
+                queries = np.concatenate([cells, np.full((len(cells), 1), -1, dtype=np.int64)], axis=1)
+            best = self._last_reward_entry(patterns, queries, (n_a, n_s, n_s, n_o))
+            rewards = np.where(best >= 0, values[np.maximum(best, 0)], 0.0)
+            if by_observation:
+                some = counts > 0
+                if np.any(some):
+                    starts = firsts[some]
+                    low_r = np.minimum.reduceat(rewards, starts)
+                    high_r = np.maximum.reduceat(rewards, starts)
+                    with np.errstate(invalid="ignore", over="ignore"):  # check_model reports inf and nan
+                        expected = np.add.reduceat(probabilities * rewards, starts)
+                    result[some] = np.where(low_r == high_r, low_r, expected)
+            else:
+                result = rewards
+        if self.cost:
+            result = -result
+        keep = result != 0.0
+        return SparseTensor3(trans.shape, cells[keep], result[keep].astype(np.float64, copy=False))
+
+    @staticmethod
+    def _last_reward_entry(patterns: IntArray, queries: IntArray, dims: tuple[int, ...]) -> IntArray:
+        """For each query (a, s, s2, o), the number of the last pattern matching it, or -1."""
+        best = np.full(len(queries), -1, dtype=np.int64)
+        wild = patterns < 0
+        shapes = wild[:, 0] | wild[:, 1] << 1 | wild[:, 2] << 2 | wild[:, 3] << 3
+        numbers = np.arange(len(patterns), dtype=np.int64)
+        for shape in np.unique(shapes).tolist():
+            chosen = shapes == shape
+            fixed = [axis for axis in range(4) if not shape >> axis & 1]
+            if not fixed:
+                best = np.maximum(best, numbers[chosen].max())
+                continue
+            keys, last = _last_per_key(_key(patterns[chosen], dims, fixed), numbers[chosen])
+            best = np.maximum(best, _lookup(keys, last, _key(queries, dims, fixed)))
+        return best
 
     # --- pbcp-dd annotations ---------------------------------------------------------------
 
     def _marked(self, kind: str) -> dict[int, str]:
         found: dict[int, str] = {}
+        prefix = kind + " "
         for mark in self.t.marks:
+            if not mark.startswith(prefix):
+                continue
             parts = mark.split(" ", 2)
             if len(parts) == 3 and parts[0] == kind and parts[1].isdigit():
                 found[int(parts[1])] = parts[2]
@@ -421,6 +747,8 @@ class _Reader:
     def _filled(self) -> tuple[tuple[int, int], ...]:
         rows = []
         for mark in self.t.marks:
+            if not mark.startswith("filled"):
+                continue
             parts = mark.split()
             if len(parts) == 3 and parts[0] == "filled" and parts[1].isdigit() and parts[2].isdigit():
                 rows.append((int(parts[1]), int(parts[2])))

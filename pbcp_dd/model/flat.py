@@ -60,12 +60,19 @@ class FlatPomdp:
 
     def expected_reward_a_s(self) -> FloatArray:
         """Dense (|A|, |S|) array of R(s, a) = Σ_s2 T(s, a, s2) R(s, a, s2)."""
-        n_s = len(self.states)
-        out = np.zeros(len(self.actions) * n_s, dtype=np.float64)
-        reward = self.reward_a_s_s2.as_dict()
-        for a, s, s2, p in self.trans_a_s_s2.items():
-            out[a * n_s + s] += p * reward.get((a, s, s2), 0.0)
-        return out.reshape(len(self.actions), n_s)
+        n_a, n_s = len(self.actions), len(self.states)
+        trans, reward = self.trans_a_s_s2, self.reward_a_s_s2
+        if len(trans) == 0 or len(reward) == 0:
+            return np.zeros((n_a, n_s), dtype=np.float64)
+        # both index arrays are sorted, so their flat keys are sorted: match R to T by search
+        t_key = (trans.index[:, 0] * n_s + trans.index[:, 1]) * n_s + trans.index[:, 2]
+        r_key = (reward.index[:, 0] * n_s + reward.index[:, 1]) * n_s + reward.index[:, 2]
+        position = np.minimum(np.searchsorted(r_key, t_key), len(r_key) - 1)
+        r = np.where(r_key[position] == t_key, reward.values[position], 0.0)
+        # bincount adds in index order, as a loop over the entries of T would
+        out = np.bincount(trans.index[:, 0] * n_s + trans.index[:, 1], weights=trans.values * r,
+                          minlength=n_a * n_s)
+        return np.asarray(out, dtype=np.float64).reshape(n_a, n_s)
 
     def with_discount(self, discount: float) -> FlatPomdp:
         """The same model with another discount factor."""
