@@ -82,6 +82,57 @@ def _parser() -> argparse.ArgumentParser:
     diff_cmd.add_argument("--limit", type=int, default=10, help="rows and names listed per kind (default 10)")
     diff_cmd.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
 
+    def model_inputs(sub: argparse.ArgumentParser) -> None:
+        sub.add_argument("inputs", nargs="+", metavar="INPUT",
+                         help=".pbcp or .lpmln files (compiled first, factored), or one .pomdpx or .pomdp model file")
+        sub.add_argument("-c", "--const", action="append", default=[], metavar="NAME=VALUE",
+                         help="define a constant of the description")
+        sub.add_argument("--discount", type=float, default=None, metavar="G",
+                         help="discount factor (descriptions: default 0.95; model files: replaces the file's own)")
+        sub.add_argument("-q", "--quiet", action="store_true", help="no progress output, no warnings")
+
+    solve_cmd = commands.add_parser(
+        "solve", help="compute a policy with certified bounds on its value (point-based, anytime)",
+        description="Solve the POMDP from its initial belief: an anytime point-based search that keeps a "
+        "lower bound (the value of the policy it writes) and an upper bound on the optimal value, and stops "
+        "when they are PRECISION apart, after TIMEOUT seconds, or at the memory limit "
+        "($PBCP_DD_GROUNDING_MEMORY_GIB, as for grounding).")
+    model_inputs(solve_cmd)
+    solve_cmd.add_argument("--precision", type=float, default=1e-3, metavar="P",
+                           help="stop when upper - lower <= P at the initial belief (default 0.001)")
+    solve_cmd.add_argument("--timeout", type=float, default=None, metavar="S",
+                           help="wall-clock seconds of solving (compilation excluded; default: no limit)")
+    solve_cmd.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the random generator (default 0)")
+    solve_cmd.add_argument("-o", "--output", default=None, metavar="POLICY",
+                           help="write the policy as a SARSOP .policy file")
+    solve_cmd.add_argument("--log", default=None, metavar="FILE.jsonl",
+                           help="write the progress as JSON lines (the last one with the stop reason)")
+
+    simulate_cmd = commands.add_parser(
+        "simulate", help="run a policy in simulation with exact belief tracking",
+        description="Simulate POLICY (pbcp-dd's or SARSOP's .policy) from the initial belief: mean discounted "
+        "and undiscounted reward with 95%% confidence intervals, actions taken and the reward per action.")
+    model_inputs(simulate_cmd)
+    simulate_cmd.add_argument("--policy", required=True, metavar="POLICY", help="a .policy file for this model")
+    simulate_cmd.add_argument("--trials", type=int, default=1000, metavar="N", help="number of trials (default 1000)")
+    simulate_cmd.add_argument("--steps", type=int, default=100, metavar="K",
+                              help="steps per trial unless an absorbing state ends it first (default 100)")
+    simulate_cmd.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the random generator (default 0)")
+    simulate_cmd.add_argument("--start", action="append", default=[], metavar="CONSTANT=VALUE",
+                              help="fix part of the true start state (the agent still starts from b0)")
+
+    graph_cmd = commands.add_parser(
+        "policy-graph", help="draw the policy as a graph of beliefs (Graphviz DOT)",
+        description="The beliefs the policy reaches from b0, as a DOT graph: nodes are beliefs with their action, "
+        "edges the observations with their probabilities (like SARSOP's polgraph).")
+    model_inputs(graph_cmd)
+    graph_cmd.add_argument("--policy", required=True, metavar="POLICY", help="a .policy file for this model")
+    graph_cmd.add_argument("-o", "--output", required=True, metavar="GRAPH.dot", help="the DOT file to write (- for stdout)")
+    graph_cmd.add_argument("--depth", type=int, default=5, metavar="D", help="steps from b0 (default 5)")
+    graph_cmd.add_argument("--min-probability", type=float, default=0.0, metavar="P",
+                           help="leave out edges of lower probability (default 0)")
+    graph_cmd.add_argument("--max-nodes", type=int, default=200, metavar="N", help="stop after N beliefs (default 200)")
+
     info_cmd = commands.add_parser("info", help="sizes of S, A, Ω, the groundings, their answer sets and diagrams")
     common(info_cmd)
 
@@ -175,6 +226,12 @@ def _run(arguments: argparse.Namespace) -> int:
         return _translate(arguments)
     if arguments.command == "diff":
         return _diff(arguments)
+    if arguments.command == "solve":
+        return _solve(arguments)
+    if arguments.command == "simulate":
+        return _simulate(arguments)
+    if arguments.command == "policy-graph":
+        return _policy_graph(arguments)
     raise UsageError(f"unknown command {arguments.command}")
 
 
@@ -381,6 +438,154 @@ def _diff(arguments: argparse.Namespace) -> int:
                         for files in (first, second))
     diff = diff_models(model_a, model_b)
     print(format_diff(diff, " + ".join(first), " + ".join(second), arguments.limit))
+    return 0
+
+
+MODEL_FILES = (".pomdpx", ".pomdp")
+
+
+def _load_model(arguments: argparse.Namespace) -> tuple[Any, str]:
+    """The model of the inputs: a model file as it is, a description compiled (factored),
+    with --discount applied; and a name for messages."""
+    import dataclasses
+
+    from .model.factored import FactoredPomdp
+
+    inputs = list(arguments.inputs)
+    discount = arguments.discount
+    if discount is not None and not 0.0 <= discount < 1.0:
+        raise UsageError(f"--discount {discount} is not in [0, 1)", notes=["planning needs a discount below 1"])
+    suffixes = {Path(p).suffix.lower() for p in inputs}
+    if suffixes & set(MODEL_FILES):
+        if len(inputs) != 1:
+            raise UsageError("give one model file (.pomdpx or .pomdp), or the files of a description",
+                             notes=[f"got {len(inputs)} inputs: {' '.join(inputs)}"])
+        if arguments.const:
+            raise UsageError("-c sets constants of descriptions, not of model files")
+        path = inputs[0]
+        if Path(path).suffix.lower() == ".pomdpx":
+            from .io.pomdpx import load_pomdpx
+
+            model: Any = load_pomdpx(path)
+        else:
+            from .io.cassandra import load_cassandra
+
+            model = load_cassandra(path)
+        if discount is not None and discount != model.discount:
+            if not arguments.quiet:
+                print(f"note: --discount {discount} replaces the discount {model.discount} of {path}", file=sys.stderr)
+            model = dataclasses.replace(model, discount=discount) if isinstance(model, FactoredPomdp) else \
+                model.with_discount(discount)
+        return model, path
+    from .compile import compile_factored
+    from .frontend import load_program
+
+    program = load_program(inputs, _constants(arguments))
+    started = time.perf_counter()
+    model = compile_factored(program, 0.95 if discount is None else discount, progress=Progress(not arguments.quiet))
+    if not arguments.quiet:
+        print(f"compiled {' '.join(inputs)}: {model.state_space_size} states, {len(model.actions)} actions "
+              f"({time.perf_counter() - started:.2f} s)", file=sys.stderr)
+    return model, " ".join(inputs)
+
+
+def _solve(arguments: argparse.Namespace) -> int:
+    from .model.access import planning_model
+    from .solve import JsonLog, SolverOptions, extract_policy
+    from .solve.search import SolverRun
+
+    if arguments.output is not None:
+        _check_writable(arguments.output)
+    if arguments.log is not None:
+        _check_writable(arguments.log)
+    model, name = _load_model(arguments)
+    options = SolverOptions(precision=arguments.precision, timeout=arguments.timeout, seed=arguments.seed)
+    options.check()
+    planning = planning_model(model)
+    quiet = arguments.quiet
+    log_file = open(arguments.log, "w", encoding="utf-8") if arguments.log else None  # noqa: SIM115
+    log = JsonLog(log_file) if log_file else None
+    if not quiet:
+        for line in planning.describe():
+            print(f"note: {line}", file=sys.stderr)
+        print(f"{'time (s)':>9} {'trials':>8} {'backups':>9} {'alphas':>8} {'points':>8} "
+              f"{'lower':>12} {'upper':>12} {'gap':>11}")
+
+    def report(record: Any) -> None:
+        if log is not None:
+            log.record(record)
+        if not quiet:
+            print(f"{record.seconds:9.2f} {record.trials:8d} {record.backups:9d} {record.alpha_vectors:8d} "
+                  f"{record.points:8d} {record.lower:12.6g} {record.upper:12.6g} {record.gap:11.5g}", flush=True)
+
+    try:
+        run = SolverRun(planning, options, report=report,
+                        note=(lambda text: print(f"note: {text}", file=sys.stderr)) if not quiet else None)
+        stop = run.run()
+        policy = extract_policy(run)
+        final = run.progress()
+        lower = sum(p * policy.value(node.belief) for p, node in run.roots)
+        if log is not None:
+            log.finish(final, stop)
+    finally:
+        if log_file is not None:
+            log_file.close()
+    if arguments.output is not None:
+        policy.write(arguments.output, model_name=name)
+    print(f"stop: {stop}; lower {lower:.6g}, upper {final.upper:.6g}, gap {final.upper - lower:.4g} "
+          f"after {final.seconds:.2f} s ({final.cpu_seconds:.2f} s CPU), {run.trials} trials, {run.backups} backups"
+          + (f"; policy of {policy.size} vectors written to {arguments.output}" if arguments.output else ""))
+    return 0
+
+
+def _check_writable(path: str) -> None:
+    target = Path(path)
+    directory = target.parent if str(target.parent) else Path(".")
+    if not directory.is_dir():
+        raise UsageError(f"cannot write {path!r}: the directory {str(directory)!r} does not exist")
+    if target.is_dir():
+        raise UsageError(f"cannot write {path!r}: it is a directory")
+
+
+def _policy_for(arguments: argparse.Namespace) -> tuple[Any, Any]:
+    from .model.access import planning_model
+    from .solve import read_policy
+
+    model, _ = _load_model(arguments)
+    planning = planning_model(model)
+    return planning, read_policy(arguments.policy, planning)
+
+
+def _simulate(arguments: argparse.Namespace) -> int:
+    from .solve import simulate
+
+    start = {}
+    for text in arguments.start:
+        if "=" not in text:
+            raise UsageError(f"--start {text!r} is not CONSTANT=VALUE", notes=["for example --start ItemReq=coke"])
+        constant, value = text.split("=", 1)
+        start[constant.strip()] = value.strip()
+    planning, policy = _policy_for(arguments)
+    result = simulate(planning, policy, trials=arguments.trials, steps=arguments.steps, seed=arguments.seed,
+                      start=start)
+    for line in result.lines():
+        print(line)
+    return 0
+
+
+def _policy_graph(arguments: argparse.Namespace) -> int:
+    from .solve.graph import policy_graph
+
+    if arguments.depth < 0 or arguments.max_nodes < 1:
+        raise UsageError("--depth must be at least 0 and --max-nodes at least 1")
+    planning, policy = _policy_for(arguments)
+    text = policy_graph(planning, policy, depth=arguments.depth, min_probability=arguments.min_probability,
+                        max_nodes=arguments.max_nodes)
+
+    def write(out: TextIO) -> None:
+        out.write(text)
+
+    _write_file(write, arguments.output, "utf-8")
     return 0
 
 

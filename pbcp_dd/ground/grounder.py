@@ -8,18 +8,17 @@ solve the very program the symbolic method compiles.
 
 from __future__ import annotations
 
-import os
 import re
-import resource
 import warnings
 from collections.abc import Sequence
 
 import clingo
 from clingo.symbol import Symbol
 
-from ..errors import GroundingError, PbcpWarning, SourceLocation, UnsupportedError, UsageError
+from ..errors import GroundingError, PbcpWarning, SourceLocation, UnsupportedError
 from ..lang.lpmln import clingo_constant_arguments
 from ..lang.program import BASE_PART, INIT_PART, LpmlnProgram
+from ..memory import MEMORY_LIMIT_VARIABLE, memory_limit, resident_bytes
 from .program import GroundProgram, GroundRule, GroundWeightRule
 from .termination import suspect_rules
 
@@ -30,7 +29,6 @@ _MESSAGE = re.compile(
 )
 
 
-MEMORY_LIMIT_VARIABLE = "PBCP_DD_GROUNDING_MEMORY_GIB"
 _CHECK_EVERY = 1 << 16
 _SUSPECT_GROWTH = 2**29
 """How much a grounding may grow when a rule looks unbounded (see :mod:`.termination`): the
@@ -43,38 +41,6 @@ def _one_line(message: str) -> str:
     if match is None:
         return "clingo: " + " ".join(message.split())
     return f"{match.group('path')}:{match.group('line')}:{match.group('column')}: {' '.join(match.group('text').split())}"
-
-
-def grounding_memory_limit() -> int:
-    """Bytes the process may reach while grounding: $PBCP_DD_GROUNDING_MEMORY_GIB, else 8 GiB
-    or 70% of the RAM if that is less (the dialog domain 10i10p10r peaks at 0.7 GiB).
-
-    A program without a finite grounding (a step argument no rule bounds by m) makes clingo
-    ground forever; the limit turns that into an error instead of a hang or the OOM killer."""
-    setting = os.environ.get(MEMORY_LIMIT_VARIABLE)
-    if setting:
-        try:
-            gib = float(setting)
-        except ValueError:
-            gib = float("nan")
-        if not gib > 0 or gib == float("inf"):
-            raise UsageError(f"{MEMORY_LIMIT_VARIABLE} must be a positive number of GiB, not {setting!r}",
-                             notes=[f"for example {MEMORY_LIMIT_VARIABLE}=12, or unset it for the default"])
-        return int(gib * 2**30)
-    try:
-        ram = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError):
-        ram = 16 * 2**30
-    return int(min(8 * 2**30, 0.7 * ram))
-
-
-def _resident_bytes() -> int:
-    """The process's current resident memory (Linux), else its peak so far."""
-    try:
-        with open("/proc/self/statm", "rb") as statm:
-            return int(statm.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
-    except (OSError, ValueError, IndexError):
-        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
 
 _EMBEDDED_NOTE = re.compile(r"\s(?P<where>\S+:\d+:\d+)(?:-\d+(?::\d+)?)?: note: (?P<text>.*)$", re.S)
@@ -97,7 +63,7 @@ class _Observer:
         """Every few thousand rules, stop clingo if the process outgrew the memory limit."""
         self._count += 1
         if self._count % _CHECK_EVERY == 0:
-            used = _resident_bytes()
+            used = resident_bytes()
             if used > self.memory_limit:
                 self.exceeded = (f"{self._count:,} ground rules, {used / 2**30:.1f} GiB of memory "
                                  f"(limit {self.memory_limit / 2**30:.1f} GiB)")
@@ -155,7 +121,7 @@ class Grounding:
         self.undefined: list[str] = []
         arguments = ["-c", f"m={horizon}", *clingo_constant_arguments(program.constants), *extra_arguments]
         self.control = clingo.Control(arguments, logger=self._log, message_limit=100)
-        limit = grounding_memory_limit()
+        limit = memory_limit()
         suspects = suspect_rules(program.statements)
         for suspect in suspects:
             warnings.warn(PbcpWarning(
@@ -163,7 +129,7 @@ class Grounding:
                 f"head, and only {suspect.predicate} itself binds it (bound it, e.g. `{suspect.variable} < m`)"),
                 stacklevel=2)
         if suspects:
-            limit = min(limit, _resident_bytes() + _SUSPECT_GROWTH)
+            limit = min(limit, resident_bytes() + _SUSPECT_GROWTH)
         observer = _Observer(limit)
         self.control.register_observer(observer)  # type: ignore[arg-type]
         try:
@@ -260,3 +226,8 @@ class Grounding:
 def ground(program: LpmlnProgram, horizon: int, *, with_init: bool = False) -> GroundProgram:
     """Ground `program` with `m = horizon` (and its `init` part if `with_init`)."""
     return Grounding(program, horizon, with_init=with_init).program
+
+
+grounding_memory_limit = memory_limit
+_resident_bytes = resident_bytes
+__all__ = ["MEMORY_LIMIT_VARIABLE", "grounding_memory_limit"]

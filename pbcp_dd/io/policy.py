@@ -1,0 +1,145 @@
+"""SARSOP's ``.policy`` files: alpha vectors with an action and an observed-state index.
+
+The format (written by SARSOP's ``AlphaPlanePoolSet::write``, read by
+``AlphaVectorPolicy::readFromFile``)::
+
+    <?xml version="1.0" encoding="ISO-8859-1"?>
+    <Policy version="0.1" type="value" model="Tiger.pomdp" xmlns:xsi="..." xsi:noNamespaceSchemaLocation="policyx.xsd">
+    <AlphaVector vectorLength="2" numObsValue="1" numVectors="3">
+    <Vector action="0" obsValue="0">19.3711 19.3711 </Vector>
+    ...
+    </AlphaVector> </Policy>
+
+``vectorLength`` counts the hidden states (mixed radix over the hidden state variables in
+declaration order, the last varying fastest); ``numObsValue`` the combinations of the
+fully observable variables, ``obsValue`` being their mixed-radix index in the same way;
+``action`` is a 0-based index.  Vectors are written dense, one per line, numbers in
+shortest round-trip form (SARSOP reads them with ``atof``); the reader also takes
+``<SparseVector>`` with ``<Entry>index value</Entry>`` children.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+from typing import TYPE_CHECKING, TextIO
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from ..errors import FormatError
+from .cassandra import format_number
+
+if TYPE_CHECKING:
+    from ..model.access import PlanningModel
+    from ..solve.policy import AlphaVectorPolicy
+
+_HEADER = ('<Policy version="0.1" type="value" model={model} '
+           'xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="policyx.xsd">')
+
+
+def write_policy(policy: AlphaVectorPolicy, out: TextIO, *, model_name: str = "") -> None:
+    """Write `policy` in SARSOP's format (hidden states in declaration order)."""
+    model = policy.model
+    order = model.declaration_order()
+    count = sum(len(policy.vectors[x]) for x in sorted(policy.vectors))
+    out.write('<?xml version="1.0" encoding="ISO-8859-1"?>\n')
+    out.write(_HEADER.format(model=quoteattr(model_name or "pbcp-dd")) + "\n")
+    out.write(f'<AlphaVector vectorLength="{model.n_hidden}" numObsValue="{model.n_observed}" numVectors="{count}">\n')
+    for x in sorted(policy.vectors):
+        for vector, action in zip(policy.vectors[x], policy.actions[x], strict=True):
+            numbers = " ".join(format_number(float(v)) for v in vector[order])
+            out.write(f'<Vector action="{int(action)}" obsValue="{x}">{numbers} </Vector>\n')
+    out.write("</AlphaVector> </Policy>\n")
+
+
+def save_policy(policy: AlphaVectorPolicy, path: str | Path, *, model_name: str = "") -> None:
+    try:
+        with open(path, "w", encoding="ISO-8859-1") as out:
+            write_policy(policy, out, model_name=model_name)
+    except OSError as error:
+        raise FormatError(f"cannot write {str(path)!r}: {error.strerror or error}") from None
+
+
+def read_policy_text(text: str, model: PlanningModel, path: str = "<policy>") -> AlphaVectorPolicy:
+    """Parse a SARSOP policy for `model`."""
+    from ..solve.policy import AlphaVectorPolicy
+
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as error:
+        line, column = error.position
+        raise FormatError(f"{path}:{line}:{column + 1}: not a well-formed policy file (is it truncated?)",
+                          notes=["SARSOP's policy files are XML with <Policy> and <AlphaVector>"]) from None
+    if root.tag != "Policy":
+        raise FormatError(f"{path}: the root element is <{root.tag}>, not <Policy>",
+                          notes=["this is not a SARSOP policy file"])
+    block = root.find("AlphaVector")
+    if block is None:
+        raise FormatError(f"{path}: no <AlphaVector> element")
+    length = _attribute(block, "vectorLength", path)
+    observed = _attribute(block, "numObsValue", path)
+    if length != model.n_hidden or observed != model.n_observed:
+        raise FormatError(
+            f"{path}: the policy is for a model with {length} hidden state(s) and {observed} observed value(s), "
+            f"this model has {model.n_hidden} and {model.n_observed}",
+            notes=["a policy belongs to the model it was computed for (same variables, same fully observable ones)"])
+    order = model.declaration_order()
+    vectors: dict[int, list[np.ndarray]] = {}
+    actions: dict[int, list[int]] = {}
+    for element in block:
+        action = _attribute(element, "action", path)
+        x = _attribute(element, "obsValue", path)
+        if not 0 <= action < len(model.actions):
+            raise FormatError(f"{path}: a vector has action {action}, the model has {len(model.actions)} actions")
+        if not 0 <= x < model.n_observed:
+            raise FormatError(f"{path}: a vector has obsValue {x}, the model has {model.n_observed} observed values")
+        declared = np.zeros(length)
+        if element.tag == "Vector":
+            try:
+                numbers = [float(t) for t in (element.text or "").split()]
+            except ValueError:
+                raise FormatError(f"{path}: a <Vector> holds something that is not a number") from None
+            if len(numbers) != length:
+                raise FormatError(f"{path}: a <Vector> has {len(numbers)} numbers, expected {length} (is the file truncated?)")
+            declared[:] = numbers
+        elif element.tag == "SparseVector":
+            for entry in element.findall("Entry"):
+                parts = (entry.text or "").split()
+                try:
+                    index, value = int(parts[0]), float(parts[1])
+                except (ValueError, IndexError):
+                    raise FormatError(f"{path}: an <Entry> is not 'index value'") from None
+                if not 0 <= index < length:
+                    raise FormatError(f"{path}: an <Entry> index {index} is out of range")
+                declared[index] = value
+        else:
+            raise FormatError(f"{path}: unexpected <{element.tag}> in <AlphaVector>")
+        if not np.all(np.isfinite(declared)):
+            raise FormatError(f"{path}: a vector has a value that is not finite")
+        vector = np.zeros(length)
+        vector[order] = declared
+        vectors.setdefault(x, []).append(vector)
+        actions.setdefault(x, []).append(action)
+    if not vectors:
+        raise FormatError(f"{path}: the policy has no vectors")
+    return AlphaVectorPolicy(model, {x: np.stack(v) for x, v in vectors.items()},
+                             {x: np.array(a, dtype=np.int64) for x, a in actions.items()})
+
+
+def load_policy(path: str | Path, model: PlanningModel) -> AlphaVectorPolicy:
+    try:
+        text = Path(path).read_text(encoding="ISO-8859-1")
+    except OSError as error:
+        raise FormatError(f"cannot read {str(path)!r}: {error.strerror or error}") from None
+    return read_policy_text(text, model, str(path))
+
+
+def _attribute(element: ET.Element, name: str, path: str) -> int:
+    value = element.get(name)
+    if value is None:
+        raise FormatError(f"{path}: <{element.tag}> has no attribute {name}")
+    try:
+        return int(value)
+    except ValueError:
+        raise FormatError(f"{path}: the attribute {name} of <{element.tag}> is {value!r}, not an integer") from None

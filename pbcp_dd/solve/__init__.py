@@ -1,0 +1,143 @@
+"""Planning with the POMDP: an anytime solver with certified bounds, policies, simulation.
+
+The solver sees only the access layer of :mod:`pbcp_dd.model` (never the compiler), so it
+runs on compiled models and on ``.pomdpx`` / ``.pomdp`` files that other tools wrote::
+
+    from pbcp_dd.solve import solve, simulate
+    solution = solve(model, precision=0.1, timeout=60)
+    solution.lower, solution.upper          # V*(b0) lies between them
+    solution.policy.write("dialog.policy")  # SARSOP's format
+    simulate(solution.model, solution.policy, trials=1000)
+
+Modules: :mod:`.belief` (beliefs, the exact updater), :mod:`.bounds` (alpha vectors, belief
+points, initial bounds), :mod:`.search` (the solver run), :mod:`.policy` (alpha-vector
+policies), :mod:`.simulate` (the simulator).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import UsageError
+from ..model.access import PlanningModel, planning_model
+from ..model.factored import FactoredPomdp
+from ..model.flat import FlatPomdp
+from .belief import Belief, Outcome, initial_belief, initial_beliefs, successors, update
+from .policy import AlphaVectorPolicy, read_policy
+from .search import JsonLog, Progress, SolverOptions, SolverRun
+from .simulate import Estimate, SimulationResult, simulate
+
+
+@dataclass(frozen=True, eq=False)
+class Solution:
+    """The result of a solver run: bounds on V*(b0), the policy, the run's record."""
+
+    lower: float
+    """The value the policy guarantees from b0 (a lower bound on V*(b0))."""
+    upper: float
+    """An upper bound on V*(b0)."""
+    stop: str
+    """Why the run stopped: precision reached, timeout, memory limit, interrupted."""
+    seconds: float
+    cpu_seconds: float
+    trials: int
+    backups: int
+    policy: AlphaVectorPolicy
+    model: PlanningModel
+    history: tuple[Progress, ...]
+    notes: tuple[str, ...] = ()
+
+    @property
+    def gap(self) -> float:
+        return self.upper - self.lower
+
+
+def solve(
+    model: FlatPomdp | FactoredPomdp | PlanningModel,
+    *,
+    precision: float = 1e-3,
+    timeout: float | None = None,
+    seed: int = 0,
+    discount: float | None = None,
+    progress: Callable[[Progress], None] | None = None,
+    note: Callable[[str], None] | None = None,
+    options: SolverOptions | None = None,
+) -> Solution:
+    """Solve `model` from its initial belief until the gap between the bounds at b0 is at
+    most `precision`, `timeout` seconds have passed (wall clock, initial bounds included),
+    or memory runs out.  `discount` replaces the model's own."""
+    if isinstance(model, PlanningModel):
+        if discount is not None:
+            raise UsageError("give the discount when building the planning model")
+        planning = model
+    else:
+        if discount is not None:
+            if not 0.0 <= discount < 1.0:
+                raise UsageError(f"the discount {discount} is not in [0, 1)", notes=["the solver needs a discount below 1"])
+            model = dataclasses.replace(model, discount=discount) if isinstance(model, FactoredPomdp) else \
+                model.with_discount(discount)
+        planning = planning_model(model)
+    chosen = options or SolverOptions(precision=precision, timeout=timeout, seed=seed)
+    run = SolverRun(planning, chosen, report=progress, note=note)
+    stop = run.run()
+    policy = extract_policy(run)
+    lower = sum(p * policy.value(node.belief) for p, node in run.roots)
+    _, upper = run.bounds()
+    final = run.history[-1]
+    return Solution(lower=lower, upper=upper, stop=stop,
+                    seconds=final.seconds, cpu_seconds=final.cpu_seconds, trials=run.trials, backups=run.backups,
+                    policy=policy, model=planning, history=tuple(run.history))
+
+
+def extract_policy(run: SolverRun) -> AlphaVectorPolicy:
+    """The alpha vectors that are best at some belief of the search graph (the others
+    cannot change the action anywhere the search has been), per observed value."""
+    lower = run.lower
+    by_x: dict[int, list[Belief]] = {}
+    for node in run.nodes.values():
+        by_x.setdefault(node.belief.x, []).append(node.belief)
+    vectors: dict[int, np.ndarray] = {}
+    actions: dict[int, np.ndarray] = {}
+    for x, alphas in lower.sets.items():
+        active = alphas.active
+        matrix = alphas.matrix
+        beliefs = by_x.get(x, [])
+        if beliefs and len(active) > 1:
+            keep: set[int] = set()
+            for start in range(0, len(beliefs), 512):
+                joints = np.stack([b.joint() for b in beliefs[start:start + 512]])
+                keep.update(int(k) for k in np.argmax(matrix @ joints.T, axis=0))
+            chosen = sorted(keep)
+        else:
+            chosen = list(range(len(active)))
+        vectors[x] = matrix[chosen].copy()
+        actions[x] = alphas.actions[chosen].copy()
+    return AlphaVectorPolicy(run.model, vectors, actions)
+
+
+__all__ = [
+    "AlphaVectorPolicy",
+    "Belief",
+    "Estimate",
+    "JsonLog",
+    "Outcome",
+    "PlanningModel",
+    "Progress",
+    "SimulationResult",
+    "Solution",
+    "SolverOptions",
+    "SolverRun",
+    "extract_policy",
+    "initial_belief",
+    "initial_beliefs",
+    "planning_model",
+    "read_policy",
+    "simulate",
+    "solve",
+    "successors",
+    "update",
+]

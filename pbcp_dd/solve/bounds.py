@@ -1,0 +1,491 @@
+"""Bounds on the optimal value function V*.
+
+* :class:`LowerBound`: alpha vectors over the hidden index, one set per observed value x
+  (the MOMDP form).  Each vector is the value of a policy (a fixed action, or an action
+  followed by the vectors chosen for its successors), so ``max α·b <= V*(b)``.
+* :class:`UpperBound`: per observed value, corner values ``c(y) >= V*(x, y)`` (from the
+  fully observable MDP improved by the fast informed bound), the fast informed bound's
+  vector per action class, and belief points with upper values.  Between points the bound
+  is the sawtooth interpolation (Hauskrecht 2000; HSVI2): by convexity of V*,
+  ``V*(b) <= c·b + min_i φ_i (v_i − c·b_i)`` with ``φ_i = min_y b(y)/b_i(y)``.  For product
+  beliefs ``φ_i`` is the product over the blocks of the blockwise minima, so a point costs
+  the sum of the block sizes, not their product.
+
+Initial bounds come from :func:`initial_bounds`: the blind policies (each action forever)
+for the lower bound, value iteration on the fully observable MDP and then the fast
+informed bound (Hauskrecht 2000) for the upper one.  Both iterations start on the safe
+side (the least and the largest possible discounted reward) and are monotone, so they
+may stop at any time and remain bounds.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from collections import deque
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ModelError
+from ..model.access import FloatArray, PlanningModel, Step
+from .belief import Belief
+
+Vector = FloatArray
+
+
+# ---------------------------------------------------------------------------------------
+# Linear algebra on the block-shaped hidden space
+# ---------------------------------------------------------------------------------------
+
+
+def along(matrix: object, tensor: FloatArray, axis: int) -> FloatArray:
+    """``matrix @ tensor`` along one axis (matrix rows replace that axis)."""
+    moved = np.moveaxis(tensor, axis, 0)
+    flat = moved.reshape(moved.shape[0], -1)
+    product = np.asarray(matrix @ flat)  # type: ignore[operator]
+    return np.moveaxis(product.reshape((product.shape[0], *moved.shape[1:])), 0, axis)
+
+
+def _expand(vector: FloatArray, axis: int, ndim: int) -> FloatArray:
+    shape = [1] * ndim
+    shape[axis] = -1
+    return vector.reshape(shape)
+
+
+def backproject(model: PlanningModel, step: Step, successor_index: int, value: FloatArray,
+                columns: Sequence[int] | None) -> FloatArray:
+    """``g(y) = Σ_{y'} P(x', y' | x, y, a) P(o | x', y', a) value(y')`` for the successor x'
+    of `step` and the observation made of the factor columns `columns` (None: summed over
+    every observation, which is 1).  `value` is a vector over y or a matrix of such rows."""
+    successor = step.successors[successor_index]
+    shape = model.block_shape
+    batch = value.ndim == 2
+    f = value.reshape((-1, *shape))
+    ndim = len(shape) + 1
+    scale = successor.weight
+    if columns is not None:
+        for factor, k in zip(successor.observation, columns, strict=True):
+            if factor.block is None:
+                scale *= float(factor.likelihood[0, k])
+            else:
+                f = f * _expand(factor.likelihood[:, k], factor.block + 1, ndim)
+    for b, transition in enumerate(step.transitions):
+        if transition is not None:
+            f = along(transition, f, b + 1)
+    for b, weights in successor.state_weights:
+        f = f * _expand(weights, b + 1, ndim)
+    result: FloatArray = np.asarray(f, dtype=np.float64)
+    result = result.reshape(len(result), -1) * scale
+    return result if batch else result[0]
+
+
+def observed_reachable(model: PlanningModel, starts: Sequence[int], limit: int = 1 << 20) -> list[int]:
+    """The observed values reachable from `starts` (breadth first, in order of discovery)."""
+    seen = dict.fromkeys(starts)
+    queue = deque(starts)
+    while queue:
+        x = queue.popleft()
+        for klass in model.action_classes:
+            for successor in model.step(klass.representative, x).successors:
+                if successor.x not in seen:
+                    if len(seen) >= limit:
+                        raise ModelError(f"more than {limit} observed values are reachable")
+                    seen[successor.x] = None
+                    queue.append(successor.x)
+    return list(seen)
+
+
+# ---------------------------------------------------------------------------------------
+# Lower bound
+# ---------------------------------------------------------------------------------------
+
+
+class AlphaSet:
+    """The alpha vectors of one observed value: an append-only log (so that a belief can
+    be compared with the vectors added since it last looked) and the active subset, which
+    pruning shrinks and which the policy uses."""
+
+    def __init__(self, n_hidden: int) -> None:
+        self.n_hidden = n_hidden
+        self._log = np.zeros((8, n_hidden))
+        self._log_actions = np.zeros(8, dtype=np.int64)
+        self.size = 0
+        self.active_mask = np.zeros(8, dtype=bool)
+
+    def add(self, vector: Vector, action: int) -> int:
+        if self.size == len(self._log):
+            capacity = 2 * len(self._log)
+            self._log = np.resize(self._log, (capacity, self.n_hidden))
+            self._log_actions = np.resize(self._log_actions, capacity)
+            self.active_mask = np.resize(self.active_mask, capacity)
+        i = self.size
+        self._log[i] = vector
+        self._log_actions[i] = action
+        self.active_mask[i] = True
+        self.size += 1
+        return i
+
+    def vector(self, i: int) -> Vector:
+        return self._log[i]
+
+    def action(self, i: int) -> int:
+        return int(self._log_actions[i])
+
+    def since(self, start: int) -> FloatArray:
+        """The log entries from `start` on (a view)."""
+        return self._log[start:self.size]
+
+    @property
+    def active(self) -> np.ndarray:
+        return np.nonzero(self.active_mask[:self.size])[0]
+
+    @property
+    def matrix(self) -> FloatArray:
+        return self._log[self.active]
+
+    @property
+    def actions(self) -> np.ndarray:
+        return self._log_actions[self.active]
+
+    def keep(self, indices: Sequence[int]) -> None:
+        """Keep only these log entries active."""
+        self.active_mask[:] = False
+        self.active_mask[np.asarray(indices, dtype=np.int64)] = True
+
+    def __len__(self) -> int:
+        return int(self.active_mask[:self.size].sum())
+
+
+class LowerBound:
+    """Alpha vectors per observed value."""
+
+    def __init__(self, model: PlanningModel) -> None:
+        self.model = model
+        self.sets: dict[int, AlphaSet] = {}
+        self.floor = 0.0
+        """A constant lower bound (the least discounted reward), for observed values
+        without vectors."""
+
+    def set(self, x: int) -> AlphaSet:
+        alphas = self.sets.get(x)
+        if alphas is None:
+            alphas = AlphaSet(self.model.n_hidden)
+            alphas.add(np.full(self.model.n_hidden, self.floor), _NO_ACTION)
+            self.sets[x] = alphas
+        return alphas
+
+    def value(self, belief: Belief) -> float:
+        alphas = self.set(belief.x)
+        return float(np.max(alphas.matrix @ belief.joint()))
+
+    def count(self) -> int:
+        return sum(len(s) for s in self.sets.values())
+
+
+_NO_ACTION = 0
+"""The action of the constant floor vector: any action is worth at least the floor."""
+
+
+# ---------------------------------------------------------------------------------------
+# Upper bound
+# ---------------------------------------------------------------------------------------
+
+
+class PointSet:
+    """Belief points of one observed value with their upper values, blockwise."""
+
+    def __init__(self, block_sizes: Sequence[int]) -> None:
+        self.block_sizes = tuple(block_sizes)
+        self.capacity = 16
+        self.count = 0
+        self.blocks = [np.zeros((self.capacity, n)) for n in self.block_sizes]
+        self.inverse = [np.zeros((self.capacity, n)) for n in self.block_sizes]
+        """1 / blocks, infinite where a point has no mass (for the ratios φ)."""
+        self.values = np.zeros(self.capacity)
+        self.corner_values = np.zeros(self.capacity)
+        self.alive = np.zeros(self.capacity, dtype=bool)
+
+    def add(self, blocks: Sequence[FloatArray], value: float, corner_value: float) -> int:
+        if self.count == self.capacity:
+            self.capacity *= 2
+            self.blocks = [np.resize(b, (self.capacity, b.shape[1])) for b in self.blocks]
+            self.inverse = [np.resize(b, (self.capacity, b.shape[1])) for b in self.inverse]
+            self.values = np.resize(self.values, self.capacity)
+            self.corner_values = np.resize(self.corner_values, self.capacity)
+            self.alive = np.resize(self.alive, self.capacity)
+        i = self.count
+        for b, block in enumerate(blocks):
+            self.blocks[b][i] = block
+            with np.errstate(divide="ignore"):
+                self.inverse[b][i] = np.where(block > 0, 1.0 / block, np.inf)
+        self.values[i] = value
+        self.corner_values[i] = corner_value
+        self.alive[i] = True
+        self.count += 1
+        return i
+
+    def ratios(self, beliefs: Sequence[Sequence[FloatArray]], since: int) -> FloatArray:
+        """φ[j, i] for the beliefs j (given by their blocks) and the points i from `since` on."""
+        phi = np.ones((len(beliefs), self.count - since))
+        for b in range(len(self.block_sizes)):
+            inverse = self.inverse[b][since:self.count]  # (points, n_B)
+            stacked = np.stack([blocks[b] for blocks in beliefs])  # (beliefs, n_B)
+            with np.errstate(invalid="ignore"):
+                ratio = stacked[:, None, :] * inverse[None, :, :]
+            # 0 * inf (neither has mass there) is NaN, which fmin skips
+            phi *= np.fmin.reduce(ratio, axis=2)
+        return phi
+
+
+class Canonical:
+    """Sorts each class of interchangeable values of a block (:meth:`PlanningModel.symmetries`):
+    beliefs that a symmetry of the model maps onto each other get one form, and V* is the
+    same on both."""
+
+    def __init__(self, model: PlanningModel, enabled: bool = True) -> None:
+        self.classes = model.symmetries() if enabled else tuple(() for _ in model.blocks)
+        self.active = any(self.classes)
+
+    def __call__(self, belief: Belief) -> tuple[FloatArray, ...]:
+        if not self.active:
+            return belief.blocks
+        cached = belief.cache.get("canonical")
+        if cached is None:
+            blocks = []
+            for block, classes in zip(belief.blocks, self.classes, strict=True):
+                if classes:
+                    block = block.copy()
+                    for members in classes:
+                        index = list(members)
+                        block[index] = np.sort(block[index])[::-1]
+                blocks.append(block)
+            cached = tuple(blocks)
+            belief.cache["canonical"] = cached
+        return cached  # type: ignore[return-value]
+
+
+class UpperBound:
+    """Corner values, fast-informed-bound vectors and sawtooth points per observed value.
+
+    Points are kept in the canonical form of :class:`Canonical`, and beliefs are compared
+    in that form: a point then bounds every belief a symmetry maps onto it."""
+
+    def __init__(self, model: PlanningModel, corners: dict[int, Vector], fib: dict[int, FloatArray],
+                 ceiling: float, *, symmetries: bool = True) -> None:
+        self.model = model
+        self.canonical = Canonical(model, symmetries)
+        self.corners = corners
+        self.fib = fib
+        self.ceiling = ceiling
+        """A constant upper bound (the largest discounted reward), for observed values the
+        initial bound did not reach."""
+        self.points: dict[int, PointSet] = {}
+
+    def corner(self, x: int) -> Vector:
+        c = self.corners.get(x)
+        if c is None:
+            c = np.full(self.model.n_hidden, self.ceiling)
+            self.corners[x] = c
+        return c
+
+    def point_set(self, x: int) -> PointSet:
+        points = self.points.get(x)
+        if points is None:
+            points = PointSet(self.model.block_shape)
+            self.points[x] = points
+        return points
+
+    def base(self, belief: Belief) -> float:
+        """The bound without points: the corners, and the fast informed bound."""
+        joint = belief.joint()
+        value = float(self.corner(belief.x) @ joint)
+        fib = self.fib.get(belief.x)
+        if fib is not None and len(fib):
+            value = min(value, float(np.max(fib @ joint)))
+        return value
+
+    def interpolate_many(self, beliefs: Sequence[Belief], seen: Sequence[int] | None = None) -> FloatArray:
+        """The sawtooth bound of beliefs of one observed value, belief j over the points from
+        ``seen[j]`` on (all points by default)."""
+        x = beliefs[0].x
+        points = self.point_set(x)
+        since = 0 if seen is None else min(seen)
+        if points.count <= since:
+            return np.full(len(beliefs), np.inf)
+        phi = points.ratios([self.canonical(b) for b in beliefs], since)
+        corner_values = np.stack([b.joint() for b in beliefs]) @ self.corner(x)
+        gains = phi * (points.values[since:points.count] - points.corner_values[since:points.count])[None, :]
+        gains[:, ~points.alive[since:points.count]] = np.inf
+        if seen is not None:
+            offsets = np.asarray(seen) - since
+            gains[np.arange(gains.shape[1])[None, :] < offsets[:, None]] = np.inf
+        return corner_values + gains.min(axis=1)
+
+    def add(self, belief: Belief, value: float) -> int:
+        points = self.point_set(belief.x)
+        return points.add(self.canonical(belief), value, float(self.corner(belief.x) @ belief.joint()))
+
+    def count(self) -> int:
+        return sum(int(p.alive[:p.count].sum()) for p in self.points.values())
+
+
+# ---------------------------------------------------------------------------------------
+# Initial bounds
+# ---------------------------------------------------------------------------------------
+
+
+@dataclass
+class InitialBounds:
+    lower: dict[int, list[tuple[Vector, int]]]
+    corners: dict[int, Vector]
+    fib: dict[int, FloatArray]
+    floor: float
+    ceiling: float
+    seconds: float
+
+
+def reward_range(model: PlanningModel, xs: Sequence[int]) -> tuple[float, float]:
+    low, high = np.inf, -np.inf
+    for x in xs:
+        for k in range(len(model.action_classes)):
+            rewards = model.class_rewards(k, x)
+            low = min(low, float(rewards.min()))
+            high = max(high, float(rewards.max()))
+    return low, high
+
+
+def _expected_next(model: PlanningModel, step: Step, values: dict[int, FloatArray]) -> FloatArray:
+    """Σ_{x', y'} P(x', y' | x, y, a) values[x'](y') over y (observations summed out)."""
+    total = np.zeros(model.n_hidden)
+    for i, successor in enumerate(step.successors):
+        total += backproject(model, step, i, values[successor.x], None)
+    return total
+
+
+def initial_bounds(model: PlanningModel, xs: Sequence[int], *, deadline: float,
+                   tolerance: float = 1e-6, log: Callable[[str], None] | None = None) -> InitialBounds:
+    """Blind-policy lower bounds, MDP and fast-informed upper bounds on the observed values
+    `xs` (closed under the dynamics), each iteration stopped at convergence or `deadline`."""
+    started = time.perf_counter()
+    gamma = model.discount
+    low, high = reward_range(model, xs)
+    floor, ceiling = low / (1 - gamma), high / (1 - gamma)
+    classes = model.action_classes
+    steps = {(k, x): model.step(klass.representative, x) for k, klass in enumerate(classes) for x in xs}
+    rewards = {(k, x): model.class_rewards(k, x) for k in range(len(classes)) for x in xs}
+
+    # blind policies: every member of a class repeats its action (monotone from the floor)
+    blind = {(k, x): np.full(rewards[k, x].shape, floor) for k in range(len(classes)) for x in xs}
+    for _ in range(10_000):
+        change = 0.0
+        for k in range(len(classes)):
+            for x in xs:
+                step = steps[k, x]
+                nxt = np.zeros_like(blind[k, x])
+                for i, successor in enumerate(step.successors):
+                    nxt += backproject(model, step, i, blind[k, successor.x], None)
+                new = np.maximum(blind[k, x], rewards[k, x] + gamma * nxt)
+                change = max(change, float(np.max(np.abs(new - blind[k, x]))))
+                blind[k, x] = new
+        if change <= tolerance * max(1.0, abs(floor)) or time.perf_counter() > deadline:
+            break
+    lower: dict[int, list[tuple[Vector, int]]] = {x: [] for x in xs}
+    for k, klass in enumerate(classes):
+        for x in xs:
+            for row, a in zip(blind[k, x], klass.members, strict=True):
+                lower[x].append((row, a))
+    for x in xs:
+        lower[x] = _prune_pointwise(lower[x])
+
+    # the fully observable MDP, from above
+    value = {x: np.full(model.n_hidden, ceiling) for x in xs}
+    continuation: dict[tuple[int, int], FloatArray] = {}
+    for _ in range(100_000):
+        change = 0.0
+        for x in xs:
+            best = np.full(model.n_hidden, -np.inf)
+            for k in range(len(classes)):
+                cont = _expected_next(model, steps[k, x], value)
+                continuation[k, x] = cont
+                best = np.maximum(best, rewards[k, x].max(axis=0) + gamma * cont)
+            new = np.minimum(value[x], best)
+            change = max(change, float(np.max(value[x] - new)))
+            value[x] = new
+        if change <= tolerance * max(1.0, abs(ceiling)) or time.perf_counter() > deadline:
+            break
+    # the fast informed bound, from the MDP's Q-values (a smaller upper bound)
+    q = {(k, x): rewards[k, x] + gamma * continuation[k, x][None, :] for k in range(len(classes)) for x in xs}
+    for _ in range(10_000):
+        if time.perf_counter() > deadline:
+            break
+        change = 0.0
+        vmax = {x: np.max(np.concatenate([q[k, x] for k in range(len(classes))]), axis=0) for x in xs}
+        stacked = {x: np.concatenate([q[k, x] for k in range(len(classes))]) for x in xs}
+        for k in range(len(classes)):
+            for x in xs:
+                cont = _informed_continuation(model, steps[k, x], vmax, stacked)
+                new = np.minimum(q[k, x], rewards[k, x] + gamma * cont[None, :])
+                change = max(change, float(np.max(q[k, x] - new)))
+                q[k, x] = new
+        if change <= tolerance * max(1.0, abs(ceiling)):
+            break
+    corners = {x: np.max(np.concatenate([q[k, x] for k in range(len(classes))]), axis=0) for x in xs}
+    fib = {x: _prune_pointwise_matrix(np.concatenate([q[k, x] for k in range(len(classes))])) for x in xs}
+    seconds = time.perf_counter() - started
+    if log is not None:
+        log(f"initial bounds in {seconds:.2f} s")
+    return InitialBounds(lower, corners, fib, floor, ceiling, seconds)
+
+
+def _informed_continuation(model: PlanningModel, step: Step, vmax: dict[int, FloatArray],
+                           stacked: dict[int, FloatArray]) -> FloatArray:
+    """Σ_{x', o} max_{a'} Σ_{y'} P(x', y', o | x, y, a) Q(x', y', a') over y.
+
+    Where each hidden state has one successor the maximum moves inside the sum (the
+    bound is then the MDP's); observations made of several factors whose combinations
+    are many are summed out (the MDP's bound, still an upper bound)."""
+    total = np.zeros(model.n_hidden)
+    deterministic = step.deterministic
+    for i, successor in enumerate(step.successors):
+        if deterministic:
+            total += backproject(model, step, i, vmax[successor.x], None)
+            continue
+        combos = 1
+        for factor in successor.observation:
+            combos *= len(factor.codes)
+        q = stacked[successor.x]
+        if combos > 64 or q.shape[0] * model.n_hidden * combos > 5e7:
+            total += backproject(model, step, i, vmax[successor.x], None)
+            continue
+        for columns in itertools.product(*(range(len(f.codes)) for f in successor.observation)):
+            total += backproject(model, step, i, q, columns).max(axis=0)
+    return total
+
+
+def _prune_pointwise(vectors: list[tuple[Vector, int]]) -> list[tuple[Vector, int]]:
+    """Drop vectors that another vector dominates everywhere (keeps the first of equals)."""
+    if len(vectors) <= 1 or len(vectors) > 300:
+        return vectors
+    matrix = np.stack([v for v, _ in vectors])
+    keep = _undominated(matrix)
+    return [vectors[i] for i in keep]
+
+
+def _prune_pointwise_matrix(matrix: FloatArray) -> FloatArray:
+    if len(matrix) <= 1 or len(matrix) > 300:
+        return matrix
+    return matrix[_undominated(matrix)]
+
+
+def _undominated(matrix: FloatArray) -> list[int]:
+    keep: list[int] = []
+    for i in range(len(matrix)):
+        geq = np.all(matrix >= matrix[i], axis=1)
+        gt = np.any(matrix > matrix[i], axis=1)
+        geq[i] = False
+        dominated = geq & (gt | (np.arange(len(matrix)) < i))
+        if not dominated.any():
+            keep.append(i)
+    return keep

@@ -1,0 +1,577 @@
+"""The solver run: trial-based point-based value iteration with certified bounds.
+
+The search follows HSVI2 (Smith and Simmons 2005) and SARSOP (Kurniawati, Hsu and Lee
+2008): trials descend from the start belief, choosing the action that is best for the
+upper bound and the outcome with the largest weighted excess gap, and stop where the gap
+is small enough for their depth or where the upper bound cannot reach its target (the
+target of a trial is a fraction of the current gap at the root, so early trials are
+shallow).  On the way back every belief on the path is backed up: a new alpha vector for
+the lower bound, a new belief point for the upper one.
+
+What the model's structure buys (:mod:`pbcp_dd.model.access`):
+
+* actions with equal dynamics share one successor set per belief; only the member with
+  the largest expected reward can be optimal there, so it alone is backed up;
+* beliefs are products over belief blocks, and successors share the blocks an action does
+  not touch; equal beliefs reached in another order are one node of the belief graph;
+* the fully observable part of the state indexes the bounds (one alpha set and one point
+  set per observed value: the MOMDP form);
+* bounds of a belief are refreshed incrementally, against the vectors and points added
+  since it was last looked at.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import IO
+
+import numpy as np
+
+from ..errors import UsageError
+from ..memory import memory_limit, resident_bytes
+from ..model.access import FloatArray, PlanningModel
+from .belief import Belief, initial_beliefs, successors
+from .bounds import LowerBound, UpperBound, backproject, initial_bounds, observed_reachable
+
+STOP_PRECISION = "precision reached"
+STOP_TIMEOUT = "timeout"
+STOP_MEMORY = "memory limit"
+STOP_INTERRUPTED = "interrupted"
+STOP_TRIALS = "trial limit"
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Settings of a solver run (see :func:`pbcp_dd.solve.solve`)."""
+
+    precision: float = 1e-3
+    """Stop when the gap between the bounds at the start belief is at most this."""
+    timeout: float | None = None
+    """Wall-clock seconds for the whole run (initial bounds included); None: no limit."""
+    seed: int = 0
+    """Seed of the random generator (ties between equally good outcomes)."""
+    improvement: float = 0.5
+    """A trial aims to shrink the gap at the root to this fraction (SARSOP's κ)."""
+    max_depth: int = 500
+    max_trials: int | None = None
+    memory_limit: int | None = None
+    """Bytes of resident memory; None: the limit of :func:`pbcp_dd.memory.memory_limit`."""
+    progress_interval: float = 1.0
+    """Seconds between two progress records."""
+    symmetries: bool = True
+    """Compare beliefs in the canonical form of the model's symmetries (upper bound)."""
+    fibers: bool = True
+    """Use the bound along each belief block's fiber (see :class:`SolverRun`)."""
+
+    def check(self) -> None:
+        if not (self.precision > 0) or math.isinf(self.precision):
+            raise UsageError(f"the precision must be a positive number, not {self.precision}",
+                             notes=["for example --precision 0.01"])
+        if (self.timeout is not None and not (self.timeout >= 0)) or self.timeout == math.inf:
+            raise UsageError(f"the timeout must be a non-negative number of seconds, not {self.timeout}")
+        if not 0.0 < self.improvement < 1.0:
+            raise UsageError(f"the improvement factor must lie in (0, 1), not {self.improvement}")
+
+
+@dataclass(frozen=True)
+class Progress:
+    """One line of the progress table (also a line of the JSON log)."""
+
+    seconds: float
+    cpu_seconds: float
+    trials: int
+    backups: int
+    alpha_vectors: int
+    points: int
+    lower: float
+    upper: float
+
+    @property
+    def gap(self) -> float:
+        return self.upper - self.lower
+
+    def as_dict(self) -> dict[str, float | int]:
+        return {"seconds": round(self.seconds, 4), "cpu_seconds": round(self.cpu_seconds, 4), "trials": self.trials,
+                "backups": self.backups, "alpha_vectors": self.alpha_vectors, "belief_points": self.points,
+                "lower": self.lower, "upper": self.upper, "gap": self.gap}
+
+
+class _Child:
+    __slots__ = ("columns", "node", "probability", "successor")
+
+    def __init__(self, probability: float, node: _Node, successor: int, columns: tuple[int, ...]) -> None:
+        self.probability = probability
+        self.node = node
+        self.successor = successor
+        self.columns = columns
+
+
+class _Node:
+    """A belief of the search graph with its cached bounds."""
+
+    __slots__ = (
+        "alpha",
+        "backups",
+        "belief",
+        "best_member",
+        "children",
+        "contexts",
+        "face",
+        "face_seen",
+        "face_steps",
+        "in_contexts",
+        "lb",
+        "lb_seen",
+        "point",
+        "q_lb",
+        "q_ub",
+        "rewards",
+        "ub",
+        "ub_seen",
+    )
+
+    def __init__(self, belief: Belief) -> None:
+        self.belief = belief
+        self.lb = -math.inf
+        self.ub = math.inf
+        self.lb_seen = 0
+        self.ub_seen = 0
+        self.alpha = 0
+        """Log index of the best alpha vector (in the set of the belief's observed value)."""
+        self.children: list[list[_Child]] | None = None
+        self.rewards: FloatArray | None = None
+        self.best_member: list[int] = []
+        self.q_lb: FloatArray | None = None
+        self.q_ub: FloatArray | None = None
+        self.point = -1
+        self.backups = 0
+        self.contexts: list[bytes | None] | None = None
+        self.face_steps = 0
+        self.face_seen: list[int] = []
+        self.in_contexts: list[_Context] = []
+        self.face: tuple[int, _Node | None, float, FloatArray] | None = None
+        """Where the upper bound comes from when a block's fiber gives it: (block, the member
+        used, its weight, the weights of the block's face beliefs)."""
+
+
+class _Context:
+    """The beliefs that agree with each other except in one block (a fiber of the belief
+    space): its face beliefs (the block's value known) and its backed-up members."""
+
+    __slots__ = ("block", "faces", "member_blocks", "member_nodes", "version")
+
+    def __init__(self, block: int, faces: list[_Node]) -> None:
+        self.block = block
+        self.faces = faces
+        self.version = 0
+        """Counts the backups of its faces and members (their bounds may have changed)."""
+        self.member_nodes: list[_Node] = []
+        self.member_blocks = np.zeros((0, faces[0].belief.blocks[block].size if faces else 0))
+
+
+class SolverRun:
+    """One run of the solver on a model (the bounds, the belief graph, the statistics)."""
+
+    def __init__(self, model: PlanningModel, options: SolverOptions, *,
+                 report: Callable[[Progress], None] | None = None,
+                 note: Callable[[str], None] | None = None) -> None:
+        options.check()
+        self.model = model
+        self.options = options
+        self.report = report
+        self.note = note or (lambda _text: None)
+        self.rng = np.random.default_rng(options.seed)
+        self.gamma = model.discount
+        self.started = time.perf_counter()
+        self.cpu_started = time.process_time()
+        self.deadline = math.inf if options.timeout is None else self.started + options.timeout
+        self.memory_limit = options.memory_limit or memory_limit()
+        self.trials = 0
+        self.backups = 0
+        self.history: list[Progress] = []
+        self.stop_reason = ""
+        self.nodes: dict[bytes, _Node] = {}
+        self.contexts: dict[bytes, _Context] = {}
+        self.contexts_enabled = options.fibers and len(model.blocks) > 1
+        starts = initial_beliefs(model)
+        xs = observed_reachable(model, [b.x for _, b in starts])
+        init_deadline = self.started + (0.5 * options.timeout if options.timeout is not None else 600.0)
+        bounds = initial_bounds(model, xs, deadline=init_deadline)
+        self.init_seconds = bounds.seconds
+        self.lower = LowerBound(model)
+        self.lower.floor = bounds.floor
+        for x, vectors in bounds.lower.items():
+            alphas = self.lower.set(x)
+            for vector, action in vectors:
+                alphas.add(vector, action)
+        self.upper = UpperBound(model, bounds.corners, bounds.fib, bounds.ceiling, symmetries=options.symmetries)
+        self.roots = [(p, self._node(b)) for p, b in starts]
+        self.note(f"initial bounds: {self.init_seconds:.2f} s, {len(xs)} observed value(s), "
+                  f"{self.lower.count()} alpha vectors")
+
+    # --- bounds of nodes -------------------------------------------------------------
+
+    def _node(self, belief: Belief) -> _Node:
+        node = self.nodes.get(belief.key)
+        if node is None:
+            node = _Node(belief)
+            node.ub = self.upper.base(belief)
+            self.nodes[belief.key] = node
+            self._refresh(node)
+        return node
+
+    def _refresh(self, node: _Node) -> None:
+        self._refresh_many([node])
+
+    def _refresh_many(self, nodes: Sequence[_Node]) -> None:
+        """Bring the nodes' bounds up to date with the vectors and points added since."""
+        groups: dict[int, list[_Node]] = {}
+        for node in nodes:
+            groups.setdefault(node.belief.x, []).append(node)
+        for x, group in groups.items():
+            alphas = self.lower.set(x)
+            stale = [n for n in group if n.lb_seen < alphas.size]
+            if stale:
+                start = min(n.lb_seen for n in stale)
+                joints = np.stack([n.belief.joint() for n in stale])
+                values = alphas.since(start) @ joints.T  # (vectors, nodes)
+                seen = np.array([n.lb_seen for n in stale]) - start
+                values[np.arange(values.shape[0])[:, None] < seen[None, :]] = -np.inf
+                best = np.argmax(values, axis=0)
+                for j, n in enumerate(stale):
+                    value = float(values[best[j], j])
+                    if value > n.lb:
+                        n.lb = value
+                        n.alpha = start + int(best[j])
+                    n.lb_seen = alphas.size
+            points = self.upper.point_set(x)
+            stale = [n for n in group if n.ub_seen < points.count]
+            for batch in ([n for n in stale if n.ub_seen == 0], [n for n in stale if n.ub_seen > 0]):
+                if not batch:
+                    continue
+                values = self.upper.interpolate_many([n.belief for n in batch], [n.ub_seen for n in batch])
+                for n, value in zip(batch, values.tolist(), strict=True):
+                    if value < n.ub:
+                        n.ub = value
+                    n.ub_seen = points.count
+            for n in group:
+                if self.contexts_enabled:
+                    self._face_bound(n)
+                if n.ub < n.lb:  # rounding: the bounds touch
+                    n.ub = n.lb
+
+    # --- the fiber (block-face) bound ---------------------------------------------------------
+
+    def _context_keys(self, node: _Node) -> list[bytes | None]:
+        if node.contexts is None:
+            blocks = node.belief.blocks
+            rounded = [np.round(b, 12).tobytes() for b in blocks]
+            keys: list[bytes | None] = []
+            for k, block in enumerate(blocks):
+                if block.size < 2 or np.count_nonzero(block) <= 1:
+                    keys.append(None)
+                else:
+                    keys.append(b"/".join([np.int64(node.belief.x).tobytes(), np.int64(k).tobytes(),
+                                           *(r for j, r in enumerate(rounded) if j != k)]))
+            node.contexts = keys
+        return node.contexts
+
+    def _face_bound(self, node: _Node) -> None:
+        """V* is convex along the fiber of each block: with a member m of the fiber and the
+        block's face beliefs F_v (value v known, the other blocks as in the node),
+        V*(b) <= φ V*(m) + Σ_v (b_k(v) − φ m_k(v)) V*(F_v), φ = min_v b_k(v) / m_k(v)."""
+        keys = self._context_keys(node)
+        if not node.face_seen:
+            node.face_seen = [-1] * len(keys)
+        for k, key in enumerate(keys):
+            if key is None:
+                continue
+            context = self.contexts.get(key)
+            if context is None or node.face_seen[k] == context.version:
+                continue
+            node.face_seen[k] = context.version
+            if node.face is not None and node.face[0] == k:
+                node.face = None
+            face_ub = np.array([f.ub for f in context.faces])
+            block = node.belief.blocks[k]
+            best = float(block @ face_ub)
+            member: _Node | None = None
+            weight, weights = 0.0, block
+            if context.member_nodes:
+                members = context.member_blocks
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    ratio = np.where(members > 0, block[None, :] / np.where(members > 0, members, 1.0), np.inf)
+                phi = ratio.min(axis=1)
+                member_ub = np.array([m.ub for m in context.member_nodes])
+                values = phi * member_ub + (block[None, :] - phi[:, None] * members) @ face_ub
+                j = int(np.argmin(values))
+                if values[j] < best and context.member_nodes[j] is not node:
+                    best = float(values[j])
+                    member = context.member_nodes[j]
+                    weight, weights = float(phi[j]), block - phi[j] * members[j]
+            if best < node.ub - 1e-12 * max(1.0, abs(best)):
+                node.ub = best
+                node.face = (k, member, weight, np.maximum(weights, 0.0))
+
+    def _register_contexts(self, node: _Node) -> None:
+        """Make the node a member of its fibers, creating their face beliefs."""
+        for k, key in enumerate(self._context_keys(node)):
+            if key is None:
+                continue
+            context = self.contexts.get(key)
+            if context is None:
+                faces = []
+                size = node.belief.blocks[k].size
+                for v in range(size):
+                    vertex = np.zeros(size)
+                    vertex[v] = 1.0
+                    vertex.flags.writeable = False
+                    blocks = list(node.belief.blocks)
+                    blocks[k] = vertex
+                    faces.append(self._node(Belief(node.belief.x, tuple(blocks))))
+                context = _Context(k, faces)
+                self.contexts[key] = context
+                for face in faces:
+                    face.in_contexts.append(context)
+            if node not in context.member_nodes:
+                context.member_nodes.append(node)
+                node.in_contexts.append(context)
+                context.version += 1
+                context.member_blocks = np.vstack([context.member_blocks, node.belief.blocks[k][None, :]])
+
+    def bounds(self) -> tuple[float, float]:
+        lower = sum(p * n.lb for p, n in self.roots)
+        upper = sum(p * n.ub for p, n in self.roots)
+        return lower, upper
+
+    # --- expansion and backup ------------------------------------------------------------
+
+    def _expand(self, node: _Node) -> None:
+        model = self.model
+        joint = node.belief.joint()
+        children: list[list[_Child]] = []
+        rewards = np.empty(len(model.action_classes))
+        best = []
+        for k, klass in enumerate(model.action_classes):
+            values = model.class_rewards(k, node.belief.x) @ joint
+            m = int(np.argmax(values))
+            best.append(klass.members[m])
+            rewards[k] = values[m]
+            outcomes = successors(model, node.belief, klass.representative)
+            children.append([_Child(o.probability, self._node(o.belief), o.successor, o.columns) for o in outcomes])
+        node.children = children
+        node.rewards = rewards
+        node.best_member = best
+
+    def backup(self, node: _Node) -> None:
+        if node.children is None:
+            self._expand(node)
+        assert node.children is not None and node.rewards is not None
+        self._refresh_many([node, *(c.node for children in node.children for c in children)])
+        gamma = self.gamma
+        q_lb = np.empty(len(node.children))
+        q_ub = np.empty(len(node.children))
+        for k, children in enumerate(node.children):
+            lb = ub = 0.0
+            for child in children:
+                lb += child.probability * child.node.lb
+                ub += child.probability * child.node.ub
+            q_lb[k] = node.rewards[k] + gamma * lb
+            q_ub[k] = node.rewards[k] + gamma * ub
+        node.q_lb, node.q_ub = q_lb, q_ub
+        self.backups += 1
+        node.backups += 1
+        if self.contexts_enabled:
+            if node.backups == 1:
+                self._register_contexts(node)
+            for context in node.in_contexts:
+                context.version += 1
+            self._face_bound(node)
+        upper = float(q_ub.max())
+        scale = 1e-12 * max(1.0, abs(upper))
+        if upper < node.ub - scale:
+            node.ub = max(upper, node.lb)
+            node.face = None
+        if node.point < 0 or node.ub < self.upper.point_set(node.belief.x).values[node.point] - scale:
+            points = self.upper.point_set(node.belief.x)
+            if node.point >= 0:
+                points.alive[node.point] = False
+            node.point = self.upper.add(node.belief, node.ub)
+        k = int(np.argmax(q_lb))
+        if q_lb[k] > node.lb + scale:
+            vector = self._alpha(node, k)
+            alphas = self.lower.set(node.belief.x)
+            alphas.add(vector, node.best_member[k])
+            node.lb = float(q_lb[k])
+            node.alpha = alphas.size - 1
+            node.lb_seen = alphas.size
+        if node.ub < node.lb:
+            node.ub = node.lb
+
+    def _alpha(self, node: _Node, klass: int) -> FloatArray:
+        """The alpha vector of the best member of `klass` followed by the children's vectors."""
+        assert node.children is not None
+        model = self.model
+        action = node.best_member[klass]
+        step = model.step(action, node.belief.x)
+        vector = np.array(step.reward, dtype=np.float64)
+        by_successor: dict[int, list[_Child]] = {}
+        for child in node.children[klass]:
+            by_successor.setdefault(child.successor, []).append(child)
+        continuation = np.zeros(model.n_hidden)
+        for i, successor in enumerate(step.successors):
+            reached = by_successor.get(i, [])
+            alphas = self.lower.set(successor.x)
+            if reached:
+                default_index = max(reached, key=lambda c: c.probability).node.alpha
+            else:
+                active = alphas.active
+                default_index = int(active[int(np.argmax(alphas.matrix.sum(axis=1)))])
+            default = alphas.vector(default_index)
+            continuation += backproject(model, step, i, default, None)
+            for child in reached:
+                if child.node.alpha != default_index:
+                    difference = alphas.vector(child.node.alpha) - default
+                    continuation += backproject(model, step, i, difference, child.columns)
+        vector += self.gamma * continuation
+        return vector
+
+    # --- trials --------------------------------------------------------------------------
+
+    def trial(self) -> None:
+        gamma = self.gamma
+        root_weights = [p * (n.ub - n.lb) for p, n in self.roots]
+        root = self.roots[int(np.argmax(root_weights))][1]
+        if root.children is None:
+            self.backup(root)
+        target = max(self.options.precision, self.options.improvement * (root.ub - root.lb))
+        path: list[_Node] = []
+        node = root
+        depth = 0
+        next_target = root.lb
+        while depth < self.options.max_depth:
+            expected = target * gamma ** (-depth)
+            if node.ub - node.lb - 0.5 * expected <= 0:
+                break
+            if node.children is None:
+                self.backup(node)
+                if node.ub - node.lb - 0.5 * expected <= 0:
+                    break
+            assert node.q_ub is not None and node.children is not None and node.rewards is not None
+            current_target = max(next_target, node.lb + expected)
+            if node.face is not None and node.face_steps < len(self.model.blocks):
+                # the bound along a block's fiber is the tighter one: refine a face belief
+                block, member, weight, weights = node.face
+                key = self._context_keys(node)[block]
+                assert key is not None
+                context = self.contexts[key]
+                faces = context.faces
+                face_excess = [w * (f.ub - f.lb - expected) for w, f in zip(weights, faces, strict=True)]
+                j = int(np.argmax(face_excess))
+                if face_excess[j] <= 0 or node.ub <= current_target:
+                    break
+                rest = (weight * member.ub if member is not None else 0.0) + sum(
+                    w * f.ub for i, (w, f) in enumerate(zip(weights, faces, strict=True)) if i != j)
+                next_target = (current_target - rest) / weights[j]
+                path.append(node)
+                faces[j].face_steps = node.face_steps + 1
+                node = faces[j]
+                continue
+            assert node.q_ub is not None and node.children is not None and node.rewards is not None
+            klass = int(np.argmax(node.q_ub))
+            if node.ub - node.lb - expected <= 0 or node.q_ub[klass] <= current_target:
+                break
+            children = node.children[klass]
+            if not children:
+                break
+            next_expected = target * gamma ** (-(depth + 1))
+            excess = np.array([c.probability * (c.node.ub - c.node.lb - next_expected) for c in children])
+            j = int(np.argmax(excess))
+            if excess[j] <= 0:
+                break
+            chosen = children[j]
+            others = sum(c.probability * c.node.ub for i, c in enumerate(children) if i != j)
+            next_target = ((current_target - node.rewards[klass]) / gamma - others) / chosen.probability
+            path.append(node)
+            node = chosen.node
+            node.face_steps = 0
+            depth += 1
+        self.backup(node)
+        for visited in reversed(path):
+            self.backup(visited)
+        self.trials += 1
+
+    # --- the run -------------------------------------------------------------------------
+
+    def progress(self) -> Progress:
+        lower, upper = self.bounds()
+        return Progress(time.perf_counter() - self.started, time.process_time() - self.cpu_started, self.trials,
+                        self.backups, self.lower.count(), self.upper.count(), lower, upper)
+
+    def run(self) -> str:
+        """Search until the precision is reached, the time is up or memory runs out; the stop
+        reason is returned (and kept in `stop_reason`)."""
+        options = self.options
+        last_report = -math.inf
+        check_memory = 0
+        try:
+            for p, root in self.roots:
+                if p > 0:
+                    self.backup(root)
+            while True:
+                lower, upper = self.bounds()
+                now = time.perf_counter()
+                if upper - lower <= options.precision:
+                    self.stop_reason = STOP_PRECISION
+                    break
+                if now >= self.deadline:
+                    self.stop_reason = STOP_TIMEOUT
+                    break
+                if options.max_trials is not None and self.trials >= options.max_trials:
+                    self.stop_reason = STOP_TRIALS
+                    break
+                check_memory += 1
+                if check_memory % 16 == 0 and resident_bytes() > self.memory_limit:
+                    self.stop_reason = STOP_MEMORY
+                    break
+                if now - last_report >= options.progress_interval:
+                    self._record()
+                    last_report = now
+                self.trial()
+        except KeyboardInterrupt:
+            self.stop_reason = STOP_INTERRUPTED
+        self._record()
+        return self.stop_reason
+
+    def _record(self) -> None:
+        record = self.progress()
+        self.history.append(record)
+        if self.report is not None:
+            self.report(record)
+
+
+@dataclass
+class JsonLog:
+    """Writes progress records as JSON lines, the last with the stop reason."""
+
+    out: IO[str]
+    extra: dict[str, object] = field(default_factory=dict)
+
+    def record(self, progress: Progress) -> None:
+        self.out.write(json.dumps(progress.as_dict()) + "\n")
+        self.out.flush()
+
+    def finish(self, progress: Progress, stop: str) -> None:
+        line: dict[str, object] = dict(progress.as_dict())
+        line["stop"] = stop
+        line.update(self.extra)
+        self.out.write(json.dumps(line) + "\n")
+        self.out.flush()
+
+
+def roots_of(run: SolverRun) -> Sequence[tuple[float, Belief]]:
+    return [(p, n.belief) for p, n in run.roots]
