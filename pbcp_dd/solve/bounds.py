@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ModelError
-from ..model.access import FloatArray, PlanningModel, Step
+from ..model.access import FloatArray, IntArray, PlanningModel, Step
 from .belief import Belief
 
 Vector = FloatArray
@@ -249,21 +249,53 @@ class Canonical:
         self.active = any(self.classes)
 
     def __call__(self, belief: Belief) -> tuple[FloatArray, ...]:
+        return self.form(belief)[0]
+
+    def form(self, belief: Belief) -> tuple[tuple[FloatArray, ...], tuple[IntArray | None, ...]]:
+        """The canonical blocks and, per block, the permutation with
+        ``canonical[i] = block[perm[i]]`` (None where nothing moves)."""
         if not self.active:
-            return belief.blocks
+            return belief.blocks, tuple(None for _ in belief.blocks)
         cached = belief.cache.get("canonical")
         if cached is None:
-            blocks = []
+            blocks: list[FloatArray] = []
+            perms: list[IntArray | None] = []
             for block, classes in zip(belief.blocks, self.classes, strict=True):
+                perm: IntArray | None = None
                 if classes:
-                    block = block.copy()
+                    order = np.arange(len(block))
                     for members in classes:
-                        index = list(members)
-                        block[index] = np.sort(block[index])[::-1]
+                        index = np.array(members)
+                        order[index] = index[np.argsort(-block[index], kind="stable")]
+                    if not np.array_equal(order, np.arange(len(block))):
+                        perm = order
+                        block = block[order]
+                        block.flags.writeable = False
                 blocks.append(block)
-            cached = tuple(blocks)
+                perms.append(perm)
+            cached = (tuple(blocks), tuple(perms))
             belief.cache["canonical"] = cached
         return cached  # type: ignore[return-value]
+
+    def canonical_belief(self, belief: Belief) -> tuple[Belief, tuple[IntArray | None, ...]]:
+        """The belief in canonical form (itself when nothing moves) and the permutations."""
+        blocks, perms = self.form(belief)
+        if all(p is None for p in perms):
+            return belief, perms
+        result = Belief(belief.x, blocks)
+        result.cache["canonical"] = (blocks, tuple(None for _ in blocks))
+        return result, perms
+
+    def unpermute(self, vector: FloatArray, perms: Sequence[IntArray | None], shape: Sequence[int]) -> FloatArray:
+        """The vector α over the original frame whose value at a belief equals the value of
+        `vector` at its canonical form: ``α[..., perm[i], ...] = vector[..., i, ...]``."""
+        if all(p is None for p in perms):
+            return vector
+        tensor = vector.reshape(tuple(shape))
+        for axis, perm in enumerate(perms):
+            if perm is not None:
+                tensor = np.take(tensor, np.argsort(perm), axis=axis)
+        return np.ascontiguousarray(tensor).reshape(-1)
 
 
 class UpperBound:

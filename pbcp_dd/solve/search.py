@@ -33,7 +33,7 @@ import numpy as np
 
 from ..errors import UsageError
 from ..memory import memory_limit, resident_bytes
-from ..model.access import FloatArray, PlanningModel
+from ..model.access import FloatArray, IntArray, PlanningModel
 from .belief import Belief, initial_beliefs, successors
 from .bounds import LowerBound, UpperBound, backproject, initial_bounds, observed_reachable
 
@@ -101,13 +101,18 @@ class Progress:
 
 
 class _Child:
-    __slots__ = ("columns", "node", "probability", "successor")
+    """One outcome of an action at a node: the (canonical) node of the next belief, and
+    the permutations that map the next belief onto it."""
 
-    def __init__(self, probability: float, node: _Node, successor: int, columns: tuple[int, ...]) -> None:
+    __slots__ = ("columns", "node", "perms", "probability", "successor")
+
+    def __init__(self, probability: float, node: _Node, successor: int, columns: tuple[int, ...],
+                 perms: tuple[IntArray | None, ...]) -> None:
         self.probability = probability
         self.node = node
         self.successor = successor
         self.columns = columns
+        self.perms = perms
 
 
 class _Node:
@@ -197,6 +202,11 @@ class SolverRun:
         self.nodes: dict[bytes, _Node] = {}
         self.contexts: dict[bytes, _Context] = {}
         self.contexts_enabled = options.fibers and len(model.blocks) > 1
+        from .bounds import Canonical
+
+        self.canonical = Canonical(model, options.symmetries)
+        self.merge = self.canonical.active
+        """Nodes are canonical beliefs: beliefs a symmetry maps onto each other are one node."""
         starts = initial_beliefs(model)
         xs = observed_reachable(model, [b.x for _, b in starts])
         init_deadline = self.started + (0.5 * options.timeout if options.timeout is not None else 600.0)
@@ -209,7 +219,7 @@ class SolverRun:
             for vector, action in vectors:
                 alphas.add(vector, action)
         self.upper = UpperBound(model, bounds.corners, bounds.fib, bounds.ceiling, symmetries=options.symmetries)
-        self.roots = [(p, self._node(b)) for p, b in starts]
+        self.roots = [(p, self._node(self.canonical.canonical_belief(b)[0] if self.merge else b)) for p, b in starts]
         self.note(f"initial bounds: {self.init_seconds:.2f} s, {len(xs)} observed value(s), "
                   f"{self.lower.count()} alpha vectors")
 
@@ -221,20 +231,19 @@ class SolverRun:
             node = _Node(belief)
             node.ub = self.upper.base(belief)
             self.nodes[belief.key] = node
-            self._refresh(node)
         return node
 
     def _refresh(self, node: _Node) -> None:
         self._refresh_many([node])
 
-    def _refresh_many(self, nodes: Sequence[_Node]) -> None:
+    def _refresh_many(self, nodes: Sequence[_Node], *, lower: bool = True, upper: bool = True) -> None:
         """Bring the nodes' bounds up to date with the vectors and points added since."""
         groups: dict[int, list[_Node]] = {}
         for node in nodes:
             groups.setdefault(node.belief.x, []).append(node)
         for x, group in groups.items():
             alphas = self.lower.set(x)
-            stale = [n for n in group if n.lb_seen < alphas.size]
+            stale = [n for n in group if n.lb_seen < alphas.size] if lower else []
             if stale:
                 start = min(n.lb_seen for n in stale)
                 joints = np.stack([n.belief.joint() for n in stale])
@@ -249,7 +258,7 @@ class SolverRun:
                         n.alpha = start + int(best[j])
                     n.lb_seen = alphas.size
             points = self.upper.point_set(x)
-            stale = [n for n in group if n.ub_seen < points.count]
+            stale = [n for n in group if n.ub_seen < points.count] if upper else []
             for batch in ([n for n in stale if n.ub_seen == 0], [n for n in stale if n.ub_seen > 0]):
                 if not batch:
                     continue
@@ -259,7 +268,7 @@ class SolverRun:
                         n.ub = value
                     n.ub_seen = points.count
             for n in group:
-                if self.contexts_enabled:
+                if self.contexts_enabled and upper:
                     self._face_bound(n)
                 if n.ub < n.lb:  # rounding: the bounds touch
                     n.ub = n.lb
@@ -332,7 +341,8 @@ class SolverRun:
                     vertex.flags.writeable = False
                     blocks = list(node.belief.blocks)
                     blocks[k] = vertex
-                    faces.append(self._node(Belief(node.belief.x, tuple(blocks))))
+                    face = Belief(node.belief.x, tuple(blocks))
+                    faces.append(self._node(self.canonical.canonical_belief(face)[0] if self.merge else face))
                 context = _Context(k, faces)
                 self.contexts[key] = context
                 for face in faces:
@@ -362,7 +372,11 @@ class SolverRun:
             best.append(klass.members[m])
             rewards[k] = values[m]
             outcomes = successors(model, node.belief, klass.representative)
-            children.append([_Child(o.probability, self._node(o.belief), o.successor, o.columns) for o in outcomes])
+            row = []
+            for o in outcomes:
+                belief, perms = self.canonical.canonical_belief(o.belief) if self.merge else (o.belief, ())
+                row.append(_Child(o.probability, self._node(belief), o.successor, o.columns, perms))
+            children.append(row)
         node.children = children
         node.rewards = rewards
         node.best_member = best
@@ -371,7 +385,14 @@ class SolverRun:
         if node.children is None:
             self._expand(node)
         assert node.children is not None and node.rewards is not None
-        self._refresh_many([node, *(c.node for children in node.children for c in children)])
+        self._refresh_many([node])
+        self._refresh_many([c.node for children in node.children for c in children], upper=False)
+        if self.contexts_enabled:
+            # the fiber bound is cheap: it may make the sawtooth of whole classes unnecessary
+            for children in node.children:
+                for child in children:
+                    if not child.node.face_seen:
+                        self._face_bound(child.node)
         gamma = self.gamma
         q_lb = np.empty(len(node.children))
         q_ub = np.empty(len(node.children))
@@ -382,6 +403,16 @@ class SolverRun:
                 ub += child.probability * child.node.ub
             q_lb[k] = node.rewards[k] + gamma * lb
             q_ub[k] = node.rewards[k] + gamma * ub
+        # the children's upper bounds only decrease when refreshed: refresh the classes in
+        # the order of their (stale, still valid) bound until none left can be the best
+        best = -math.inf
+        for k in np.argsort(-q_ub):
+            if q_ub[k] <= best:
+                break
+            children = node.children[k]
+            self._refresh_many([c.node for c in children], lower=False)
+            q_ub[k] = node.rewards[k] + gamma * sum(c.probability * c.node.ub for c in children)
+            best = max(best, float(q_ub[k]))
         node.q_lb, node.q_ub = q_lb, q_ub
         self.backups += 1
         node.backups += 1
@@ -426,17 +457,23 @@ class SolverRun:
         for i, successor in enumerate(step.successors):
             reached = by_successor.get(i, [])
             alphas = self.lower.set(successor.x)
+            shape = model.block_shape
+
+            def vector_of(child: _Child) -> FloatArray:
+                vector = alphas.vector(child.node.alpha)
+                return self.canonical.unpermute(vector, child.perms, shape) if child.perms else vector
+
             if reached:
-                default_index = max(reached, key=lambda c: c.probability).node.alpha
+                heaviest = max(reached, key=lambda c: c.probability)
+                default = vector_of(heaviest)
             else:
+                heaviest = None
                 active = alphas.active
-                default_index = int(active[int(np.argmax(alphas.matrix.sum(axis=1)))])
-            default = alphas.vector(default_index)
+                default = alphas.vector(int(active[int(np.argmax(alphas.matrix.sum(axis=1)))]))
             continuation += backproject(model, step, i, default, None)
             for child in reached:
-                if child.node.alpha != default_index:
-                    difference = alphas.vector(child.node.alpha) - default
-                    continuation += backproject(model, step, i, difference, child.columns)
+                if child is not heaviest:
+                    continuation += backproject(model, step, i, vector_of(child) - default, child.columns)
         vector += self.gamma * continuation
         return vector
 
@@ -470,7 +507,9 @@ class SolverRun:
                 assert key is not None
                 context = self.contexts[key]
                 faces = context.faces
-                face_excess = [w * (f.ub - f.lb - expected) for w, f in zip(weights, faces, strict=True)]
+                self._refresh_many(faces)
+                face_excess = [w * (f.ub - f.lb - expected) if w > 0 else -math.inf
+                               for w, f in zip(weights, faces, strict=True)]
                 j = int(np.argmax(face_excess))
                 if face_excess[j] <= 0 or node.ub <= current_target:
                     break
@@ -485,19 +524,25 @@ class SolverRun:
             klass = int(np.argmax(node.q_ub))
             if node.ub - node.lb - expected <= 0 or node.q_ub[klass] <= current_target:
                 break
-            children = node.children[klass]
-            if not children:
+            if not node.children[klass]:
                 break
+            # outcomes that lead to one node (by symmetry) count together
+            weight_of: dict[int, float] = {}
+            by_id: dict[int, _Node] = {}
+            for c in node.children[klass]:
+                weight_of[id(c.node)] = weight_of.get(id(c.node), 0.0) + c.probability
+                by_id[id(c.node)] = c.node
+            grouped = [(w, by_id[key]) for key, w in weight_of.items()]
             next_expected = target * gamma ** (-(depth + 1))
-            excess = np.array([c.probability * (c.node.ub - c.node.lb - next_expected) for c in children])
+            excess = np.array([w * (n.ub - n.lb - next_expected) for w, n in grouped])
             j = int(np.argmax(excess))
             if excess[j] <= 0:
                 break
-            chosen = children[j]
-            others = sum(c.probability * c.node.ub for i, c in enumerate(children) if i != j)
-            next_target = ((current_target - node.rewards[klass]) / gamma - others) / chosen.probability
+            chosen_weight, chosen_node = grouped[j]
+            others = sum(w * n.ub for i, (w, n) in enumerate(grouped) if i != j)
+            next_target = ((current_target - node.rewards[klass]) / gamma - others) / chosen_weight
             path.append(node)
-            node = chosen.node
+            node = chosen_node
             node.face_steps = 0
             depth += 1
         self.backup(node)
