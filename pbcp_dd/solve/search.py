@@ -341,12 +341,12 @@ class SolverRun:
                     vertex.flags.writeable = False
                     blocks = list(node.belief.blocks)
                     blocks[k] = vertex
-                    face = Belief(node.belief.x, tuple(blocks))
-                    faces.append(self._node(self.canonical.canonical_belief(face)[0] if self.merge else face))
+                    belief = Belief(node.belief.x, tuple(blocks))
+                    faces.append(self._node(self.canonical.canonical_belief(belief)[0] if self.merge else belief))
                 context = _Context(k, faces)
                 self.contexts[key] = context
-                for face in faces:
-                    face.in_contexts.append(context)
+                for face_node in faces:
+                    face_node.in_contexts.append(context)
             if node not in context.member_nodes:
                 context.member_nodes.append(node)
                 node.in_contexts.append(context)
@@ -457,15 +457,9 @@ class SolverRun:
         for i, successor in enumerate(step.successors):
             reached = by_successor.get(i, [])
             alphas = self.lower.set(successor.x)
-            shape = model.block_shape
-
-            def vector_of(child: _Child) -> FloatArray:
-                vector = alphas.vector(child.node.alpha)
-                return self.canonical.unpermute(vector, child.perms, shape) if child.perms else vector
-
             if reached:
                 heaviest = max(reached, key=lambda c: c.probability)
-                default = vector_of(heaviest)
+                default = self._child_vector(heaviest)
             else:
                 heaviest = None
                 active = alphas.active
@@ -473,9 +467,14 @@ class SolverRun:
             continuation += backproject(model, step, i, default, None)
             for child in reached:
                 if child is not heaviest:
-                    continuation += backproject(model, step, i, vector_of(child) - default, child.columns)
+                    continuation += backproject(model, step, i, self._child_vector(child) - default, child.columns)
         vector += self.gamma * continuation
         return vector
+
+    def _child_vector(self, child: _Child) -> FloatArray:
+        """The best alpha vector of a child, in the frame of the outcome (not its canonical one)."""
+        vector = self.lower.set(child.node.belief.x).vector(child.node.alpha)
+        return self.canonical.unpermute(vector, child.perms, self.model.block_shape) if child.perms else vector
 
     # --- trials --------------------------------------------------------------------------
 
