@@ -271,6 +271,10 @@ class PlanningModel:
             self._class_rewards[key] = table
         return table
 
+    def reward_bounds(self) -> tuple[float, float]:
+        """The least and the largest expected immediate reward of any state and action."""
+        return self._source.reward_bounds()
+
     def clear_cache(self) -> None:
         """Forget the steps built so far (they are rebuilt when asked for again)."""
         self._steps.clear()
@@ -427,6 +431,9 @@ class _Source:
     def symmetries(self) -> tuple[tuple[tuple[int, ...], ...], ...]:
         return tuple(() for _ in self.blocks)
 
+    def reward_bounds(self) -> tuple[float, float]:
+        raise NotImplementedError
+
     def reward_at(self, action: int, x: int, y: int) -> float:
         return float(self.step(action, x).reward[y])
 
@@ -453,6 +460,9 @@ class _FlatSource(_Source):
             fingerprints.setdefault(key, []).append(a)
         self.action_classes = tuple(ActionClass(tuple(m)) for m in fingerprints.values())
         self.initial = (InitialState(0, 1.0, (np.array(model.initial, dtype=np.float64),)),)
+
+    def reward_bounds(self) -> tuple[float, float]:
+        return float(self._reward.min()), float(self._reward.max())
 
     def step(self, action: int, x: int) -> Step:
         transition = self._trans[action]
@@ -839,6 +849,14 @@ class _FactoredSource(_Source):
 
     def reward_at(self, action: int, x: int, y: int) -> float:
         raise ModelError("rewards of single states of very large hidden spaces are not available yet")
+
+    def reward_bounds(self) -> tuple[float, float]:
+        """Per action the sum of each reward term's least (largest) value: bounds on R."""
+        low, high = np.inf, -np.inf
+        for _, _, rewards in self._factors:
+            low = min(low, sum(float(f.values.min()) for f in rewards))
+            high = max(high, sum(float(f.values.max()) for f in rewards))
+        return float(low), float(high)
 
     # --- symmetries ----------------------------------------------------------------------
 

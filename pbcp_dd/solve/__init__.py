@@ -104,18 +104,18 @@ def extract_policy(run: SolverRun) -> AlphaVectorPolicy:
     actions: dict[int, np.ndarray] = {}
     for x, alphas in lower.sets.items():
         active = alphas.active
-        matrix = alphas.matrix
         beliefs = by_x.get(x, [])
         if beliefs and len(active) > 1:
             keep: set[int] = set()
-            for start in range(0, len(beliefs), 512):
-                joints = np.stack([b.joint() for b in beliefs[start:start + 512]])
-                keep.update(int(k) for k in np.argmax(matrix @ joints.T, axis=0))
+            for start in range(0, len(beliefs), 64):
+                joints = np.stack([b.joint() for b in beliefs[start:start + 64]])
+                values, index = alphas.active_values(joints.T)
+                keep.update(int(index[k]) for k in np.argmax(values, axis=0))
             chosen = sorted(keep)
         else:
-            chosen = list(range(len(active)))
-        vectors[x] = matrix[chosen].copy()
-        actions[x] = alphas.actions[chosen].copy()
+            chosen = [int(i) for i in active]
+        vectors[x] = np.stack([alphas.vector(i) for i in chosen])
+        actions[x] = np.array([alphas.action(i) for i in chosen], dtype=np.int64)
     return AlphaVectorPolicy(run.model, vectors, actions)
 
 

@@ -21,14 +21,14 @@ may stop at any time and remain bounds.
 from __future__ import annotations
 
 import itertools
+import re
 import time
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ModelError
 from ..model.access import FloatArray, IntArray, PlanningModel, Step
 from .belief import Belief
 
@@ -81,8 +81,9 @@ def backproject(model: PlanningModel, step: Step, successor_index: int, value: F
     return result if batch else result[0]
 
 
-def observed_reachable(model: PlanningModel, starts: Sequence[int], limit: int = 1 << 20) -> list[int]:
-    """The observed values reachable from `starts` (breadth first, in order of discovery)."""
+def observed_reachable(model: PlanningModel, starts: Sequence[int], limit: int = 1 << 20) -> tuple[list[int], bool]:
+    """The observed values reachable from `starts`, breadth first (the nearest first), at
+    most `limit` of them; and whether that is all of them."""
     seen = dict.fromkeys(starts)
     queue = deque(starts)
     while queue:
@@ -91,15 +92,67 @@ def observed_reachable(model: PlanningModel, starts: Sequence[int], limit: int =
             for successor in model.step(klass.representative, x).successors:
                 if successor.x not in seen:
                     if len(seen) >= limit:
-                        raise ModelError(f"more than {limit} observed values are reachable")
+                        return list(seen), False
                     seen[successor.x] = None
                     queue.append(successor.x)
-    return list(seen)
+    return list(seen), True
 
 
 # ---------------------------------------------------------------------------------------
 # Lower bound
 # ---------------------------------------------------------------------------------------
+
+
+CHUNK_ENTRIES = 1 << 19
+"""Rows are stored in chunks of at most this many numbers: no array of the bounds grows
+with the number of vectors or points (a model with 10^5 hidden states keeps 5 rows per
+chunk, the dialog domain hundreds)."""
+
+
+class Rows:
+    """Append-only rows of a fixed width, in chunks of at most :data:`CHUNK_ENTRIES`."""
+
+    def __init__(self, width: int, dtype: type = np.float64) -> None:
+        self.width = width
+        self.per_chunk = max(1, CHUNK_ENTRIES // max(1, width))
+        self.dtype = dtype
+        self.chunks: list[np.ndarray] = []
+        self.size = 0
+
+    def append(self, row: np.ndarray) -> int:
+        slot = self.size % self.per_chunk
+        if slot == 0:
+            self.chunks.append(np.zeros((min(self.per_chunk, max(8, self.size)), self.width), dtype=self.dtype))
+        chunk = self.chunks[-1]
+        if slot >= len(chunk):
+            grown: np.ndarray = np.zeros((min(self.per_chunk, 2 * len(chunk)), self.width), dtype=self.dtype)
+            grown[:len(chunk)] = chunk
+            self.chunks[-1] = chunk = grown
+        chunk[slot] = row
+        self.size += 1
+        return self.size - 1
+
+    def row(self, i: int) -> np.ndarray:
+        return self.chunks[i // self.per_chunk][i % self.per_chunk]
+
+    def ranges(self, start: int = 0, stop: int | None = None) -> Iterator[tuple[int, np.ndarray]]:
+        """(first index, view) for the rows from `start` to `stop`, chunk by chunk."""
+        stop = self.size if stop is None else stop
+        i = start
+        while i < stop:
+            c, offset = divmod(i, self.per_chunk)
+            end = min(stop, (c + 1) * self.per_chunk)
+            yield i, self.chunks[c][offset:offset + (end - i)]
+            i = end
+
+    def product(self, matrix: np.ndarray, start: int = 0) -> np.ndarray:
+        """``rows[start:] @ matrix`` (the result has one row per stored row)."""
+        parts = [view @ matrix for _, view in self.ranges(start)]
+        return np.concatenate(parts) if parts else np.zeros((0, *matrix.shape[1:]))
+
+    def take(self, index: Sequence[int] | np.ndarray) -> np.ndarray:
+        """The rows at `index` as one array (only for a few rows)."""
+        return np.stack([self.row(int(i)) for i in index]) if len(index) else np.zeros((0, self.width))
 
 
 class AlphaSet:
@@ -109,50 +162,66 @@ class AlphaSet:
 
     def __init__(self, n_hidden: int) -> None:
         self.n_hidden = n_hidden
-        self._log = np.zeros((8, n_hidden))
-        self._log_actions = np.zeros(8, dtype=np.int64)
-        self.size = 0
+        self._log = Rows(n_hidden)
+        self._log_actions: list[int] = []
         self.active_mask = np.zeros(8, dtype=bool)
+        self._compact: tuple[Rows, IntArray, int] | None = None
+
+    @property
+    def size(self) -> int:
+        return self._log.size
 
     def add(self, vector: Vector, action: int) -> int:
-        if self.size == len(self._log):
-            capacity = 2 * len(self._log)
-            self._log = np.resize(self._log, (capacity, self.n_hidden))
-            self._log_actions = np.resize(self._log_actions, capacity)
-            self.active_mask = np.resize(self.active_mask, capacity)
-        i = self.size
-        self._log[i] = vector
-        self._log_actions[i] = action
+        if self.size == len(self.active_mask):
+            self.active_mask = np.resize(self.active_mask, 2 * len(self.active_mask))
+        i = self._log.append(vector)
+        self._log_actions.append(int(action))
         self.active_mask[i] = True
-        self.size += 1
         return i
 
     def vector(self, i: int) -> Vector:
-        return self._log[i]
+        return self._log.row(i)
 
     def action(self, i: int) -> int:
-        return int(self._log_actions[i])
+        return self._log_actions[i]
 
-    def since(self, start: int) -> FloatArray:
-        """The log entries from `start` on (a view)."""
-        return self._log[start:self.size]
+    def since(self, start: int, joints: FloatArray) -> FloatArray:
+        """Values ``log[start:] @ joints`` (one row per vector, one column per belief)."""
+        return self._log.product(joints, start)
+
+    def compact(self) -> tuple[Rows, IntArray]:
+        """The active vectors (rows) and their log indices, cached until changed."""
+        if self._compact is None or self._compact[2] != self.size:
+            index = self.active
+            rows = Rows(self.n_hidden)
+            for i in index:
+                rows.append(self._log.row(int(i)))
+            self._compact = (rows, index, self.size)
+        return self._compact[0], self._compact[1]
 
     @property
     def active(self) -> np.ndarray:
         return np.nonzero(self.active_mask[:self.size])[0]
 
+    def active_values(self, joints: FloatArray) -> tuple[FloatArray, IntArray]:
+        """Values of the active vectors at beliefs (columns of `joints`), and their log indices."""
+        rows, index = self.compact()
+        return rows.product(joints), index
+
     @property
     def matrix(self) -> FloatArray:
-        return self._log[self.active]
+        """The active vectors as one array (for policies and small models)."""
+        return self._log.take(self.active)
 
     @property
     def actions(self) -> np.ndarray:
-        return self._log_actions[self.active]
+        return np.array(self._log_actions, dtype=np.int64)[self.active]
 
     def keep(self, indices: Sequence[int]) -> None:
         """Keep only these log entries active."""
         self.active_mask[:] = False
-        self.active_mask[np.asarray(indices, dtype=np.int64)] = True
+        self.active_mask[np.asarray(sorted(indices), dtype=np.int64)] = True
+        self._compact = None
 
     def __len__(self) -> int:
         return int(self.active_mask[:self.size].sum())
@@ -177,8 +246,8 @@ class LowerBound:
         return alphas
 
     def value(self, belief: Belief) -> float:
-        alphas = self.set(belief.x)
-        return float(np.max(alphas.matrix @ belief.joint()))
+        values, _ = self.set(belief.x).active_values(belief.joint()[:, None])
+        return float(values.max())
 
     def count(self) -> int:
         return sum(len(s) for s in self.sets.values())
@@ -194,32 +263,28 @@ _NO_ACTION = 0
 
 
 class PointSet:
-    """Belief points of one observed value with their upper values, blockwise."""
+    """Belief points of one observed value with their upper values, blockwise (rows)."""
 
     def __init__(self, block_sizes: Sequence[int]) -> None:
         self.block_sizes = tuple(block_sizes)
-        self.capacity = 16
         self.count = 0
-        self.blocks = [np.zeros((self.capacity, n)) for n in self.block_sizes]
-        self.inverse = [np.zeros((self.capacity, n)) for n in self.block_sizes]
+        self.blocks = [Rows(n) for n in self.block_sizes]
+        self.inverse = [Rows(n) for n in self.block_sizes]
         """1 / blocks, infinite where a point has no mass (for the ratios φ)."""
-        self.values = np.zeros(self.capacity)
-        self.corner_values = np.zeros(self.capacity)
-        self.alive = np.zeros(self.capacity, dtype=bool)
+        self.values = np.zeros(16)
+        self.corner_values = np.zeros(16)
+        self.alive = np.zeros(16, dtype=bool)
 
     def add(self, blocks: Sequence[FloatArray], value: float, corner_value: float) -> int:
-        if self.count == self.capacity:
-            self.capacity *= 2
-            self.blocks = [np.resize(b, (self.capacity, b.shape[1])) for b in self.blocks]
-            self.inverse = [np.resize(b, (self.capacity, b.shape[1])) for b in self.inverse]
-            self.values = np.resize(self.values, self.capacity)
-            self.corner_values = np.resize(self.corner_values, self.capacity)
-            self.alive = np.resize(self.alive, self.capacity)
+        if self.count == len(self.values):
+            self.values = np.resize(self.values, 2 * self.count)
+            self.corner_values = np.resize(self.corner_values, 2 * self.count)
+            self.alive = np.resize(self.alive, 2 * self.count)
         i = self.count
         for b, block in enumerate(blocks):
-            self.blocks[b][i] = block
+            self.blocks[b].append(block)
             with np.errstate(divide="ignore"):
-                self.inverse[b][i] = np.where(block > 0, 1.0 / block, np.inf)
+                self.inverse[b].append(np.where(block > 0, 1.0 / block, np.inf))
         self.values[i] = value
         self.corner_values[i] = corner_value
         self.alive[i] = True
@@ -229,13 +294,17 @@ class PointSet:
     def ratios(self, beliefs: Sequence[Sequence[FloatArray]], since: int) -> FloatArray:
         """φ[j, i] for the beliefs j (given by their blocks) and the points i from `since` on."""
         phi = np.ones((len(beliefs), self.count - since))
-        for b in range(len(self.block_sizes)):
-            inverse = self.inverse[b][since:self.count]  # (points, n_B)
+        for b, width in enumerate(self.block_sizes):
             stacked = np.stack([blocks[b] for blocks in beliefs])  # (beliefs, n_B)
-            with np.errstate(invalid="ignore"):
-                ratio = stacked[:, None, :] * inverse[None, :, :]
-            # 0 * inf (neither has mass there) is NaN, which fmin skips
-            phi *= np.fmin.reduce(ratio, axis=2)
+            step = max(1, CHUNK_ENTRIES // max(1, width * len(beliefs)))
+            for first, inverse in self.inverse[b].ranges(since, self.count):
+                for lo in range(0, len(inverse), step):
+                    part = inverse[lo:lo + step]
+                    with np.errstate(invalid="ignore"):
+                        ratio = stacked[:, None, :] * part[None, :, :]
+                    # 0 * inf (neither has mass there) is NaN, which fmin skips
+                    column = first - since + lo
+                    phi[:, column:column + len(part)] *= np.fmin.reduce(ratio, axis=2)
         return phi
 
 
@@ -277,6 +346,50 @@ class Canonical:
             belief.cache["canonical"] = cached
         return cached  # type: ignore[return-value]
 
+    def tie_signature(self, model: PlanningModel, belief: Belief) -> Callable[[str], str] | None:
+        """At a canonical belief with equal probabilities inside a class of interchangeable
+        values, actions that swap such values (ConfirmItem(coffee) and ConfirmItem(coke) at
+        a uniform belief) have the same value: a function naming each action's orbit, or
+        None when the belief has no such ties."""
+        if not self.active:
+            return None
+        groups: dict[str, int] = {}
+        for b, (block, classes) in enumerate(zip(belief.blocks, self.classes, strict=True)):
+            if not classes:
+                continue
+            variable = model.hidden[model.blocks[b].variables[0]]
+            for members in classes:
+                values = block[list(members)]
+                start = 0
+                for i in range(1, len(members) + 1):
+                    if i == len(members) or abs(values[i] - values[start]) > 1e-12:
+                        if i - start > 1:
+                            gid = len(set(groups.values()))
+                            for j in range(start, i):
+                                name = variable.values[members[j]]
+                                if name in groups:
+                                    return None  # a name in two groups: no renaming is safe
+                                groups[name] = gid
+                        start = i
+        if not groups:
+            return None
+        word = re.compile(r"(?<![A-Za-z0-9'])(" + "|".join(re.escape(n) for n in sorted(groups, key=len, reverse=True))
+                          + r")(?![A-Za-z0-9'])")
+
+        def signature(name: str) -> str:
+            seen: dict[str, str] = {}
+
+            def rename(match: re.Match[str]) -> str:
+                value = match.group(0)
+                if value not in seen:
+                    gid = groups[value]
+                    seen[value] = f"\x00{gid}.{sum(1 for v in seen if groups[v] == gid)}"
+                return seen[value]
+
+            return word.sub(rename, name)
+
+        return signature
+
     def canonical_belief(self, belief: Belief) -> tuple[Belief, tuple[IntArray | None, ...]]:
         """The belief in canonical form (itself when nothing moves) and the permutations."""
         blocks, perms = self.form(belief)
@@ -314,6 +427,7 @@ class UpperBound:
         """A constant upper bound (the largest discounted reward), for observed values the
         initial bound did not reach."""
         self.points: dict[int, PointSet] = {}
+        self.fib_used: dict[int, set[int]] = {}
 
     def corner(self, x: int) -> Vector:
         c = self.corners.get(x)
@@ -335,8 +449,20 @@ class UpperBound:
         value = float(self.corner(belief.x) @ joint)
         fib = self.fib.get(belief.x)
         if fib is not None and len(fib):
-            value = min(value, float(np.max(fib @ joint)))
+            values = fib @ joint
+            k = int(np.argmax(values))
+            self.fib_used.setdefault(belief.x, set()).add(k)
+            value = min(value, float(values[k]))
         return value
+
+    def prune_fib(self) -> None:
+        """Keep the fast-informed-bound vectors that gave some belief its bound (any subset
+        of them is still an upper bound)."""
+        for x, used in self.fib_used.items():
+            fib = self.fib.get(x)
+            if fib is not None and len(used) < len(fib):
+                self.fib[x] = fib[sorted(used)]
+        self.fib_used = {}
 
     def interpolate_many(self, beliefs: Sequence[Belief], seen: Sequence[int] | None = None) -> FloatArray:
         """The sawtooth bound of beliefs of one observed value, belief j over the points from
@@ -378,21 +504,13 @@ class InitialBounds:
     seconds: float
 
 
-def reward_range(model: PlanningModel, xs: Sequence[int]) -> tuple[float, float]:
-    low, high = np.inf, -np.inf
-    for x in xs:
-        for k in range(len(model.action_classes)):
-            rewards = model.class_rewards(k, x)
-            low = min(low, float(rewards.min()))
-            high = max(high, float(rewards.max()))
-    return low, high
-
-
-def _expected_next(model: PlanningModel, step: Step, values: dict[int, FloatArray]) -> FloatArray:
-    """Σ_{x', y'} P(x', y' | x, y, a) values[x'](y') over y (observations summed out)."""
+def _expected_next(model: PlanningModel, step: Step, values: dict[int, FloatArray], outside: float) -> FloatArray:
+    """Σ_{x', y'} P(x', y' | x, y, a) values[x'](y') over y (observations summed out);
+    observed values without values count as `outside`."""
     total = np.zeros(model.n_hidden)
     for i, successor in enumerate(step.successors):
-        total += backproject(model, step, i, values[successor.x], None)
+        value = values.get(successor.x)
+        total += backproject(model, step, i, np.full(model.n_hidden, outside) if value is None else value, None)
     return total
 
 
@@ -402,8 +520,9 @@ def initial_bounds(model: PlanningModel, xs: Sequence[int], *, deadline: float,
     `xs` (closed under the dynamics), each iteration stopped at convergence or `deadline`."""
     started = time.perf_counter()
     gamma = model.discount
-    low, high = reward_range(model, xs)
+    low, high = model.reward_bounds()
     floor, ceiling = low / (1 - gamma), high / (1 - gamma)
+    inside = set(xs)
     classes = model.action_classes
     steps = {(k, x): model.step(klass.representative, x) for k, klass in enumerate(classes) for x in xs}
     rewards = {(k, x): model.class_rewards(k, x) for k in range(len(classes)) for x in xs}
@@ -417,7 +536,10 @@ def initial_bounds(model: PlanningModel, xs: Sequence[int], *, deadline: float,
                 step = steps[k, x]
                 nxt = np.zeros_like(blind[k, x])
                 for i, successor in enumerate(step.successors):
-                    nxt += backproject(model, step, i, blind[k, successor.x], None)
+                    if successor.x in inside:
+                        nxt += backproject(model, step, i, blind[k, successor.x], None)
+                    else:  # beyond the observed values computed: the least discounted reward
+                        nxt += backproject(model, step, i, np.full(model.n_hidden, floor), None)[None, :]
                 new = np.maximum(blind[k, x], rewards[k, x] + gamma * nxt)
                 change = max(change, float(np.max(np.abs(new - blind[k, x]))))
                 blind[k, x] = new
@@ -439,7 +561,7 @@ def initial_bounds(model: PlanningModel, xs: Sequence[int], *, deadline: float,
         for x in xs:
             best = np.full(model.n_hidden, -np.inf)
             for k in range(len(classes)):
-                cont = _expected_next(model, steps[k, x], value)
+                cont = _expected_next(model, steps[k, x], value, ceiling)
                 continuation[k, x] = cont
                 best = np.maximum(best, rewards[k, x].max(axis=0) + gamma * cont)
             new = np.minimum(value[x], best)
@@ -457,7 +579,7 @@ def initial_bounds(model: PlanningModel, xs: Sequence[int], *, deadline: float,
         stacked = {x: np.concatenate([q[k, x] for k in range(len(classes))]) for x in xs}
         for k in range(len(classes)):
             for x in xs:
-                cont = _informed_continuation(model, steps[k, x], vmax, stacked)
+                cont = _informed_continuation(model, steps[k, x], vmax, stacked, ceiling)
                 new = np.minimum(q[k, x], rewards[k, x] + gamma * cont[None, :])
                 change = max(change, float(np.max(q[k, x] - new)))
                 q[k, x] = new
@@ -472,7 +594,7 @@ def initial_bounds(model: PlanningModel, xs: Sequence[int], *, deadline: float,
 
 
 def _informed_continuation(model: PlanningModel, step: Step, vmax: dict[int, FloatArray],
-                           stacked: dict[int, FloatArray]) -> FloatArray:
+                           stacked: dict[int, FloatArray], outside: float) -> FloatArray:
     """Σ_{x', o} max_{a'} Σ_{y'} P(x', y', o | x, y, a) Q(x', y', a') over y.
 
     Where each hidden state has one successor the maximum moves inside the sum (the
@@ -481,6 +603,9 @@ def _informed_continuation(model: PlanningModel, step: Step, vmax: dict[int, Flo
     total = np.zeros(model.n_hidden)
     deterministic = step.deterministic
     for i, successor in enumerate(step.successors):
+        if successor.x not in vmax:
+            total += backproject(model, step, i, np.full(model.n_hidden, outside), None)
+            continue
         if deterministic:
             total += backproject(model, step, i, vmax[successor.x], None)
             continue

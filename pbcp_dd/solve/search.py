@@ -64,6 +64,10 @@ class SolverOptions:
     """Seconds between two progress records."""
     symmetries: bool = True
     """Compare beliefs in the canonical form of the model's symmetries (upper bound)."""
+    observed_limit: int = 4096
+    """Observed values the initial bounds cover at most (the nearest to the start)."""
+    entries_limit: int = 1 << 26
+    """Numbers the initial bounds may hold (observed values x actions x hidden states)."""
     fibers: bool = True
     """Use the bound along each belief block's fiber (see :class:`SolverRun`)."""
 
@@ -208,7 +212,11 @@ class SolverRun:
         self.merge = self.canonical.active
         """Nodes are canonical beliefs: beliefs a symmetry maps onto each other are one node."""
         starts = initial_beliefs(model)
-        xs = observed_reachable(model, [b.x for _, b in starts])
+        limit = max(1, min(options.observed_limit, options.entries_limit // max(1, model.n_hidden * len(model.actions))))
+        xs, complete = observed_reachable(model, [b.x for _, b in starts], limit)
+        if not complete:
+            self.note(f"initial bounds on the {len(xs)} observed values nearest the start; beyond them the "
+                      "bounds start from the least and the largest discounted reward")
         init_deadline = self.started + (0.5 * options.timeout if options.timeout is not None else 600.0)
         bounds = initial_bounds(model, xs, deadline=init_deadline)
         self.init_seconds = bounds.seconds
@@ -243,11 +251,21 @@ class SolverRun:
             groups.setdefault(node.belief.x, []).append(node)
         for x, group in groups.items():
             alphas = self.lower.set(x)
+            fresh = [n for n in group if n.lb_seen == 0] if lower else []
+            if fresh:
+                values, index = alphas.active_values(np.stack([n.belief.joint() for n in fresh]).T)
+                best = np.argmax(values, axis=0)
+                for j, n in enumerate(fresh):
+                    value = float(values[best[j], j])
+                    if value > n.lb:
+                        n.lb = value
+                        n.alpha = int(index[best[j]])
+                    n.lb_seen = alphas.size
             stale = [n for n in group if n.lb_seen < alphas.size] if lower else []
             if stale:
                 start = min(n.lb_seen for n in stale)
                 joints = np.stack([n.belief.joint() for n in stale])
-                values = alphas.since(start) @ joints.T  # (vectors, nodes)
+                values = alphas.since(start, joints.T)  # (vectors, nodes)
                 seen = np.array([n.lb_seen for n in stale]) - start
                 values[np.arange(values.shape[0])[:, None] < seen[None, :]] = -np.inf
                 best = np.argmax(values, axis=0)
@@ -364,13 +382,20 @@ class SolverRun:
         model = self.model
         joint = node.belief.joint()
         children: list[list[_Child]] = []
-        rewards = np.empty(len(model.action_classes))
+        rewards_list: list[float] = []
         best = []
+        signature = self.canonical.tie_signature(model, node.belief) if self.merge else None
+        orbits: set[str] = set()
         for k, klass in enumerate(model.action_classes):
+            if signature is not None and len(klass.members) == 1:
+                orbit = signature(model.actions[klass.representative])
+                if orbit in orbits:
+                    continue  # a symmetry that fixes the belief maps it onto a class already here
+                orbits.add(orbit)
             values = model.class_rewards(k, node.belief.x) @ joint
             m = int(np.argmax(values))
             best.append(klass.members[m])
-            rewards[k] = values[m]
+            rewards_list.append(float(values[m]))
             outcomes = successors(model, node.belief, klass.representative)
             row = []
             for o in outcomes:
@@ -378,7 +403,7 @@ class SolverRun:
                 row.append(_Child(o.probability, self._node(belief), o.successor, o.columns, perms))
             children.append(row)
         node.children = children
-        node.rewards = rewards
+        node.rewards = np.array(rewards_list)
         node.best_member = best
 
     def backup(self, node: _Node) -> None:
@@ -462,8 +487,8 @@ class SolverRun:
                 default = self._child_vector(heaviest)
             else:
                 heaviest = None
-                active = alphas.active
-                default = alphas.vector(int(active[int(np.argmax(alphas.matrix.sum(axis=1)))]))
+                totals, index = alphas.active_values(np.ones((model.n_hidden, 1)))
+                default = alphas.vector(int(index[int(np.argmax(totals[:, 0]))]))
             continuation += backproject(model, step, i, default, None)
             for child in reached:
                 if child is not heaviest:
@@ -562,6 +587,7 @@ class SolverRun:
         options = self.options
         last_report = -math.inf
         check_memory = 0
+        next_prune = 200
         try:
             for p, root in self.roots:
                 if p > 0:
@@ -585,11 +611,25 @@ class SolverRun:
                 if now - last_report >= options.progress_interval:
                     self._record()
                     last_report = now
+                if self.backups >= next_prune:
+                    self.prune()
+                    next_prune = self.backups + max(500, self.backups // 2)
                 self.trial()
         except KeyboardInterrupt:
             self.stop_reason = STOP_INTERRUPTED
         self._record()
         return self.stop_reason
+
+    def prune(self) -> None:
+        """Deactivate the alpha vectors that are the best at no node (their beliefs keep the
+        values they had), and drop the fast-informed-bound vectors no belief used."""
+        best: dict[int, set[int]] = {}
+        for node in self.nodes.values():
+            best.setdefault(node.belief.x, set()).add(node.alpha)
+        for x, alphas in self.lower.sets.items():
+            recent = range(max(0, alphas.size - 32), alphas.size)
+            alphas.keep(sorted(best.get(x, set()) | set(recent)))
+        self.upper.prune_fib()
 
     def _record(self) -> None:
         record = self.progress()
