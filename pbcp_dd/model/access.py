@@ -177,6 +177,9 @@ class PlanningModel:
         self._symmetries: tuple[tuple[tuple[int, ...], ...], ...] | None = None
         self._steps: dict[tuple[int, int], Step] = {}
         self._class_rewards: dict[tuple[int, int], FloatArray] = {}
+        self._cached = 0
+        self.cache_limit = 1 << 25
+        """Numbers the step cache may hold before the oldest steps are dropped (256 MiB)."""
 
     # --- names -------------------------------------------------------------------------
 
@@ -259,6 +262,11 @@ class PlanningModel:
         if step is None:
             step = self._source.step(action, x)
             self._steps[key] = step
+            self._cached += _step_entries(step)
+            while self._cached > self.cache_limit and len(self._steps) > 1:
+                oldest = next(iter(self._steps))
+                self._cached -= _step_entries(self._steps.pop(oldest))
+                self._class_rewards.pop((self.class_of[oldest[0]], oldest[1]), None)
         return step
 
     def class_rewards(self, klass: int, x: int) -> FloatArray:
@@ -279,16 +287,11 @@ class PlanningModel:
         """Forget the steps built so far (they are rebuilt when asked for again)."""
         self._steps.clear()
         self._class_rewards.clear()
+        self._cached = 0
 
     def cached_entries(self) -> int:
         """Numbers held by the step cache (for memory accounting)."""
-        total = 0
-        for step in self._steps.values():
-            total += step.reward.size
-            total += sum(t.nnz for t in step.transitions if t is not None)
-            for successor in step.successors:
-                total += sum(f.likelihood.size for f in successor.observation)
-        return total
+        return self._cached
 
     # --- structure queries ------------------------------------------------------------
 
@@ -392,6 +395,15 @@ class PlanningModel:
             o += int(factor.codes[int(rng.choice(len(row), p=row / row.sum()))])
         y2 = int(np.ravel_multi_index(tuple(next_values), self.block_shape)) if self.blocks else 0
         return successor.x, y2, o, float(step.reward[y]) if self.dense else self._source.reward_at(action, x, y)
+
+
+def _step_entries(step: Step) -> int:
+    total = step.reward.size
+    total += sum(2 * t.nnz for t in step.transitions if t is not None)
+    for successor in step.successors:
+        total += sum(f.likelihood.size for f in successor.observation)
+        total += sum(w.size for _, w in successor.state_weights)
+    return total
 
 
 def planning_model(model: FlatPomdp | FactoredPomdp, *, blocks: bool = True) -> PlanningModel:

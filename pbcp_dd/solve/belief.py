@@ -9,6 +9,7 @@ about the item touches the item block only, and the other blocks are shared, not
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 from dataclasses import dataclass, field
 
@@ -34,6 +35,8 @@ class Belief:
 
     def joint(self) -> FloatArray:
         """The distribution over the hidden index y (the product of the blocks), cached."""
+        if len(self.blocks) == 1:
+            return self.blocks[0]
         if not self._joint:
             joint = np.ones(1)
             for block in self.blocks:
@@ -42,13 +45,19 @@ class Belief:
             self._joint.append(joint)
         return self._joint[0]
 
+    def forget_joint(self) -> None:
+        """Drop the cached product (it is recomputed when asked for)."""
+        self._joint.clear()
+
     @property
     def key(self) -> bytes:
         """Identifies the belief up to rounding (equal beliefs reached in another order)."""
         if not self._key:
-            parts = [np.int64(self.x).tobytes()]
-            parts.extend(np.round(b, _DIGITS).tobytes() for b in self.blocks)
-            self._key.append(b"/".join(parts))
+            digest = hashlib.blake2b(np.int64(self.x).tobytes(), digest_size=20)
+            for b in self.blocks:
+                digest.update(b"/")
+                digest.update(np.round(b, _DIGITS).tobytes())
+            self._key.append(digest.digest())
         return self._key[0]
 
     def marginal(self, model: PlanningModel, variable: str) -> FloatArray:

@@ -81,6 +81,17 @@ def backproject(model: PlanningModel, step: Step, successor_index: int, value: F
     return result if batch else result[0]
 
 
+def plain_successor(step: Step) -> int | None:
+    """The next observed value of a step that changes nothing hidden and has one outcome
+    for the observed part (a move, a question), else None: its expectations are lookups."""
+    if len(step.successors) != 1:
+        return None
+    successor = step.successors[0]
+    if successor.weight != 1.0 or successor.state_weights or any(t is not None for t in step.transitions):
+        return None
+    return successor.x
+
+
 def observed_reachable(model: PlanningModel, starts: Sequence[int], limit: int = 1 << 20) -> tuple[list[int], bool]:
     """The observed values reachable from `starts`, breadth first (the nearest first), at
     most `limit` of them; and whether that is all of them."""
@@ -507,6 +518,10 @@ class InitialBounds:
 def _expected_next(model: PlanningModel, step: Step, values: dict[int, FloatArray], outside: float) -> FloatArray:
     """Σ_{x', y'} P(x', y' | x, y, a) values[x'](y') over y (observations summed out);
     observed values without values count as `outside`."""
+    plain = plain_successor(step)
+    if plain is not None:
+        found = values.get(plain)
+        return np.full(model.n_hidden, outside) if found is None else found
     total = np.zeros(model.n_hidden)
     for i, successor in enumerate(step.successors):
         value = values.get(successor.x)
@@ -534,6 +549,14 @@ def initial_bounds(model: PlanningModel, xs: Sequence[int], *, deadline: float,
         for k in range(len(classes)):
             for x in xs:
                 step = steps[k, x]
+                plain = plain_successor(step)
+                if plain is not None:
+                    target = blind.get((k, plain))
+                    nxt = target if target is not None else np.full_like(blind[k, x], floor)
+                    new = np.maximum(blind[k, x], rewards[k, x] + gamma * nxt)
+                    change = max(change, float(np.max(new - blind[k, x])))
+                    blind[k, x] = new
+                    continue
                 nxt = np.zeros_like(blind[k, x])
                 for i, successor in enumerate(step.successors):
                     if successor.x in inside:
@@ -600,6 +623,10 @@ def _informed_continuation(model: PlanningModel, step: Step, vmax: dict[int, Flo
     Where each hidden state has one successor the maximum moves inside the sum (the
     bound is then the MDP's); observations made of several factors whose combinations
     are many are summed out (the MDP's bound, still an upper bound)."""
+    plain = plain_successor(step)
+    if plain is not None:
+        found = vmax.get(plain)
+        return np.full(model.n_hidden, outside) if found is None else found
     total = np.zeros(model.n_hidden)
     deterministic = step.deterministic
     for i, successor in enumerate(step.successors):

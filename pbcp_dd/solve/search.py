@@ -22,6 +22,7 @@ What the model's structure buys (:mod:`pbcp_dd.model.access`):
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import time
@@ -302,8 +303,11 @@ class SolverRun:
                 if block.size < 2 or np.count_nonzero(block) <= 1:
                     keys.append(None)
                 else:
-                    keys.append(b"/".join([np.int64(node.belief.x).tobytes(), np.int64(k).tobytes(),
-                                           *(r for j, r in enumerate(rounded) if j != k)]))
+                    digest = hashlib.blake2b(np.int64(node.belief.x).tobytes() + np.int64(k).tobytes(), digest_size=20)
+                    for j, r in enumerate(rounded):
+                        if j != k:
+                            digest.update(b"/" + r)
+                    keys.append(digest.digest())
             node.contexts = keys
         return node.contexts
 

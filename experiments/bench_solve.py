@@ -1,0 +1,227 @@
+"""Solver benchmark: `pbcp-dd solve` beside SARSOP's `pomdpsol`, same model files, same machine.
+
+Every case is a model file (the dialog domains compiled once by pbcp-dd into factored POMDPX,
+SARSOP's own example files from $SARSOP_DIR/examples/POMDPX, the generated large model);
+both solvers get the same file, precision and time limit, each in a fresh process.  pbcp-dd
+reports wall and CPU seconds (its --timeout is wall clock); SARSOP's --timeout and its
+Time column are CPU seconds, so the ratio compares CPU seconds.  Peak memory is pbcp-dd's
+(the child's maximum resident set).
+
+    python experiments/bench_solve.py                      # all cases
+    python experiments/bench_solve.py --cases tiger dialog-2i2p2r
+    python experiments/bench_solve.py --no-sarsop
+
+Writes experiments/results/solve.{json,md}.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "experiments" / "results"
+DIALOG = ROOT / "encodings" / "dialog"
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    source: str
+    """"dialog:NiNpNr", "sarsop:FILE" (from $SARSOP_DIR/examples/POMDPX) or "large"."""
+    discount: float | None
+    precision: float
+    timeout: float
+    target: str
+    """What the issue asks for, in words."""
+    target_seconds: float | None = None
+
+
+CASES = [
+    Case("tiger", "sarsop:Tiger.pomdpx", 0.95, 0.01, 60, "gap <= 0.01 in <= 0.5 s", 0.5),
+    Case("dialog-2i2p2r", "dialog:2i2p2r", 0.9, 0.1, 120, "gap 0.1 in <= 1.6 s (10x faster than SARSOP)", 1.6),
+    Case("dialog-4i3p2r", "dialog:4i3p2r", 0.9, 0.1, 600, "gap 0.1 in <= 120 s", 120),
+    Case("dialog-10i10p10r", "dialog:10i10p10r", 0.9, 0.1, 600, "gap 0.1 in <= 10 min, no |S|^2 array", 600),
+    Case("rocksample-7-8", "sarsop:RockSample_7_8.pomdpx", 0.95, 1e-3, 60,
+         "bounds after 60 s beside SARSOP's; LB within 5% of SARSOP's"),
+    Case("large", "large", None, 0.1, 600, "10^7 states, certified gap reported, peak <= 2 GiB"),
+]
+
+
+@dataclass
+class Run:
+    case: str
+    solver: str
+    status: str
+    seconds: float | None = None
+    cpu_seconds: float | None = None
+    lower: float | None = None
+    upper: float | None = None
+    stop: str = ""
+    trials: int | None = None
+    backups: int | None = None
+    peak_mib: float | None = None
+
+    @property
+    def gap(self) -> float | None:
+        return None if self.lower is None or self.upper is None else self.upper - self.lower
+
+
+def model_file(case: Case, directory: Path) -> Path | None:
+    """The POMDPX file of a case (compiled or generated into `directory`), None if unavailable."""
+    kind, _, argument = case.source.partition(":")
+    if kind == "sarsop":
+        sarsop = os.environ.get("SARSOP_DIR")
+        path = Path(sarsop, "examples", "POMDPX", argument) if sarsop else None
+        return path if path is not None and path.is_file() else None
+    if kind == "dialog":
+        items, persons, rooms = (int(n) for n in re.findall(r"\d+", argument))
+        path = directory / f"busy-{argument}.pomdpx"
+        subprocess.run([sys.executable, "-m", "pbcp_dd", "compile", str(DIALOG / "dialog.pbcp"), str(DIALOG / "busy.pbcp"),
+                        "-c", f"n_items={items}", "-c", f"n_persons={persons}", "-c", f"n_rooms={rooms}",
+                        "--discount", str(case.discount), "--factored", "-o", str(path), "-q"], check=True)
+        return path
+    if kind == "large":
+        sys.path.insert(0, str(ROOT))
+        from pbcp_dd.io.pomdpx import save_pomdpx
+        from tests.solve.large_models import large_model
+
+        path = directory / "large.pomdpx"
+        save_pomdpx(large_model(), path)
+        return path
+    raise ValueError(case.source)
+
+
+_CHILD = """
+import json, resource, sys
+from pbcp_dd.cli import main
+status = main(sys.argv[2:])
+json.dump({"status": status, "peak_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}, open(sys.argv[1], "w"))
+"""
+
+
+def run_pbcp(case: Case, path: Path, directory: Path) -> Run:
+    log, info = directory / f"{case.name}.jsonl", directory / f"{case.name}.json"
+    command = [sys.executable, "-c", _CHILD, str(info), "solve", str(path), "--precision", str(case.precision),
+               "--timeout", str(case.timeout), "--log", str(log), "-q", "-o", str(directory / f"{case.name}.policy")]
+    if case.discount is not None:
+        command += ["--discount", str(case.discount)]
+    environment = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    done = subprocess.run(command, capture_output=True, text=True, env=environment)
+    if done.returncode != 0 or not log.is_file():
+        return Run(case.name, "pbcp-dd", "error: " + (done.stderr.strip().splitlines() or ["?"])[-1])
+    last = json.loads(log.read_text().strip().splitlines()[-1])
+    peak = json.loads(info.read_text())["peak_kib"] / 1024
+    return Run(case.name, "pbcp-dd", "ok", last["seconds"], last["cpu_seconds"], last["lower"], last["upper"],
+               last["stop"], last["trials"], last["backups"], round(peak, 1))
+
+
+_SARSOP_ROW = re.compile(r"^\s*([\d.]+)\s+(\d+)\s+(\d+)\s+(-?[\d.e+-]+)\s+(-?[\d.e+-]+)\s+([\d.e+-]+)\s+\d+\s+\d+\s*$")
+
+
+def run_sarsop(case: Case, path: Path, directory: Path) -> Run:
+    if shutil.which("pomdpsol") is None:
+        return Run(case.name, "SARSOP", "skipped: pomdpsol is not on PATH")
+    model = path
+    if case.discount is not None:
+        model = directory / f"{case.name}-sarsop.pomdpx"
+        text = path.read_text(encoding="ISO-8859-1")
+        model.write_text(re.sub(r"<Discount>[^<]*</Discount>", f"<Discount>{case.discount}</Discount>", text),
+                         encoding="ISO-8859-1")
+    started = time.perf_counter()
+    before = os.times()
+    done = subprocess.run(["pomdpsol", str(model), "--precision", str(case.precision), "--timeout", str(case.timeout),
+                           "-o", str(directory / f"{case.name}-sarsop.policy")], capture_output=True, text=True,
+                          cwd=directory)
+    after = os.times()
+    rows = [m for line in done.stdout.splitlines() if (m := _SARSOP_ROW.match(line))]
+    if not rows:
+        return Run(case.name, "SARSOP", f"error: exit {done.returncode}")
+    seconds, trials, backups, lower, upper, _ = rows[-1].groups()
+    stop = "precision reached" if "target precision reached" in done.stdout else (
+        "timeout" if "Preset timeout reached" in done.stdout or "timeout" in done.stdout.lower() else "other")
+    cpu = (after.children_user + after.children_system) - (before.children_user + before.children_system)
+    del seconds
+    return Run(case.name, "SARSOP", "ok", time.perf_counter() - started, cpu, float(lower), float(upper), stop,
+               int(trials), int(backups))
+
+
+def _number(value: float | None, digits: int = 4) -> str:
+    return "" if value is None else f"{value:.{digits}g}" if abs(value) >= 1e4 else f"{value:.{digits}f}"
+
+
+def render(runs: list[Run], cases: list[Case]) -> str:
+    lines = ["| case | solver | CPU s | wall s | lower | upper | gap | stop | trials | backups | peak MiB |",
+             "|---|---|---:|---:|---:|---:|---:|---|---:|---:|---:|"]
+    for run in runs:
+        if run.status != "ok":
+            lines.append(f"| {run.case} | {run.solver} | | | | | | {run.status} | | | |")
+            continue
+        lines.append(f"| {run.case} | {run.solver} | {_number(run.cpu_seconds, 2)} | {_number(run.seconds, 2)} | "
+                     f"{_number(run.lower)} | {_number(run.upper)} | {_number(run.gap)} | {run.stop} | "
+                     f"{run.trials or ''} | {run.backups or ''} | {run.peak_mib or ''} |")
+    lines += ["", "| case | target | pbcp-dd | SARSOP / pbcp-dd |", "|---|---|---|---|"]
+    for case in cases:
+        ours = next((r for r in runs if r.case == case.name and r.solver == "pbcp-dd" and r.status == "ok"), None)
+        theirs = next((r for r in runs if r.case == case.name and r.solver == "SARSOP" and r.status == "ok"), None)
+        if ours is None:
+            continue
+        met = ""
+        if case.target_seconds is not None and ours.stop == "precision reached":
+            met = "met" if (ours.cpu_seconds or 0) <= case.target_seconds else "not met"
+        verdict = f"gap {_number(ours.gap)} after {_number(ours.cpu_seconds, 2)} CPU s {met}".strip()
+        if theirs is None:
+            ratio = "SARSOP not run"
+        elif ours.stop == theirs.stop == "precision reached":
+            ratio = f"{(theirs.cpu_seconds or 0) / max(ours.cpu_seconds or 1e-9, 1e-9):.1f}x (CPU seconds to the same precision)"
+        else:
+            ratio = (f"SARSOP gap {_number(theirs.gap)} ({theirs.stop}, {_number(theirs.cpu_seconds, 1)} CPU s)"
+                     + (f"; LB ours/SARSOP {ours.lower / theirs.lower:.3f}" if ours.lower and theirs.lower else ""))
+        lines.append(f"| {case.name} | {case.target} | {verdict} | {ratio} |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--cases", nargs="+", default=[c.name for c in CASES], choices=[c.name for c in CASES])
+    parser.add_argument("--no-sarsop", action="store_true", help="run pbcp-dd only")
+    parser.add_argument("--no-save", action="store_true")
+    arguments = parser.parse_args()
+    cases = [c for c in CASES if c.name in arguments.cases]
+    runs: list[Run] = []
+    with tempfile.TemporaryDirectory() as scratch:
+        directory = Path(scratch)
+        for case in cases:
+            path = model_file(case, directory)
+            if path is None:
+                runs.append(Run(case.name, "pbcp-dd", "skipped: set SARSOP_DIR to a SARSOP checkout"))
+                continue
+            print(f"{case.name}: pbcp-dd ...", file=sys.stderr, flush=True)
+            runs.append(run_pbcp(case, path, directory))
+            if not arguments.no_sarsop:
+                print(f"{case.name}: SARSOP ...", file=sys.stderr, flush=True)
+                runs.append(run_sarsop(case, path, directory))
+            print(render(runs, cases), file=sys.stderr)
+    table = render(runs, cases)
+    rendered = (f"# Solver benchmark\n\n`python experiments/bench_solve.py` on {platform.machine()}, "
+                f"{os.cpu_count()} cores, Python {platform.python_version()}, {time.strftime('%Y-%m-%d')}; "
+                "one fresh process per run, both solvers on the same POMDPX file.\n\n" + table + "\n")
+    print(rendered)
+    if not arguments.no_save:
+        RESULTS.mkdir(parents=True, exist_ok=True)
+        (RESULTS / "solve.json").write_text(json.dumps([asdict(r) for r in runs], indent=1) + "\n")
+        (RESULTS / "solve.md").write_text(rendered)
+
+
+if __name__ == "__main__":
+    main()
