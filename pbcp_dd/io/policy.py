@@ -32,6 +32,7 @@ from .cassandra import format_number
 
 if TYPE_CHECKING:
     from ..model.access import PlanningModel
+    from ..solve.bounds import Rows
     from ..solve.policy import AlphaVectorPolicy
 
 _HEADER = ('<Policy version="0.1" type="value" model={model} '
@@ -42,12 +43,18 @@ def write_policy(policy: AlphaVectorPolicy, out: TextIO, *, model_name: str = ""
     """Write `policy` in SARSOP's format (hidden states in declaration order)."""
     model = policy.model
     order = model.declaration_order()
-    count = sum(len(policy.vectors[x]) for x in sorted(policy.vectors))
+    if model.restricted:
+        raise FormatError(
+            "SARSOP's policy format needs vectors over every combination of the hidden variables, "
+            f"{int(np.prod([len(v.values) for v in model.source_hidden_variables()], dtype=np.float64)):.3g} here",
+            notes=["pbcp-dd solved this model on the hidden states reachable from b0; its policy can be "
+                   "simulated (pbcp-dd simulate) but not written for SARSOP"])
+    count = policy.size
     out.write('<?xml version="1.0" encoding="ISO-8859-1"?>\n')
     out.write(_HEADER.format(model=quoteattr(model_name or "pbcp-dd")) + "\n")
     out.write(f'<AlphaVector vectorLength="{model.n_hidden}" numObsValue="{model.n_observed}" numVectors="{count}">\n')
     for x in sorted(policy.vectors):
-        for vector, action in zip(policy.vectors[x], policy.actions[x], strict=True):
+        for vector, action in zip(policy.rows(x), policy.actions[x], strict=True):
             numbers = " ".join(format_number(float(v)) for v in vector[order])
             out.write(f'<Vector action="{int(action)}" obsValue="{x}">{numbers} </Vector>\n')
     out.write("</AlphaVector> </Policy>\n")
@@ -123,8 +130,19 @@ def read_policy_text(text: str, model: PlanningModel, path: str = "<policy>") ->
         actions.setdefault(x, []).append(action)
     if not vectors:
         raise FormatError(f"{path}: the policy has no vectors")
-    return AlphaVectorPolicy(model, {x: np.stack(v) for x, v in vectors.items()},
+    return AlphaVectorPolicy(model, {x: _rows(v, length) for x, v in vectors.items()},
                              {x: np.array(a, dtype=np.int64) for x, a in actions.items()})
+
+
+def _rows(vectors: list[np.ndarray], length: int) -> np.ndarray | Rows:
+    from ..solve.bounds import Rows
+
+    if len(vectors) * length < 1 << 19:
+        return np.stack(vectors)
+    rows = Rows(length)
+    for vector in vectors:
+        rows.append(vector)
+    return rows
 
 
 def load_policy(path: str | Path, model: PlanningModel) -> AlphaVectorPolicy:

@@ -174,6 +174,7 @@ class PlanningModel:
         self.action_classes = source.action_classes
         self.class_of = {a: c for c, klass in enumerate(self.action_classes) for a in klass.members}
         self.initial = source.initial
+        self.restricted = source.restricted
         self._symmetries: tuple[tuple[tuple[int, ...], ...], ...] | None = None
         self._steps: dict[tuple[int, int], Step] = {}
         self._class_rewards: dict[tuple[int, int], FloatArray] = {}
@@ -335,6 +336,12 @@ class PlanningModel:
                         break
         return result
 
+    def source_hidden_variables(self) -> tuple[Variable, ...]:
+        """The hidden variables as the model declares them (before any restriction)."""
+        source = self._source
+        return tuple(source._decl) if isinstance(source, _ReachableSource) else tuple(
+            self.hidden[v] for v in source.declared_hidden)
+
     def symmetries(self) -> tuple[tuple[tuple[int, ...], ...], ...]:
         """Per belief block, classes of interchangeable values (each of at least two).
 
@@ -406,16 +413,39 @@ def _step_entries(step: Step) -> int:
     return total
 
 
-def planning_model(model: FlatPomdp | FactoredPomdp, *, blocks: bool = True) -> PlanningModel:
+def planning_model(model: FlatPomdp | FactoredPomdp, *, blocks: bool = True,
+                   reachable: bool | None = None) -> PlanningModel:
     """The access layer of a flat or factored model.
 
-    With `blocks` False the hidden variables form one block (the joint belief).
+    With `blocks` False the hidden variables form one block (the joint belief).  With
+    `reachable` True the hidden index covers only the hidden states reachable from b0 (in
+    one block); None decides by size: hidden spaces too large for dense vectors, or belief
+    blocks of more than :data:`REACHABLE_FROM` states of which at most half are reachable.
     """
     if model.discount >= 1.0:
         raise ModelError(f"the discount {model.discount} is not below 1: the solver needs a discounted model",
                          notes=["give --discount G with G < 1"])
     if isinstance(model, FlatPomdp):
         return PlanningModel(_FlatSource(model))
+    if reachable:
+        return PlanningModel(_ReachableSource(model))
+    hidden_product = 1
+    for variable in model.state_variables:
+        if not variable.fully_observable:
+            hidden_product *= variable.size
+    if reachable is None and hidden_product > REACHABLE_FROM:
+        # one belief block of many states, or too many for dense vectors at all: if far fewer
+        # hidden states are reachable from b0, index only those
+        source = _FactoredSource(model, use_blocks=blocks, with_initial=False)
+        if hidden_product > HIDDEN_LIMIT or max(b.size for b in source.blocks) > REACHABLE_FROM:
+            try:
+                restricted = _ReachableSource(model)
+            except ModelError:
+                if hidden_product > HIDDEN_LIMIT:
+                    raise
+            else:
+                if hidden_product > HIDDEN_LIMIT or 2 * restricted.n_hidden <= hidden_product:
+                    return PlanningModel(restricted)
     return PlanningModel(_FactoredSource(model, use_blocks=blocks))
 
 
@@ -435,6 +465,8 @@ class _Source:
     initial: tuple[InitialState, ...]
 
     declared_hidden: tuple[int, ...] = (0,)
+    restricted = False
+    """Whether the hidden index covers only the hidden states reachable from b0."""
     """The hidden variables (indices into `hidden`) in the order the model declares them."""
 
     def step(self, action: int, x: int) -> Step:
@@ -571,7 +603,7 @@ class _UnionFind:
 
 
 class _FactoredSource(_Source):
-    def __init__(self, model: FactoredPomdp, *, use_blocks: bool) -> None:
+    def __init__(self, model: FactoredPomdp, *, use_blocks: bool, with_initial: bool = True) -> None:
         self.model = model
         self.discount = model.discount
         self.actions = model.actions
@@ -628,7 +660,7 @@ class _FactoredSource(_Source):
         self._obs_strides = _strides([v.size for v in model.observation_variables])
         self._obs_position = {v.name: i for i, v in enumerate(model.observation_variables)}
         self.action_classes = self._classes()
-        self.initial = self._initial_states()
+        self.initial = self._initial_states() if with_initial else ()
         self.n_hidden = int(np.prod([b.size for b in self.blocks], dtype=np.int64)) if self.blocks else 1
         self.dense = self.n_hidden <= HIDDEN_LIMIT
         del by_name
@@ -963,3 +995,275 @@ def iterate_outcomes(step: Step) -> Iterator[tuple[Successor, ObservationFactor]
     for successor in step.successors:
         for factor in successor.observation:
             yield successor, factor
+
+
+# ---------------------------------------------------------------------------------------
+# Sources: factored, restricted to the reachable hidden states
+# ---------------------------------------------------------------------------------------
+
+REACHABLE_FROM = 1 << 14
+"""Hidden spaces (or belief blocks) larger than this are restricted to their reachable part
+when that is at most half of them."""
+
+REACHABLE_LIMIT = 1 << 22
+"""Pairs (observed value, hidden state) the reachability search may visit."""
+
+
+class _ReachableSource(_FactoredSource):
+    """A factored model whose hidden variables span too many combinations for vectors over
+    all of them: the hidden index ranges over the hidden states reachable from the support
+    of b0 (found exactly, by a breadth-first search on the tables), in one block.
+
+    The product space may have billions of states while the reachable ones are few: faults
+    confined to the zone of an incident, targets on a lattice of spots.  Rows of hidden
+    states that are not reachable together with an observed value may lose the mass that
+    would leave the reachable set; no belief the solver meets puts weight on them."""
+
+    def __init__(self, model: FactoredPomdp) -> None:
+        super().__init__(model, use_blocks=False, with_initial=False)
+        declared = [self.hidden[v] for v in self.declared_hidden]
+        self._decl = declared
+        self._hsizes = tuple(v.size for v in declared)
+        self._hnames = tuple(v.name for v in declared)
+        self._hpos = {name: i for i, name in enumerate(self._hnames)}
+        starts = self._initial_support()
+        reachable = self._reach(starts)
+        self._states = np.array(sorted(reachable), dtype=np.int64)
+        if len(self._states) > HIDDEN_LIMIT:
+            raise ModelError(f"{len(self._states):,} hidden states are reachable from b0, more than the "
+                             f"{HIDDEN_LIMIT:,} the solver keeps dense vectors for",
+                             notes=["the hidden variables' product has "
+                                    f"{int(np.prod(self._hsizes, dtype=np.float64)):.3g} states"])
+        values = np.unravel_index(self._states, self._hsizes)
+        self._values = {name: np.asarray(values[i], dtype=np.int64) for i, name in enumerate(self._hnames)}
+        names = []
+        assignments = []
+        for k in range(len(self._states)):
+            combo = tuple(declared[i].values[int(values[i][k])] for i in range(len(declared)))
+            assignments.append(combo)
+            names.append(", ".join(f"{n}={v}" for n, v in zip(self._hnames, combo, strict=True)))
+        self.hidden = (Variable("hidden", tuple(names), self._hnames, tuple(assignments)),)
+        self.blocks = (Block((0,), (len(self._states),)),)
+        self.block_of = dict.fromkeys(self._hnames, 0)
+        self.declared_hidden = (0,)
+        self.restricted = True
+        self.n_hidden = len(self._states)
+        self.dense = True
+        self.initial = tuple(InitialState(x, p, (self._vector(weights),)) for x, p, weights in starts)
+
+    def _vector(self, weights: dict[int, float]) -> FloatArray:
+        vector = np.zeros(len(self._states))
+        keys = np.array(sorted(weights), dtype=np.int64)
+        vector[np.searchsorted(self._states, keys)] = [weights[int(k)] for k in keys]
+        return vector
+
+    def symmetries(self) -> tuple[tuple[tuple[int, ...], ...], ...]:
+        return ((),)
+
+    # --- the initial support and the reachable states ---------------------------------------
+
+    def _initial_support(self) -> list[tuple[int, float, dict[int, float]]]:
+        observed_starts = []
+        support: list[tuple[tuple[int, ...], float]] = [((), 1.0)]
+        for k, variable in enumerate(self.observed):
+            factor = None
+            extended = []
+            for values, p in support:
+                fixed = {Parent.state(self.observed[j].name): values[j] for j in range(k)}
+                factor = _restrict(self._initial_table[variable.name], fixed)
+                if factor.parents:
+                    raise ModelError(f"the initial table of {variable.name} depends on variables declared after it")
+                for value in np.nonzero(factor.values)[0]:
+                    extended.append(((*values, int(value)), p * float(factor.values[value])))
+            support = extended
+        order = self._initial_order()
+        for values, p in support:
+            x = int(np.ravel_multi_index(values, self._observed_sizes)) if self.observed else 0
+            start: dict[Parent, int] = {Parent.state(v.name): values[i] for i, v in enumerate(self.observed)}
+            partial: list[tuple[dict[str, int], float]] = [({}, 1.0)]
+            for name in order:
+                grown = []
+                for assignment, q in partial:
+                    where = dict(start)
+                    where.update({Parent.state(n): v for n, v in assignment.items()})
+                    factor = _restrict(self._initial_table[name], where)
+                    for value in np.nonzero(factor.values)[0]:
+                        grown.append(({**assignment, name: int(value)}, q * float(factor.values[value])))
+                if len(grown) > REACHABLE_LIMIT:
+                    raise ModelError(f"the initial belief has more than {REACHABLE_LIMIT:,} hidden states with "
+                                     "positive probability: too many for the solver")
+                partial = grown
+            weights: dict[int, float] = {}
+            for assignment, q in partial:
+                y = int(np.ravel_multi_index(tuple(assignment[n] for n in self._hnames), self._hsizes))
+                weights[y] = weights.get(y, 0.0) + q
+            total = sum(weights.values())
+            if abs(total - 1.0) > 1e-6:
+                raise ModelError(f"the initial belief over the hidden variables sums to {total!r}, not 1")
+            observed_starts.append((x, p, weights))
+        return observed_starts
+
+    def _initial_order(self) -> list[str]:
+        """The hidden variables with the parents of each initial table first."""
+        order: list[str] = []
+        pending = list(self._hnames)
+        while pending:
+            for name in pending:
+                parents = {q.variable for q in self._initial_table[name].parents} & set(self._hnames)
+                if parents <= set(order):
+                    order.append(name)
+                    pending.remove(name)
+                    break
+            else:
+                raise ModelError("the initial tables of the hidden variables depend on each other in a cycle")
+        return order
+
+    def _hidden_rows(self, factor: _Factor, fixed: dict[Parent, int], values: dict[str, IntArray], n: int,
+                     slice_: Slice) -> FloatArray:
+        f = _restrict(_Factor_as_table(factor), fixed)
+        index = []
+        for p in f.parents:
+            if p.slice is not slice_ or p.variable not in values:
+                raise ModelError(f"internal: parent {p} of {factor.child} is not a hidden variable of its slice")
+            index.append(values[p.variable])
+        if not index:
+            return np.broadcast_to(f.values, (n, f.values.shape[-1]))
+        return f.values[tuple(index)]
+
+    def _successors(self, action: int, x: int, states: IntArray) -> tuple[list[tuple[int, float, FloatArray | None]], IntArray, IntArray, FloatArray]:
+        """For hidden states (full indices) at `x`: the next observed values (value, weight,
+        weights per state or None), and the hidden transition as (row, next full index, p)."""
+        transitions, _, _ = self._factors[action]
+        xvalues = tuple(int(v) for v in np.unravel_index(x, self._observed_sizes)) if self.observed else ()
+        current = {Parent.state(v.name): xvalues[i] for i, v in enumerate(self.observed)}
+        n = len(states)
+        decoded = np.unravel_index(states, self._hsizes)
+        values = {name: np.asarray(decoded[i], dtype=np.int64) for i, name in enumerate(self._hnames)}
+        row_index = np.arange(n, dtype=np.int64)
+        cols = np.zeros(n, dtype=np.int64)
+        probs = np.ones(n)
+        for name, size in zip(self._hnames, self._hsizes, strict=True):
+            rows = self._hidden_rows(transitions[name], current, values, n, Slice.STATE)
+            r, v = np.nonzero(rows[row_index])
+            probs = probs[r] * rows[row_index[r], v]
+            row_index = row_index[r]
+            cols = cols[r] * size + v
+            if len(cols) > REACHABLE_LIMIT:
+                raise ModelError("a step of the model has too many hidden successors for the solver")
+        observed = []
+        parts: list[tuple[float | None, FloatArray]] = []
+        for variable in self.observed:
+            factor = _restrict(_Factor_as_table(transitions[variable.name]), current)
+            if not factor.parents:
+                parts.append((None, factor.values.reshape(-1)))
+            else:
+                parts.append((0.0, self._hidden_rows(transitions[variable.name], current, values, n, Slice.STATE)))
+        supports = [np.nonzero(v if kind is None else v.sum(axis=0))[0] for kind, v in parts]
+        for combo in itertools.product(*supports):
+            weight = 1.0
+            per_state: FloatArray | None = None
+            for (kind, table), value in zip(parts, combo, strict=True):
+                if kind is None:
+                    weight *= float(table[value])
+                else:
+                    column = table[:, value]
+                    per_state = column if per_state is None else per_state * column
+            x2 = int(np.ravel_multi_index(tuple(int(c) for c in combo), self._observed_sizes)) if self.observed else 0
+            observed.append((x2, weight, per_state))
+        return observed, row_index, cols, probs
+
+    def _reach(self, starts: list[tuple[int, float, dict[int, float]]]) -> set[int]:
+        seen: dict[int, set[int]] = {}
+        frontier: dict[int, set[int]] = {}
+        for x, _, weights in starts:
+            seen.setdefault(x, set()).update(weights)
+            frontier.setdefault(x, set()).update(weights)
+        total = sum(len(v) for v in seen.values())
+        while frontier:
+            x, ys = frontier.popitem()
+            states = np.array(sorted(ys), dtype=np.int64)
+            for klass in self.action_classes:
+                observed, rows, cols, _ = self._successors(klass.representative, x, states)
+                for x2, weight, per_state in observed:
+                    if weight <= 0:
+                        continue
+                    keep = np.ones(len(rows), dtype=bool) if per_state is None else per_state[rows] > 0
+                    new = set(np.unique(cols[keep]).tolist()) - seen.setdefault(x2, set())
+                    if new:
+                        seen[x2].update(new)
+                        frontier.setdefault(x2, set()).update(new)
+                        total += len(new)
+                        if total > REACHABLE_LIMIT:
+                            raise ModelError(f"more than {REACHABLE_LIMIT:,} (observed, hidden) states are reachable "
+                                             "from b0: the model is too large for the solver")
+        return set().union(*seen.values())
+
+    # --- steps -------------------------------------------------------------------------------
+
+    def step(self, action: int, x: int) -> Step:
+        _, observations, rewards = self._factors[action]
+        n = len(self._states)
+        observed, rows, cols, probs = self._successors(action, x, self._states)
+        position = np.searchsorted(self._states, cols)
+        position = np.minimum(position, n - 1)
+        inside = self._states[position] == cols
+        transition = sp.csr_matrix((probs[inside], (rows[inside], position[inside])), shape=(n, n))
+        identity = _is_identity(transition)
+        successors = []
+        for x2, weight, per_state in observed:
+            x2values = np.unravel_index(x2, self._observed_sizes) if self.observed else ()
+            nxt = {Parent.next(v.name): int(x2values[i]) for i, v in enumerate(self.observed)}
+            factors = self._joint_observation(observations, nxt)
+            successors.append(Successor(x2, weight, () if per_state is None else ((0, np.asarray(per_state)),), factors))
+        reward = self._reachable_reward(rewards, x, transition, observed)
+        return Step(action, x, (None if identity else transition,), tuple(successors), reward)
+
+    def _joint_observation(self, observations: dict[str, _Factor], nxt: dict[Parent, int]) -> tuple[ObservationFactor, ...]:
+        n = len(self._states)
+        likelihood = np.ones((n, 1))
+        codes = np.zeros(1, dtype=np.int64)
+        hidden_parents = False
+        for variable in self.observation_variables:
+            factor = _restrict(_Factor_as_table(observations[variable.name]), nxt)
+            hidden_parents = hidden_parents or bool(factor.parents)
+            rows = self._hidden_rows(observations[variable.name], nxt, self._values, n, Slice.NEXT)
+            stride = self._obs_strides[self._obs_position[variable.name]]
+            likelihood = (likelihood[:, :, None] * rows[:, None, :]).reshape(n, -1)
+            codes = (codes[:, None] + stride * np.arange(rows.shape[1])[None, :]).reshape(-1)
+            keep = np.any(likelihood > 0, axis=0)
+            likelihood, codes = likelihood[:, keep], codes[keep]
+        variables = tuple(range(len(self.observation_variables)))
+        if not hidden_parents:
+            return (ObservationFactor(None, np.ascontiguousarray(likelihood[:1]), codes, variables),)
+        return (ObservationFactor(0, np.ascontiguousarray(likelihood), codes, variables),)
+
+    def _reachable_reward(self, rewards: list[_Factor], x: int, transition: Matrix,
+                          observed: list[tuple[int, float, FloatArray | None]]) -> FloatArray:
+        n = len(self._states)
+        xvalues = tuple(int(v) for v in np.unravel_index(x, self._observed_sizes)) if self.observed else ()
+        current = {Parent.state(v.name): xvalues[i] for i, v in enumerate(self.observed)}
+        total = np.zeros(n)
+        coo = transition.tocoo()
+        for factor in rewards:
+            f = _restrict(_Factor_as_table(factor), current)
+            terms: list[tuple[float, FloatArray | None, _Factor]] = []
+            next_observed = [p for p in f.parents if p.slice is Slice.NEXT and p.variable in self._observed_index]
+            if next_observed:
+                for x2, weight, per_state in observed:
+                    xv = np.unravel_index(x2, self._observed_sizes)
+                    fixed = {p: int(xv[self._observed_index[p.variable]]) for p in next_observed}
+                    terms.append((weight, per_state, _restrict(_Factor_as_table(f), fixed)))
+            else:
+                terms.append((1.0, None, f))
+            for weight, per_state, g in terms:
+                if not g.parents:
+                    part = np.full(n, float(g.values))
+                elif all(p.slice is Slice.STATE for p in g.parents):
+                    part = g.values[tuple(self._values[p.variable] for p in g.parents)]
+                else:
+                    # E over the next hidden values: along the transition's entries
+                    index = tuple(self._values[p.variable][coo.row] if p.slice is Slice.STATE
+                                  else self._values[p.variable][coo.col] for p in g.parents)
+                    part = np.bincount(coo.row, weights=coo.data * g.values[index], minlength=n)
+                total += weight * (part if per_state is None else per_state * part)
+        return total

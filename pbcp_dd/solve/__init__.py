@@ -27,6 +27,7 @@ from ..model.access import PlanningModel, planning_model
 from ..model.factored import FactoredPomdp
 from ..model.flat import FlatPomdp
 from .belief import Belief, Outcome, initial_belief, initial_beliefs, successors, update
+from .bounds import CHUNK_ENTRIES, Rows
 from .policy import AlphaVectorPolicy, read_policy
 from .search import JsonLog, Progress, SolverOptions, SolverRun
 from .simulate import Estimate, SimulationResult, simulate
@@ -100,7 +101,7 @@ def extract_policy(run: SolverRun) -> AlphaVectorPolicy:
     by_x: dict[int, list[Belief]] = {}
     for node in run.nodes.values():
         by_x.setdefault(node.belief.x, []).append(node.belief)
-    vectors: dict[int, np.ndarray] = {}
+    vectors: dict[int, np.ndarray | Rows] = {}
     actions: dict[int, np.ndarray] = {}
     for x, alphas in lower.sets.items():
         active = alphas.active
@@ -114,7 +115,13 @@ def extract_policy(run: SolverRun) -> AlphaVectorPolicy:
             chosen = sorted(keep)
         else:
             chosen = [int(i) for i in active]
-        vectors[x] = np.stack([alphas.vector(i) for i in chosen])
+        if len(chosen) * run.model.n_hidden < CHUNK_ENTRIES:
+            vectors[x] = np.stack([alphas.vector(i) for i in chosen])
+        else:
+            rows = Rows(run.model.n_hidden)
+            for i in chosen:
+                rows.append(alphas.vector(i))
+            vectors[x] = rows
         actions[x] = np.array([alphas.action(i) for i in chosen], dtype=np.int64)
     return AlphaVectorPolicy(run.model, vectors, actions)
 

@@ -234,6 +234,21 @@ class AlphaSet:
         self.active_mask[np.asarray(sorted(indices), dtype=np.int64)] = True
         self._compact = None
 
+    def compact_log(self) -> dict[int, int]:
+        """Forget the inactive vectors (their memory too); returns old index -> new index."""
+        mapping: dict[int, int] = {}
+        rows = Rows(self.n_hidden)
+        actions: list[int] = []
+        for i in self.active:
+            mapping[int(i)] = rows.append(self._log.row(int(i)))
+            actions.append(self._log_actions[int(i)])
+        self._log = rows
+        self._log_actions = actions
+        self.active_mask = np.ones(max(8, rows.size), dtype=bool)
+        self.active_mask[rows.size:] = False
+        self._compact = None
+        return mapping
+
     def __len__(self) -> int:
         return int(self.active_mask[:self.size].sum())
 
@@ -274,14 +289,17 @@ _NO_ACTION = 0
 
 
 class PointSet:
-    """Belief points of one observed value with their upper values, blockwise (rows)."""
+    """Belief points of one observed value with their upper values, blockwise (rows).
+
+    A point is kept as the reciprocals of its blocks in single precision (infinite where it
+    has no mass): that is all the ratios φ need, at a quarter of the memory.  Rounding could
+    make a ratio too large by a relative 2^-24; φ is shrunk by 10^-6, so the bound stays an
+    upper bound."""
 
     def __init__(self, block_sizes: Sequence[int]) -> None:
         self.block_sizes = tuple(block_sizes)
         self.count = 0
-        self.blocks = [Rows(n) for n in self.block_sizes]
-        self.inverse = [Rows(n) for n in self.block_sizes]
-        """1 / blocks, infinite where a point has no mass (for the ratios φ)."""
+        self.inverse = [Rows(n, np.float32) for n in self.block_sizes]
         self.values = np.zeros(16)
         self.corner_values = np.zeros(16)
         self.alive = np.zeros(16, dtype=bool)
@@ -293,30 +311,47 @@ class PointSet:
             self.alive = np.resize(self.alive, 2 * self.count)
         i = self.count
         for b, block in enumerate(blocks):
-            self.blocks[b].append(block)
-            with np.errstate(divide="ignore"):
-                self.inverse[b].append(np.where(block > 0, 1.0 / block, np.inf))
+            with np.errstate(divide="ignore", over="ignore"):
+                self.inverse[b].append(np.where(block > 0, 1.0 / block, np.inf).astype(np.float32))
         self.values[i] = value
         self.corner_values[i] = corner_value
         self.alive[i] = True
         self.count += 1
         return i
 
+    def compact(self) -> dict[int, int]:
+        """Forget the dead points; returns old index -> new index."""
+        mapping: dict[int, int] = {}
+        inverse = [Rows(n, np.float32) for n in self.block_sizes]
+        alive = np.nonzero(self.alive[:self.count])[0]
+        for new, old in enumerate(alive):
+            for b in range(len(self.block_sizes)):
+                inverse[b].append(self.inverse[b].row(int(old)))
+            mapping[int(old)] = new
+        self.values = np.resize(self.values[alive], max(16, len(alive)))
+        self.corner_values = np.resize(self.corner_values[alive], max(16, len(alive)))
+        self.alive = np.zeros(max(16, len(alive)), dtype=bool)
+        self.alive[:len(alive)] = True
+        self.inverse, self.count = inverse, len(alive)
+        return mapping
+
     def ratios(self, beliefs: Sequence[Sequence[FloatArray]], since: int) -> FloatArray:
-        """φ[j, i] for the beliefs j (given by their blocks) and the points i from `since` on."""
+        """φ[j, i] for the beliefs j (given by their blocks) and the points i from `since` on,
+        rounded down."""
         phi = np.ones((len(beliefs), self.count - since))
         for b, width in enumerate(self.block_sizes):
-            stacked = np.stack([blocks[b] for blocks in beliefs])  # (beliefs, n_B)
+            stacked = np.stack([blocks[b] for blocks in beliefs]).astype(np.float32)  # (beliefs, n_B)
             step = max(1, CHUNK_ENTRIES // max(1, width * len(beliefs)))
             for first, inverse in self.inverse[b].ranges(since, self.count):
                 for lo in range(0, len(inverse), step):
                     part = inverse[lo:lo + step]
-                    with np.errstate(invalid="ignore"):
+                    with np.errstate(invalid="ignore", over="ignore"):
                         ratio = stacked[:, None, :] * part[None, :, :]
                     # 0 * inf (neither has mass there) is NaN, which fmin skips
                     column = first - since + lo
                     phi[:, column:column + len(part)] *= np.fmin.reduce(ratio, axis=2)
-        return phi
+        phi *= 1.0 - 1e-6
+        return np.minimum(phi, 1.0)
 
 
 class Canonical:

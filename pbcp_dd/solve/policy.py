@@ -13,7 +13,7 @@ fully observable values (the MOMDP form), so that SARSOP's ``pomdpsim`` and
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +22,7 @@ import numpy as np
 from ..errors import FormatError
 from ..model.access import FloatArray, IntArray, PlanningModel
 from .belief import Belief
+from .bounds import Rows
 
 
 @dataclass(frozen=True, eq=False)
@@ -29,17 +30,30 @@ class AlphaVectorPolicy:
     """Alpha vectors per observed value (hidden index in the model's block order)."""
 
     model: PlanningModel
-    vectors: Mapping[int, FloatArray]
-    """x -> array of shape (vectors, n_hidden)."""
+    vectors: Mapping[int, FloatArray | Rows]
+    """x -> the vectors, an array of shape (vectors, n_hidden) or :class:`Rows` (chunks, for
+    large hidden spaces)."""
     actions: Mapping[int, IntArray]
     """x -> the action of each vector."""
 
+    def rows(self, x: int) -> Iterator[FloatArray]:
+        """The vectors of observed value `x`, one by one."""
+        vectors = self.vectors.get(x)
+        if vectors is None:
+            return
+        if isinstance(vectors, Rows):
+            for _, chunk in vectors.ranges():
+                yield from chunk
+        else:
+            yield from vectors
+
     def _best(self, belief: Belief) -> tuple[float, int]:
         vectors = self.vectors.get(belief.x)
-        if vectors is None or len(vectors) == 0:
+        if vectors is None or len(self.actions.get(belief.x, ())) == 0:
             raise FormatError(f"the policy has no alpha vector for {self.model.observed_name(belief.x) or 'this model'}",
                               notes=["was it computed for this model?"])
-        values = vectors @ belief.joint()
+        joint = belief.joint()
+        values = vectors.product(joint[:, None])[:, 0] if isinstance(vectors, Rows) else vectors @ joint
         k = int(np.argmax(values))
         return float(values[k]), k
 
@@ -58,7 +72,7 @@ class AlphaVectorPolicy:
     @property
     def size(self) -> int:
         """The number of alpha vectors."""
-        return sum(len(v) for v in self.vectors.values())
+        return sum(len(a) for a in self.actions.values())
 
     def write(self, path: str | Path, *, model_name: str = "") -> None:
         """Write the policy as a SARSOP ``.policy`` file."""

@@ -22,6 +22,9 @@ What the model's structure buys (:mod:`pbcp_dd.model.access`):
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import gc
 import hashlib
 import json
 import math
@@ -202,6 +205,7 @@ class SolverRun:
         self.memory_limit = options.memory_limit or memory_limit()
         self.trials = 0
         self.backups = 0
+        self.shrinks = 0
         self.history: list[Progress] = []
         self.stop_reason = ""
         self.nodes: dict[bytes, _Node] = {}
@@ -609,9 +613,14 @@ class SolverRun:
                     self.stop_reason = STOP_TRIALS
                     break
                 check_memory += 1
-                if check_memory % 16 == 0 and resident_bytes() > self.memory_limit:
-                    self.stop_reason = STOP_MEMORY
-                    break
+                if check_memory % 16 == 0:
+                    used = resident_bytes()
+                    if used > 0.7 * self.memory_limit and len(self.nodes) > 4 * len(self.roots):
+                        self.shrink()
+                        used = resident_bytes()
+                    if used > self.memory_limit:
+                        self.stop_reason = STOP_MEMORY
+                        break
                 if now - last_report >= options.progress_interval:
                     self._record()
                     last_report = now
@@ -623,6 +632,40 @@ class SolverRun:
             self.stop_reason = STOP_INTERRUPTED
         self._record()
         return self.stop_reason
+
+    def shrink(self) -> None:
+        """Drop the belief graph but for the roots, keeping the bounds (alpha vectors and
+        belief points): beliefs met again get their values back from them.  Bounds memory."""
+        dropped = len(self.nodes)
+        self.prune()
+        keep = {node.belief.key: node for _, node in self.roots}
+        for node in keep.values():
+            node.children = None
+            node.q_lb = node.q_ub = None
+            node.contexts = None
+            node.face = None
+            node.face_seen = []
+            node.in_contexts = []
+        self.nodes = keep
+        self.contexts = {}
+        for x, alphas in self.lower.sets.items():
+            alphas.keep([n.alpha for n in keep.values() if n.belief.x == x] + list(alphas.active))
+            mapping = alphas.compact_log()
+            for node in keep.values():
+                if node.belief.x == x:
+                    node.alpha = mapping.get(node.alpha, 0)
+                    node.lb_seen = 0
+        for x, points in self.upper.points.items():
+            mapping = points.compact()
+            for node in keep.values():
+                if node.belief.x == x:
+                    node.point = mapping.get(node.point, -1)
+                    node.ub_seen = 0
+        self.shrinks += 1
+        gc.collect()
+        with contextlib.suppress(OSError, AttributeError):  # give the freed memory back (glibc)
+            ctypes.CDLL("libc.so.6").malloc_trim(0)
+        self.note(f"memory: dropped the belief graph of {dropped:,} beliefs (the bounds stay)")
 
     def prune(self) -> None:
         """Deactivate the alpha vectors that are the best at no node (their beliefs keep the
