@@ -185,9 +185,14 @@ class AlphaSet:
     def add(self, vector: Vector, action: int) -> int:
         if self.size == len(self.active_mask):
             self.active_mask = np.resize(self.active_mask, 2 * len(self.active_mask))
+        valid = self._compact is not None and self._compact[2] == self.size
         i = self._log.append(vector)
         self._log_actions.append(int(action))
         self.active_mask[i] = True
+        if valid and self._compact is not None:
+            rows, index, _ = self._compact
+            rows.append(vector)
+            self._compact = (rows, np.append(index, i), self.size)
         return i
 
     def vector(self, i: int) -> Vector:

@@ -37,9 +37,16 @@ import numpy as np
 
 from ..errors import UsageError
 from ..memory import memory_limit, resident_bytes
-from ..model.access import FloatArray, IntArray, PlanningModel
+from ..model.access import FloatArray, IntArray, ObservationFactor, PlanningModel
 from .belief import Belief, initial_beliefs, successors
-from .bounds import LowerBound, UpperBound, backproject, initial_bounds, observed_reachable
+from .bounds import (
+    LowerBound,
+    UpperBound,
+    backproject,
+    initial_bounds,
+    observed_reachable,
+    plain_successor,
+)
 
 STOP_PRECISION = "precision reached"
 STOP_TIMEOUT = "timeout"
@@ -66,6 +73,8 @@ class SolverOptions:
     """Bytes of resident memory; None: the limit of :func:`pbcp_dd.memory.memory_limit`."""
     progress_interval: float = 1.0
     """Seconds between two progress records."""
+    information: bool = True
+    """Bound actions that change nothing by how much they can reveal (see SolverRun._information)."""
     symmetries: bool = True
     """Compare beliefs in the canonical form of the model's symmetries (upper bound)."""
     observed_limit: int = 4096
@@ -137,8 +146,10 @@ class _Node:
         "face_seen",
         "face_steps",
         "in_contexts",
+        "klasses",
         "lb",
         "lb_seen",
+        "leaf_bounded",
         "point",
         "q_lb",
         "q_ub",
@@ -164,6 +175,9 @@ class _Node:
         self.backups = 0
         self.contexts: list[bytes | None] | None = None
         self.face_steps = 0
+        self.klasses: list[int] = []
+        """The action classes of `children`, `rewards`, `q_lb`, `q_ub` (one per orbit)."""
+        self.leaf_bounded = False
         self.face_seen: list[int] = []
         self.in_contexts: list[_Context] = []
         self.face: tuple[int, _Node | None, float, FloatArray] | None = None
@@ -211,6 +225,9 @@ class SolverRun:
         self.nodes: dict[bytes, _Node] = {}
         self.contexts: dict[bytes, _Context] = {}
         self.contexts_enabled = options.fibers and len(model.blocks) > 1
+        self.information_enabled = options.information
+        self._questions: dict[tuple[int, int], tuple[ObservationFactor, ...] | None] = {}
+        self._continuation: dict[tuple[int, int], FloatArray] = {}
         from .bounds import Canonical
 
         self.canonical = Canonical(model, options.symmetries)
@@ -295,6 +312,70 @@ class SolverRun:
                     self._face_bound(n)
                 if n.ub < n.lb:  # rounding: the bounds touch
                     n.ub = n.lb
+
+    # --- the information bound ---------------------------------------------------------------
+
+    def _question(self, klass: int, x: int) -> tuple[ObservationFactor, ...] | None:
+        """The observation factors of a class that changes nothing (hidden or observed), else None."""
+        key = (klass, x)
+        if key not in self._questions:
+            step = self.model.step(self.model.action_classes[klass].representative, x)
+            self._questions[key] = step.successors[0].observation if plain_successor(step) == x else None
+        return self._questions[key]
+
+    def _information(self, node: _Node, factors: tuple[ObservationFactor, ...], reward: float) -> float:
+        """A bound on V(b) through an action q that changes nothing: its next beliefs b_o lie
+        between b and its faces, b_o = φ_o b + (1 − φ_o) r_o with Σ_o p_o φ_o = A =
+        Σ_o min_{y in supp b} P(o | y), so Q(b, q) <= r + γ A V(b) + γ (1 − A) B where B bounds
+        the residuals (the faces of the one block observed, else the corners).  Since V(b) >=
+        Q(b, q) whenever q is the best action, V(b) <= u_q = (r + γ (1 − A) B) / (1 − γ A)."""
+        gamma = self.gamma
+        mass = 1.0
+        observed_blocks = []
+        for factor in factors:
+            if factor.block is None:
+                continue
+            support = node.belief.blocks[factor.block] > 0
+            share = float(factor.likelihood[support].min(axis=0).sum())
+            if share < 1.0 - 1e-12:
+                observed_blocks.append(factor.block)
+            mass *= share
+        residual = float(self.upper.corner(node.belief.x) @ node.belief.joint())
+        if self.contexts_enabled and len(observed_blocks) == 1:
+            block = observed_blocks[0]
+            key = self._context_keys(node)[block]
+            context = self.contexts.get(key) if key is not None else None
+            if context is not None:
+                residual = min(residual, float(node.belief.blocks[block] @ np.array([f.ub for f in context.faces])))
+        return (reward + gamma * (1.0 - mass) * residual) / (1.0 - gamma * mass)
+
+    def _leaf_bound(self, node: _Node) -> None:
+        """The information bound of a belief that has not been expanded: questions by
+        :meth:`_information`, the other classes by one step of the MDP bound."""
+        node.leaf_bounded = True
+        model = self.model
+        x = node.belief.x
+        joint = node.belief.joint()
+        best = -math.inf
+        for k in range(len(model.action_classes)):
+            reward = float(np.max(model.class_rewards(k, x) @ joint))
+            factors = self._question(k, x)
+            if factors is not None:
+                value = self._information(node, factors, reward)
+            else:
+                cont = self._continuation.get((k, x))
+                if cont is None:
+                    step = model.step(model.action_classes[k].representative, x)
+                    cont = np.zeros(model.n_hidden)
+                    for i, successor in enumerate(step.successors):
+                        cont += backproject(model, step, i, self.upper.corner(successor.x), None)
+                    self._continuation[k, x] = cont
+                value = reward + self.gamma * float(cont @ joint)
+            best = max(best, value)
+            if best >= node.ub:
+                return
+        if best < node.ub:
+            node.ub = max(best, node.lb)
 
     # --- the fiber (block-face) bound ---------------------------------------------------------
 
@@ -402,6 +483,7 @@ class SolverRun:
                 orbits.add(orbit)
             values = model.class_rewards(k, node.belief.x) @ joint
             m = int(np.argmax(values))
+            node.klasses.append(k)
             best.append(klass.members[m])
             rewards_list.append(float(values[m]))
             outcomes = successors(model, node.belief, klass.representative)
@@ -443,9 +525,19 @@ class SolverRun:
             if q_ub[k] <= best:
                 break
             children = node.children[k]
+            if self.information_enabled:
+                for c in children:
+                    if c.node.children is None and not c.node.leaf_bounded:
+                        self._leaf_bound(c.node)
             self._refresh_many([c.node for c in children], lower=False)
             q_ub[k] = node.rewards[k] + gamma * sum(c.probability * c.node.ub for c in children)
             best = max(best, float(q_ub[k]))
+        if self.information_enabled:
+            # questions that change nothing: V(b) <= max(others, min(Q_q, u_q)) (see _information)
+            for i, k in enumerate(node.klasses):
+                factors = self._question(k, node.belief.x)
+                if factors is not None:
+                    q_ub[i] = min(q_ub[i], self._information(node, factors, float(node.rewards[i])))
         node.q_lb, node.q_ub = q_lb, q_ub
         self.backups += 1
         node.backups += 1
