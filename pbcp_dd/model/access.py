@@ -176,6 +176,7 @@ class PlanningModel:
         self.initial = source.initial
         self.restricted = source.restricted
         self._symmetries: tuple[tuple[tuple[int, ...], ...], ...] | None = None
+        self._action_perms: dict[tuple[bytes | None, ...], IntArray] = {}
         self._steps: dict[tuple[int, int], Step] = {}
         self._class_rewards: dict[tuple[int, int], FloatArray] = {}
         self._cached = 0
@@ -334,6 +335,34 @@ class PlanningModel:
                     ):
                         result[a] = b
                         break
+        return result
+
+    def action_permutation(self, perms: Sequence[IntArray | None]) -> IntArray:
+        """For value permutations of the symmetric blocks (``canonical[i] = actual[perm[i]]``,
+        see :meth:`symmetries`), the action of the actual frame for each action of the
+        canonical frame: names are rewritten value by value (``ConfirmItem(coffee)`` becomes
+        ``ConfirmItem(coke)`` where coke stands at coffee's place)."""
+        key = tuple(None if p is None else p.tobytes() for p in perms)
+        cached = self._action_perms.get(key)
+        if cached is not None:
+            return cached
+        rename: dict[str, str] = {}
+        for block, perm in zip(self.blocks, perms, strict=True):
+            if perm is None:
+                continue
+            variable = self.hidden[block.variables[0]]
+            for i, j in enumerate(perm):
+                if i != int(j):
+                    rename[variable.values[i]] = variable.values[int(j)]
+        if not rename:
+            result = np.arange(len(self.actions), dtype=np.int64)
+        else:
+            word = re.compile(r"(?<![A-Za-z0-9'])(" + "|".join(re.escape(n) for n in sorted(rename, key=len, reverse=True))
+                              + r")(?![A-Za-z0-9'])")
+            index = {name: k for k, name in enumerate(self.actions)}
+            result = np.array([index[word.sub(lambda m: rename[m.group(0)], name)] for name in self.actions],
+                              dtype=np.int64)
+        self._action_perms[key] = result
         return result
 
     def source_hidden_variables(self) -> tuple[Variable, ...]:

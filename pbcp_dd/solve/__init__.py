@@ -123,7 +123,7 @@ def extract_policy(run: SolverRun) -> AlphaVectorPolicy:
                 rows.append(alphas.vector(i))
             vectors[x] = rows
         actions[x] = np.array([alphas.action(i) for i in chosen], dtype=np.int64)
-    return AlphaVectorPolicy(run.model, vectors, actions)
+    return AlphaVectorPolicy(run.model, vectors, actions, run.canonical if run.merge else None)
 
 
 __all__ = [

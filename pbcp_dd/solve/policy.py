@@ -22,7 +22,7 @@ import numpy as np
 from ..errors import FormatError
 from ..model.access import FloatArray, IntArray, PlanningModel
 from .belief import Belief
-from .bounds import Rows
+from .bounds import Canonical, Rows
 
 
 @dataclass(frozen=True, eq=False)
@@ -35,6 +35,9 @@ class AlphaVectorPolicy:
     large hidden spaces)."""
     actions: Mapping[int, IntArray]
     """x -> the action of each vector."""
+    canonical: Canonical | None = None
+    """When set, the vectors are for beliefs in the canonical form of the model's symmetries:
+    a belief is mapped to that form first, and the action mapped back."""
 
     def rows(self, x: int) -> Iterator[FloatArray]:
         """The vectors of observed value `x`, one by one."""
@@ -48,6 +51,8 @@ class AlphaVectorPolicy:
             yield from vectors
 
     def _best(self, belief: Belief) -> tuple[float, int]:
+        if self.canonical is not None:
+            belief = self.canonical.canonical_belief(belief)[0]
         vectors = self.vectors.get(belief.x)
         if vectors is None or len(self.actions.get(belief.x, ())) == 0:
             raise FormatError(f"the policy has no alpha vector for {self.model.observed_name(belief.x) or 'this model'}",
@@ -60,7 +65,11 @@ class AlphaVectorPolicy:
     def action(self, belief: Belief) -> int:
         """The action of the best vector at `belief` (an index into ``model.actions``)."""
         _, k = self._best(belief)
-        return int(self.actions[belief.x][k])
+        action = int(self.actions[belief.x][k])
+        if self.canonical is not None:
+            _, perms = self.canonical.canonical_belief(belief)
+            action = int(self.model.action_permutation(perms)[action])
+        return action
 
     def action_name(self, belief: Belief) -> str:
         return self.model.actions[self.action(belief)]
@@ -75,10 +84,54 @@ class AlphaVectorPolicy:
         return sum(len(a) for a in self.actions.values())
 
     def write(self, path: str | Path, *, model_name: str = "") -> None:
-        """Write the policy as a SARSOP ``.policy`` file."""
+        """Write the policy as a SARSOP ``.policy`` file (a policy over canonical beliefs is
+        expanded first: see :meth:`expanded`)."""
         from ..io.policy import save_policy
 
-        save_policy(self, path, model_name=model_name)
+        save_policy(self.expanded() if self.canonical is not None else self, path, model_name=model_name)
+
+    def expanded(self, *, weight: float = 1e-6, limit: int = 200_000) -> AlphaVectorPolicy:
+        """The same policy without canonical forms, for tools that evaluate vectors directly:
+        every vector, and for each belief the policy reaches from b0 with probability times
+        discount at least `weight`, the vector it uses there mapped back to that belief's
+        frame with its action.  Beyond those beliefs the expanded policy may act worse."""
+        if self.canonical is None:
+            return self
+        from collections import deque
+
+        from .belief import initial_beliefs, successors
+
+        model = self.model
+        chosen: dict[tuple[int, int, bytes], tuple[FloatArray, int]] = {}
+        for x in self.vectors:
+            for k, (vector, action) in enumerate(zip(self.rows(x), self.actions[x], strict=True)):
+                chosen[x, k, b""] = (np.array(vector), int(action))
+        queue: deque[tuple[Belief, float]] = deque((b, p) for p, b in initial_beliefs(model))
+        seen: set[bytes] = set()
+        while queue and len(chosen) < limit:
+            belief, mass = queue.popleft()
+            if belief.key in seen:
+                continue
+            seen.add(belief.key)
+            canonical, perms = self.canonical.canonical_belief(belief)
+            _, k = self._best(canonical)
+            key = (belief.x, k, b"".join(b"-" if p is None else p.tobytes() for p in perms))
+            if key not in chosen:
+                vector = next(v for i, v in enumerate(self.rows(belief.x)) if i == k)
+                action = int(model.action_permutation(perms)[int(self.actions[belief.x][k])])
+                chosen[key] = (self.canonical.unpermute(np.asarray(vector), perms, model.block_shape), action)
+            action = self.action(belief)
+            for outcome in successors(model, belief, action):
+                following = mass * outcome.probability * model.discount
+                if following >= weight:
+                    queue.append((outcome.belief, following))
+        vectors: dict[int, list[FloatArray]] = {}
+        actions: dict[int, list[int]] = {}
+        for (x, _, _), (vector, action) in chosen.items():
+            vectors.setdefault(x, []).append(vector)
+            actions.setdefault(x, []).append(action)
+        return AlphaVectorPolicy(model, {x: np.stack(v) for x, v in vectors.items()},
+                                 {x: np.array(a, dtype=np.int64) for x, a in actions.items()})
 
 
 def read_policy(path: str | Path, model: PlanningModel) -> AlphaVectorPolicy:
