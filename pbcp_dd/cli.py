@@ -18,9 +18,14 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, NoReturn, TextIO
 
-from . import __version__
-from .errors import PbcpError, PbcpWarning, UsageError
-from .progress import Progress
+# The solver multiplies small matrices: BLAS threads only cost (measured: the same wall time,
+# twice the CPU time).  Set before numpy is imported; an explicit setting wins.
+for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_variable, "1")
+
+from . import __version__  # noqa: E402
+from .errors import PbcpError, PbcpWarning, UsageError  # noqa: E402
+from .progress import Progress  # noqa: E402
 
 OUTPUT_FORMATS = {".pomdp": "pomdp", ".json": "json", ".pomdpx": "pomdpx"}
 
