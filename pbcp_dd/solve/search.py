@@ -83,6 +83,8 @@ class SolverOptions:
     """Numbers the initial bounds may hold (observed values x actions x hidden states)."""
     fibers: bool = True
     """Use the bound along each belief block's fiber (see :class:`SolverRun`)."""
+    face_trials: bool = True
+    """After each trial, one trial from the face whose gap weighs most on its beliefs."""
 
     def check(self) -> None:
         if not (self.precision > 0) or math.isinf(self.precision):
@@ -454,11 +456,49 @@ class SolverRun:
                 self.contexts[key] = context
                 for face_node in faces:
                     face_node.in_contexts.append(context)
+                for face_node in {id(f): f for f in faces}.values():
+                    self._prepare_face(face_node)
             if node not in context.member_nodes:
                 context.member_nodes.append(node)
                 node.in_contexts.append(context)
                 context.version += 1
                 context.member_blocks = np.vstack([context.member_blocks, node.belief.blocks[k][None, :]])
+
+    def _prepare_face(self, face: _Node) -> None:
+        """A new face gets the faces of its own fibers (one block more known, down to the
+        corners) and, through them, its information bound: new faces would otherwise start
+        from the corner values, and every fiber leaning on them with it."""
+        if face.leaf_bounded or face.children is not None:
+            return
+        face.leaf_bounded = True
+        self._refresh(face)
+        self._register_faces_only(face)
+        self._face_bound(face)
+        if self.information_enabled:
+            face.leaf_bounded = False
+            self._leaf_bound(face)
+
+    def _register_faces_only(self, node: _Node) -> None:
+        """Create the faces of a node's fibers without making it a member."""
+        for k, key in enumerate(self._context_keys(node)):
+            if key is None or key in self.contexts:
+                continue
+            faces = []
+            size = node.belief.blocks[k].size
+            for v in range(size):
+                vertex = np.zeros(size)
+                vertex[v] = 1.0
+                vertex.flags.writeable = False
+                blocks = list(node.belief.blocks)
+                blocks[k] = vertex
+                belief = Belief(node.belief.x, tuple(blocks))
+                faces.append(self._node(self.canonical.canonical_belief(belief)[0] if self.merge else belief))
+            context = _Context(k, faces)
+            self.contexts[key] = context
+            for face_node in faces:
+                face_node.in_contexts.append(context)
+            for face_node in {id(f): f for f in faces}.values():
+                self._prepare_face(face_node)
 
     def bounds(self) -> tuple[float, float]:
         lower = sum(p * n.lb for p, n in self.roots)
@@ -603,10 +643,14 @@ class SolverRun:
 
     # --- trials --------------------------------------------------------------------------
 
-    def trial(self) -> None:
+    def trial(self, start: _Node | None = None) -> list[_Node]:
+        """One trial from the start belief (or from `start`, a face); returns its path."""
         gamma = self.gamma
-        root_weights = [p * (n.ub - n.lb) for p, n in self.roots]
-        root = self.roots[int(np.argmax(root_weights))][1]
+        if start is None:
+            root_weights = [p * (n.ub - n.lb) for p, n in self.roots]
+            root = self.roots[int(np.argmax(root_weights))][1]
+        else:
+            root = start
         if root.children is None:
             self.backup(root)
         target = max(self.options.precision, self.options.improvement * (root.ub - root.lb))
@@ -673,6 +717,28 @@ class SolverRun:
         for visited in reversed(path):
             self.backup(visited)
         self.trials += 1
+        path.append(node)
+        return path
+
+    def _face_to_refine(self, path: Sequence[_Node]) -> _Node | None:
+        """Among the faces of the fibers of a trial's beliefs, the one whose gap weighs most:
+        a face's value bounds every belief of its fiber (and, through the information bound,
+        the belief itself), in proportion to the belief's probability of the face's value;
+        deeper beliefs weigh less by the discount."""
+        best, chosen = 0.0, None
+        weight = 1.0
+        for node in path:
+            for k, key in enumerate(self._context_keys(node)):
+                context = self.contexts.get(key) if key is not None else None
+                if context is None:
+                    continue
+                marginal = node.belief.blocks[k]
+                for v, face in enumerate(context.faces):
+                    score = weight * float(marginal[v]) * (face.ub - face.lb)
+                    if score > best and face is not node:
+                        best, chosen = score, face
+            weight *= self.gamma
+        return chosen
 
     # --- the run -------------------------------------------------------------------------
 
@@ -719,7 +785,12 @@ class SolverRun:
                 if self.backups >= next_prune:
                     self.prune()
                     next_prune = self.backups + max(500, self.backups // 2)
-                self.trial()
+                path = self.trial()
+                if self.contexts_enabled and options.face_trials:
+                    # the faces a trial's beliefs rest on are small problems of their own
+                    face = self._face_to_refine(path)
+                    if face is not None and face.ub - face.lb > options.precision:
+                        self.trial(face)
         except KeyboardInterrupt:
             self.stop_reason = STOP_INTERRUPTED
         self._record()
