@@ -733,8 +733,13 @@ class SolverRun:
                 if context is None:
                     continue
                 marginal = node.belief.blocks[k]
-                for v, face in enumerate(context.faces):
-                    score = weight * float(marginal[v]) * (face.ub - face.lb)
+                mass: dict[int, float] = {}
+                faces: dict[int, _Node] = {}
+                for v, face in enumerate(context.faces):  # faces equal by symmetry count together
+                    mass[id(face)] = mass.get(id(face), 0.0) + float(marginal[v])
+                    faces[id(face)] = face
+                for key_, face in faces.items():
+                    score = weight * mass[key_] * (face.ub - face.lb)
                     if score > best and face is not node:
                         best, chosen = score, face
             weight *= self.gamma
