@@ -83,6 +83,8 @@ class SolverOptions:
     """Numbers the initial bounds may hold (observed values x actions x hidden states)."""
     fibers: bool = True
     """Use the bound along each belief block's fiber (see :class:`SolverRun`)."""
+    face_descent: bool = True
+    """Trials may descend into a face of a belief's fibers when its weighted gap is the largest."""
     face_trials: bool = True
     """After each trial, one trial from the face whose gap weighs most on its beliefs."""
 
@@ -704,10 +706,21 @@ class SolverRun:
             next_expected = target * gamma ** (-(depth + 1))
             excess = np.array([w * (n.ub - n.lb - next_expected) for w, n in grouped])
             j = int(np.argmax(excess))
+            if self.contexts_enabled and self.options.face_descent and node.face_steps < len(self.model.blocks):
+                # the faces of the node's fibers bound its next beliefs: refine one when its
+                # weighted gap is the largest (one step later, at the same depth)
+                face, mass = self._heaviest_face(node, expected)
+                if face is not None and gamma * mass * (face.ub - face.lb - expected) > max(0.0, float(excess[j])):
+                    path.append(node)
+                    face.face_steps = node.face_steps + 1
+                    next_target = face.lb + expected
+                    node = face
+                    continue
             if excess[j] <= 0:
                 break
             chosen_weight, chosen_node = grouped[j]
             others = sum(w * n.ub for i, (w, n) in enumerate(grouped) if i != j)
+            assert node.rewards is not None
             next_target = ((current_target - node.rewards[klass]) / gamma - others) / chosen_weight
             path.append(node)
             node = chosen_node
@@ -719,6 +732,25 @@ class SolverRun:
         self.trials += 1
         path.append(node)
         return path
+
+    def _heaviest_face(self, node: _Node, expected: float) -> tuple[_Node | None, float]:
+        """The face of the node's fibers with the largest mass times excess gap."""
+        best, chosen, chosen_mass = 0.0, None, 0.0
+        for k, key in enumerate(self._context_keys(node)):
+            context = self.contexts.get(key) if key is not None else None
+            if context is None:
+                continue
+            marginal = node.belief.blocks[k]
+            mass: dict[int, float] = {}
+            faces: dict[int, _Node] = {}
+            for v, face in enumerate(context.faces):
+                mass[id(face)] = mass.get(id(face), 0.0) + float(marginal[v])
+                faces[id(face)] = face
+            for key_, face in faces.items():
+                score = mass[key_] * (face.ub - face.lb - expected)
+                if score > best and face is not node:
+                    best, chosen, chosen_mass = score, face, mass[key_]
+        return chosen, chosen_mass
 
     def _face_to_refine(self, path: Sequence[_Node]) -> _Node | None:
         """Among the faces of the fibers of a trial's beliefs, the one whose gap weighs most:
