@@ -499,13 +499,13 @@ def _solve(arguments: argparse.Namespace) -> int:
     from .solve import JsonLog, SolverOptions, extract_policy
     from .solve.search import SolverRun
 
+    options = SolverOptions(precision=arguments.precision, timeout=arguments.timeout, seed=arguments.seed)
+    options.check()  # before compiling: a wrong option is reported at once
     if arguments.output is not None:
         _check_writable(arguments.output)
     if arguments.log is not None:
         _check_writable(arguments.log)
     model, name = _load_model(arguments)
-    options = SolverOptions(precision=arguments.precision, timeout=arguments.timeout, seed=arguments.seed)
-    options.check()
     planning = planning_model(model)
     quiet = arguments.quiet
     log_file = open(arguments.log, "w", encoding="utf-8") if arguments.log else None  # noqa: SIM115
@@ -521,7 +521,8 @@ def _solve(arguments: argparse.Namespace) -> int:
             log.record(record)
         if not quiet:
             print(f"{record.seconds:9.2f} {record.trials:8d} {record.backups:9d} {record.alpha_vectors:8d} "
-                  f"{record.points:8d} {record.lower:12.6g} {record.upper:12.6g} {record.gap:11.5g}", flush=True)
+                  f"{record.points:8d} {_bound(record.lower, -1):>12} {_bound(record.upper, 1):>12} {record.gap:11.5g}",
+                  flush=True)
 
     try:
         run = SolverRun(planning, options, report=report,
@@ -537,10 +538,24 @@ def _solve(arguments: argparse.Namespace) -> int:
             log_file.close()
     if arguments.output is not None:
         policy.write(arguments.output, model_name=name)
-    print(f"stop: {stop}; lower {lower:.6g}, upper {final.upper:.6g}, gap {final.upper - lower:.4g} "
+    print(f"stop: {stop}; lower {_bound(lower, -1)}, upper {_bound(final.upper, 1)}, gap {final.upper - lower:.4g} "
           f"after {final.seconds:.2f} s ({final.cpu_seconds:.2f} s CPU), {run.trials} trials, {run.backups} backups"
           + (f"; policy of {policy.size} vectors written to {arguments.output}" if arguments.output else ""))
     return 0
+
+
+def _bound(value: float, direction: int, digits: int = 6) -> str:
+    """`value` to `digits` significant digits, rounded down (`direction` -1, a lower bound)
+    or up (+1, an upper bound), so that the printed bounds still hold."""
+    import math
+
+    text = f"{value:.{digits}g}"
+    if not math.isfinite(value) or value == 0 or (float(text) - value) * direction >= 0:
+        return text
+    scale = 10.0 ** (math.floor(math.log10(abs(value))) - digits + 1)
+    rounded = (math.floor if direction < 0 else math.ceil)(value / scale) * scale
+    text = f"{rounded:.{digits}g}"
+    return text if (float(text) - value) * direction >= 0 else repr(value)
 
 
 def _check_writable(path: str) -> None:

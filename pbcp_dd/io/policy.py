@@ -20,7 +20,8 @@ shortest round-trip form (SARSOP reads them with ``atof``); the reader also take
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
+import xml.parsers.expat
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
 from xml.sax.saxutils import quoteattr
@@ -68,68 +69,113 @@ def save_policy(policy: AlphaVectorPolicy, path: str | Path, *, model_name: str 
         raise FormatError(f"cannot write {str(path)!r}: {error.strerror or error}") from None
 
 
+@dataclass
+class _Element:
+    """An XML element with the position of its start tag (line and column from 1)."""
+
+    tag: str
+    attributes: dict[str, str]
+    line: int
+    column: int
+    text: list[str] = field(default_factory=list)
+    children: list[_Element] = field(default_factory=list)
+
+    def where(self, path: str) -> str:
+        return f"{path}:{self.line}:{self.column}"
+
+    def find(self, tag: str) -> _Element | None:
+        return next((child for child in self.children if child.tag == tag), None)
+
+
+def _parse(text: str, path: str) -> _Element:
+    """The element tree of `text`, with positions (expat directly: ElementTree keeps none)."""
+    parser = xml.parsers.expat.ParserCreate()
+    stack: list[_Element] = []
+    roots: list[_Element] = []
+
+    def start(tag: str, attributes: dict[str, str]) -> None:
+        element = _Element(tag, attributes, parser.CurrentLineNumber, parser.CurrentColumnNumber + 1)
+        (stack[-1].children if stack else roots).append(element)
+        stack.append(element)
+
+    def end(tag: str) -> None:
+        stack.pop()
+
+    def data(chunk: str) -> None:
+        if stack:
+            stack[-1].text.append(chunk)
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = end
+    parser.CharacterDataHandler = data
+    try:
+        parser.Parse(text, True)
+    except xml.parsers.expat.ExpatError as error:
+        raise FormatError(f"{path}:{error.lineno}:{error.offset + 1}: not a well-formed policy file (is it truncated?)",
+                          notes=["SARSOP's policy files are XML with <Policy> and <AlphaVector>"]) from None
+    return roots[0]
+
+
 def read_policy_text(text: str, model: PlanningModel, path: str = "<policy>") -> AlphaVectorPolicy:
-    """Parse a SARSOP policy for `model`."""
+    """Parse a SARSOP policy for `model`; errors name the line and column of the element."""
     from ..solve.policy import AlphaVectorPolicy
 
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as error:
-        line, column = error.position
-        raise FormatError(f"{path}:{line}:{column + 1}: not a well-formed policy file (is it truncated?)",
-                          notes=["SARSOP's policy files are XML with <Policy> and <AlphaVector>"]) from None
+    root = _parse(text, path)
     if root.tag != "Policy":
-        raise FormatError(f"{path}: the root element is <{root.tag}>, not <Policy>",
+        raise FormatError(f"{root.where(path)}: the root element is <{root.tag}>, not <Policy>",
                           notes=["this is not a SARSOP policy file"])
     block = root.find("AlphaVector")
     if block is None:
-        raise FormatError(f"{path}: no <AlphaVector> element")
+        raise FormatError(f"{root.where(path)}: no <AlphaVector> element in <Policy>")
     length = _attribute(block, "vectorLength", path)
     observed = _attribute(block, "numObsValue", path)
     if length != model.n_hidden or observed != model.n_observed:
         raise FormatError(
-            f"{path}: the policy is for a model with {length} hidden state(s) and {observed} observed value(s), "
-            f"this model has {model.n_hidden} and {model.n_observed}",
+            f"{block.where(path)}: the policy is for a model with {length} hidden state(s) and {observed} observed "
+            f"value(s), this model has {model.n_hidden} and {model.n_observed}",
             notes=["a policy belongs to the model it was computed for (same variables, same fully observable ones)"])
     order = model.declaration_order()
     vectors: dict[int, list[np.ndarray]] = {}
     actions: dict[int, list[int]] = {}
-    for element in block:
+    for element in block.children:
+        where = element.where(path)
+        if element.tag not in ("Vector", "SparseVector"):
+            raise FormatError(f"{where}: unexpected <{element.tag}> in <AlphaVector>")
         action = _attribute(element, "action", path)
         x = _attribute(element, "obsValue", path)
         if not 0 <= action < len(model.actions):
-            raise FormatError(f"{path}: a vector has action {action}, the model has {len(model.actions)} actions")
+            raise FormatError(f"{where}: a vector has action {action}, the model has {len(model.actions)} actions")
         if not 0 <= x < model.n_observed:
-            raise FormatError(f"{path}: a vector has obsValue {x}, the model has {model.n_observed} observed values")
+            raise FormatError(f"{where}: a vector has obsValue {x}, the model has {model.n_observed} observed values")
         declared = np.zeros(length)
         if element.tag == "Vector":
             try:
-                numbers = [float(t) for t in (element.text or "").split()]
+                numbers = [float(t) for t in "".join(element.text).split()]
             except ValueError:
-                raise FormatError(f"{path}: a <Vector> holds something that is not a number") from None
+                raise FormatError(f"{where}: a <Vector> holds something that is not a number") from None
             if len(numbers) != length:
-                raise FormatError(f"{path}: a <Vector> has {len(numbers)} numbers, expected {length} (is the file truncated?)")
+                raise FormatError(f"{where}: a <Vector> has {len(numbers)} numbers, expected {length}")
             declared[:] = numbers
-        elif element.tag == "SparseVector":
-            for entry in element.findall("Entry"):
-                parts = (entry.text or "").split()
-                try:
-                    index, value = int(parts[0]), float(parts[1])
-                except (ValueError, IndexError):
-                    raise FormatError(f"{path}: an <Entry> is not 'index value'") from None
-                if not 0 <= index < length:
-                    raise FormatError(f"{path}: an <Entry> index {index} is out of range")
-                declared[index] = value
         else:
-            raise FormatError(f"{path}: unexpected <{element.tag}> in <AlphaVector>")
+            for entry in element.children:
+                parts = "".join(entry.text).split()
+                try:
+                    if entry.tag != "Entry" or len(parts) != 2:
+                        raise ValueError
+                    index, value = int(parts[0]), float(parts[1])
+                except ValueError:
+                    raise FormatError(f"{entry.where(path)}: an <Entry> is not 'index value'") from None
+                if not 0 <= index < length:
+                    raise FormatError(f"{entry.where(path)}: an <Entry> index {index} is out of range (0 to {length - 1})")
+                declared[index] = value
         if not np.all(np.isfinite(declared)):
-            raise FormatError(f"{path}: a vector has a value that is not finite")
+            raise FormatError(f"{where}: a vector has a value that is not finite")
         vector = np.zeros(length)
         vector[order] = declared
         vectors.setdefault(x, []).append(vector)
         actions.setdefault(x, []).append(action)
     if not vectors:
-        raise FormatError(f"{path}: the policy has no vectors")
+        raise FormatError(f"{block.where(path)}: the policy has no vectors")
     return AlphaVectorPolicy(model, {x: _rows(v, length) for x, v in vectors.items()},
                              {x: np.array(a, dtype=np.int64) for x, a in actions.items()})
 
@@ -153,11 +199,12 @@ def load_policy(path: str | Path, model: PlanningModel) -> AlphaVectorPolicy:
     return read_policy_text(text, model, str(path))
 
 
-def _attribute(element: ET.Element, name: str, path: str) -> int:
-    value = element.get(name)
+def _attribute(element: _Element, name: str, path: str) -> int:
+    value = element.attributes.get(name)
     if value is None:
-        raise FormatError(f"{path}: <{element.tag}> has no attribute {name}")
+        raise FormatError(f"{element.where(path)}: <{element.tag}> has no attribute {name}")
     try:
         return int(value)
     except ValueError:
-        raise FormatError(f"{path}: the attribute {name} of <{element.tag}> is {value!r}, not an integer") from None
+        raise FormatError(f"{element.where(path)}: the attribute {name} of <{element.tag}> is {value!r}, "
+                          "not an integer") from None

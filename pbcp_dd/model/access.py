@@ -451,6 +451,9 @@ def planning_model(model: FlatPomdp | FactoredPomdp, *, blocks: bool = True,
     one block); None decides by size: hidden spaces too large for dense vectors, or belief
     blocks of more than :data:`REACHABLE_FROM` states of which at most half are reachable.
     """
+    if not model.actions:
+        raise ModelError("the model has no actions: there is nothing to plan",
+                         notes=["a POMDP needs at least one action (declare one, or an idle action)"])
     if model.discount >= 1.0:
         raise ModelError(f"the discount {model.discount} is not below 1: the solver needs a discounted model",
                          notes=["give --discount G with G < 1"])
@@ -481,6 +484,22 @@ def planning_model(model: FlatPomdp | FactoredPomdp, *, blocks: bool = True,
 # ---------------------------------------------------------------------------------------
 # Sources: flat
 # ---------------------------------------------------------------------------------------
+
+
+def _flat_state_variable(model: FlatPomdp, names: tuple[str, ...]) -> Variable:
+    """The flat state space as one variable; where every state assigns the model's state
+    constants, the variable carries them, so that a start can be fixed by constant."""
+    constants = model.state_constants
+    if constants:
+        rows = []
+        for state in model.states:
+            values = dict(state)
+            if len(values) != len(constants) or any(c not in values for c in constants):
+                break
+            rows.append(tuple(values[c] for c in constants))
+        else:
+            return Variable("state", names, tuple(constants), tuple(rows))
+    return Variable("state", names, ("state",), tuple((n,) for n in names))
 
 
 class _Source:
@@ -520,7 +539,7 @@ class _FlatSource(_Source):
         self.actions = model.actions
         self.observed = ()
         names = tuple(model.state_name(s) for s in range(n_s))
-        self.hidden = (Variable("state", names, ("state",), tuple((n,) for n in names)),)
+        self.hidden = (_flat_state_variable(model, names),)
         self.blocks = (Block((0,), (n_s,)),)
         onames = tuple(model.observation_name(o) for o in range(n_o))
         self.observation_variables = (Variable("observation", onames, ("observation",), tuple((n,) for n in onames)),)

@@ -649,7 +649,10 @@ class SolverRun:
         """One trial from the start belief (or from `start`, a face); returns its path."""
         gamma = self.gamma
         if start is None:
-            root_weights = [p * (n.ub - n.lb) for p, n in self.roots]
+            # while the weighted gap exceeds the precision, some start's own gap does: choose
+            # by the weighted excess (the heaviest weighted gap may already be below it)
+            precision = self.options.precision
+            root_weights = [p * (n.ub - n.lb - precision) if p > 0 else -math.inf for p, n in self.roots]
             root = self.roots[int(np.argmax(root_weights))][1]
         else:
             root = start

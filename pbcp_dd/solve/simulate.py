@@ -91,7 +91,8 @@ def fixed_start(model: PlanningModel, assignments: Mapping[str, str]) -> dict[in
                 position = variable.constants.index(constant)
                 allowed = [i for i, combo in enumerate(variable.assignments) if combo[position] == value]
                 if not allowed:
-                    raise UsageError(f"{value!r} is not a value of {constant}")
+                    values = sorted({combo[position] for combo in variable.assignments})
+                    raise UsageError(f"{value!r} is not a value of {constant}", notes=["values: " + ", ".join(values)])
                 xs = np.arange(model.n_observed)
                 digits = np.unravel_index(xs, model.observed_sizes)[j]
                 mask = np.isin(digits, allowed)

@@ -1,0 +1,88 @@
+"""The solver's user errors from the API, each message pinned (the CLI's are in
+tests/cli/test_cli_solve.py)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from pbcp_dd.errors import ModelError, PbcpError, UsageError
+from pbcp_dd.model.access import planning_model
+from pbcp_dd.model.flat import FlatPomdp
+from pbcp_dd.model.sparse import SparseTensor3
+from pbcp_dd.solve import SolverOptions, solve
+from tests.solve.models import TIGER_PBCP, factored, flat_pomdp
+
+
+def one_state() -> FlatPomdp:
+    return flat_pomdp([[[1.0]]], [[[1.0]]], [[1.0]], [1.0], 0.5)
+
+
+def message_of(error: type[PbcpError], call) -> str:
+    with pytest.raises(error) as caught:
+        call()
+    return str(caught.value)
+
+
+PRECISION = "error: the precision must be a positive number, not {}\n  note: for example --precision 0.01"
+TIMEOUT = "error: the timeout must be a non-negative number of seconds, not {}"
+
+
+@pytest.mark.parametrize("value", [0, -1, -0.0, math.nan, math.inf])
+def test_precision(value: float) -> None:
+    assert message_of(UsageError, lambda: solve(one_state(), precision=value)) == PRECISION.format(value)
+    # the options check themselves, whoever builds them
+    assert message_of(UsageError, lambda: solve(one_state(), options=SolverOptions(precision=value))) == \
+        PRECISION.format(value)
+
+
+@pytest.mark.parametrize("value", [-1, -0.5, math.nan, math.inf])
+def test_timeout(value: float) -> None:
+    assert message_of(UsageError, lambda: solve(one_state(), timeout=value)) == TIMEOUT.format(value)
+
+
+def test_a_zero_timeout_stops_at_once_with_valid_bounds() -> None:
+    solution = solve(factored(TIGER_PBCP), timeout=0)
+    assert solution.stop == "timeout" and solution.lower <= 19.3713684 <= solution.upper
+
+
+@pytest.mark.parametrize("value", [1.0, 1.5, -0.1, math.nan])
+def test_discount_given_to_solve(value: float) -> None:
+    assert message_of(UsageError, lambda: solve(factored(TIGER_PBCP), discount=value)) == \
+        f"error: the discount {value} is not in [0, 1)\n  note: the solver needs a discount below 1"
+
+
+@pytest.mark.parametrize("form", ["factored", "flat"])
+def test_a_model_with_discount_one(form: str) -> None:
+    model = factored(TIGER_PBCP) if form == "factored" else one_state()
+    undiscounted = dataclasses.replace(model, discount=1.0) if form == "factored" else model.with_discount(1.0)
+    expected = "error: the discount 1.0 is not below 1: the solver needs a discounted model\n" \
+               "  note: give --discount G with G < 1"
+    assert message_of(ModelError, lambda: solve(undiscounted)) == expected
+    assert message_of(ModelError, lambda: planning_model(undiscounted)) == expected
+
+
+def test_the_discount_of_a_planning_model_is_its_own() -> None:
+    planning = planning_model(factored(TIGER_PBCP))
+    assert message_of(UsageError, lambda: solve(planning, discount=0.9)) == \
+        "error: give the discount when building the planning model"
+
+
+def test_improvement_factor() -> None:
+    assert message_of(UsageError, lambda: solve(one_state(), options=SolverOptions(improvement=1.0))) == \
+        "error: the improvement factor must lie in (0, 1), not 1.0"
+
+
+def _no_actions_flat() -> FlatPomdp:
+    empty = SparseTensor3.from_dense(np.zeros((0, 1, 1)))
+    return FlatPomdp(0.9, ((("S", "s0"),),), (), ((("O", "o0"),),), np.array([1.0]), empty, empty, empty)
+
+
+@pytest.mark.parametrize("form", ["flat", "factored"])
+def test_a_model_without_actions(form: str) -> None:
+    model = _no_actions_flat() if form == "flat" else dataclasses.replace(factored(TIGER_PBCP), actions=())
+    with pytest.raises(ModelError, match="no actions"):
+        solve(model)

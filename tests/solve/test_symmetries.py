@@ -1,0 +1,162 @@
+"""Symmetries: the interchangeable values the access layer reports are automorphisms of the
+flat model (checked here on the flat tables, independently), the dialog's items, persons
+and rooms are found, and values that look alike by name but differ in a table are not."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pbcp_dd.model.access import planning_model
+from pbcp_dd.model.factored import ACTION_PARENT, FactoredPomdp, Parent, Table
+from pbcp_dd.model.flat import Assignment
+from pbcp_dd.solve import solve
+from tests.conftest import ELABORATIONS
+from tests.solve.models import (
+    BUSY,
+    DIALOG_PBCP,
+    TIGER_PBCP,
+    TWO_TIGERS_PBCP,
+    FlatView,
+    factored,
+    variable,
+)
+
+
+def swapped(text: str, a: str, b: str) -> str:
+    return re.sub(rf"\b({re.escape(a)}|{re.escape(b)})\b", lambda m: b if m.group(0) == a else a, text)
+
+
+def assert_automorphism(view: FlatView, name: str, i: int, j: int) -> None:
+    """Swapping values i and j of variable `name` (and the actions and observation values
+    named after them) maps every table of the flat model onto itself."""
+    model = view.planning
+    values = next(v for v in model.hidden if v.name == name).values
+    a, b = values[i], values[j]
+    flat = view.flat
+
+    def swap_assignment(assignment: Assignment, constants: set[str] | None) -> Assignment:
+        return tuple((c, swapped(v, a, b) if constants is None or c in constants else v) for c, v in assignment)
+
+    state_index = {s: k for k, s in enumerate(flat.states)}
+    states = [state_index[swap_assignment(s, {name})] for s in flat.states]
+    action_index = {n: k for k, n in enumerate(flat.actions)}
+    actions = [action_index[swapped(n, a, b)] for n in flat.actions]
+    observation_index = {o: k for k, o in enumerate(flat.observations)}
+    observations = [observation_index[swap_assignment(o, None)] for o in flat.observations]
+    trans = flat.trans_a_s_s2.to_dense()
+    obs = flat.obs_a_s2_o.to_dense()
+    reward = flat.expected_reward_a_s()
+    pa, ps, po = np.array(actions), np.array(states), np.array(observations)
+    assert np.max(np.abs(trans[np.ix_(pa, ps, ps)] - trans)) <= 1e-12
+    assert np.max(np.abs(obs[np.ix_(pa, ps, po)] - obs)) <= 1e-12
+    assert np.max(np.abs(reward[np.ix_(pa, ps)] - reward)) <= 1e-12
+    assert np.max(np.abs(flat.initial[ps] - flat.initial)) <= 1e-12
+
+
+def reported(view: FlatView) -> dict[str, list[tuple[int, ...]]]:
+    model = view.planning
+    result = {}
+    for block, classes in zip(model.blocks, model.symmetries(), strict=True):
+        names = "*".join(model.hidden[v].name for v in block.variables)
+        result[names] = [tuple(c) for c in classes]
+    return result
+
+
+def assert_all_verified(view: FlatView) -> None:
+    for name, classes in reported(view).items():
+        for members in classes:
+            for j in members[1:]:
+                assert_automorphism(view, name, members[0], j)
+
+
+@pytest.mark.parametrize(("files", "constants", "expected"), [
+    ((DIALOG_PBCP,), {}, {"ItemReq": [(0, 1)], "PersonReq": [(0, 1)], "RoomReq": [(0, 1)]}),
+    (BUSY, {}, {"ItemReq": [(0, 1)], "PersonReq": [(0, 1)], "RoomReq": [(0, 1)]}),
+    ((DIALOG_PBCP,), {"n_items": "3", "n_rooms": "3"}, {"ItemReq": [(0, 1, 2)], "PersonReq": [(0, 1)],
+                                                         "RoomReq": [(0, 1, 2)]}),
+    ((DIALOG_PBCP, ELABORATIONS["noise"]), {}, {"ItemReq": [(0, 1)], "PersonReq": [(0, 1)], "RoomReq": [(0, 1)]}),
+    # Alice finds some items interchangeable: the items and the persons are not symmetric any more
+    ((DIALOG_PBCP, ELABORATIONS["interchangeable"]), {"n_items": "4"},
+     {"ItemReq": [], "PersonReq": [], "RoomReq": [(0, 1)]}),
+], ids=["dialog", "busy", "dialog-3i2p3r", "noise", "interchangeable"])
+def test_the_dialog_items_persons_and_rooms(files, constants, expected) -> None:
+    view = FlatView(factored(*files, **constants))
+    assert reported(view) == expected
+    assert_all_verified(view)
+
+
+def test_the_tiger_is_symmetric_under_left_and_right() -> None:
+    """Swapping the doors, together with Open(left)/Open(right) and Heard=left/right, leaves
+    the tiger as it is: that is a true symmetry (V*(b) = V*(σb)); the flat check confirms it."""
+    view = FlatView(factored(TIGER_PBCP))
+    assert reported(view) == {"TigerPosition": [(0, 1)]}
+    assert_all_verified(view)
+
+
+def test_compound_variables_are_not_considered() -> None:
+    # the two tigers' doors are symmetric too, but their positions form one compound variable
+    assert reported(FlatView(factored(TWO_TIGERS_PBCP))) == {"TigerPosition(t1)*TigerPosition(t2)": [()][:0]}
+
+
+def test_flat_models_have_none() -> None:
+    from tests.solve.models import flat
+
+    assert planning_model(flat(TIGER_PBCP)).symmetries() == ((),)
+
+
+def test_a_reward_that_favours_one_item_breaks_the_item_symmetry(tmp_path: Path) -> None:
+    bonus = tmp_path / "bonus.pbcp"
+    bonus.write_text(":- variables bi :: item; bp :: person; bx :: room.\n"
+                     "reward 1 after ItemReq = Coke & Deliver(bi, bp, bx) & ~Terminated.\n")
+    view = FlatView(factored(DIALOG_PBCP, bonus))
+    assert reported(view) == {"ItemReq": [], "PersonReq": [(0, 1)], "RoomReq": [(0, 1)]}
+    assert_all_verified(view)
+
+
+def deliveries(*, rewards: tuple[float, float], initial: tuple[float, float] = (0.5, 0.5),
+               accuracy: tuple[float, float] = (0.8, 0.8)) -> FactoredPomdp:
+    """A request for coffee or coke, a question about it, two deliveries."""
+    item = variable("Item", 2, values=["coffee", "coke"])
+    heard = variable("Heard", 3, values=["coffee", "coke", "na"])
+    actions = ("Ask", "Deliver(coffee)", "Deliver(coke)")
+    observation = np.zeros((3, 2, 3))
+    observation[0] = [[accuracy[0], 1 - accuracy[0], 0], [1 - accuracy[1], accuracy[1], 0]]
+    observation[1:, :, 2] = 1.0
+    reward = np.array([[-1.0, -1.0], [rewards[0], -5.0], [-5.0, rewards[1]]])
+    return FactoredPomdp(0.9, actions, (item,), (heard,), (Table((), list(initial), "Item"),),
+                         (Table((Parent.state("Item"),), np.eye(2), "Item"),),
+                         (Table((ACTION_PARENT, Parent.next("Item")), observation, "Heard"),),
+                         (Table((ACTION_PARENT, Parent.state("Item")), reward),))
+
+
+@pytest.mark.parametrize(("model", "symmetric"), [
+    (deliveries(rewards=(10, 10)), True),
+    (deliveries(rewards=(10, 9)), False),
+    (deliveries(rewards=(10, 10), initial=(0.6, 0.4)), False),
+    (deliveries(rewards=(10, 10), accuracy=(0.8, 0.7)), False),
+], ids=["equal", "reward", "initial", "observation"])
+def test_values_alike_by_name_must_also_be_alike_in_every_table(model: FactoredPomdp, symmetric: bool) -> None:
+    view = FlatView(model)
+    assert reported(view) == {"Item": [(0, 1)] if symmetric else []}
+    assert_all_verified(view)
+
+
+def test_an_action_named_after_one_value_only_is_no_symmetry() -> None:
+    model = deliveries(rewards=(10, 10))
+    renamed = FactoredPomdp(model.discount, ("Ask", "Deliver(coffee)", "Serve(coke)"), model.state_variables,
+                            model.observation_variables, model.initial, model.transitions, model.observations,
+                            model.rewards)
+    assert reported(FlatView(renamed)) == {"Item": []}
+
+
+def test_symmetries_do_not_change_the_bounds() -> None:
+    from pbcp_dd.solve import SolverOptions
+
+    model = factored(*BUSY, discount=0.9)
+    with_symmetries = solve(model, options=SolverOptions(precision=0.01))
+    without = solve(model, options=SolverOptions(precision=0.01, symmetries=False))
+    assert with_symmetries.lower <= without.upper + 1e-9 and without.lower <= with_symmetries.upper + 1e-9
