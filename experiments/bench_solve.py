@@ -45,6 +45,8 @@ class Case:
     target: str
     """What the issue asks for, in words."""
     target_seconds: float | None = None
+    memory_gib: float | None = None
+    """pbcp-dd's memory limit (PBCP_DD_GROUNDING_MEMORY_GIB) for the case, if not the default."""
 
 
 CASES = [
@@ -54,7 +56,7 @@ CASES = [
     Case("dialog-10i10p10r", "dialog:10i10p10r", 0.9, 0.1, 600, "gap 0.1 in <= 10 min, no |S|^2 array", 600),
     Case("rocksample-7-8", "sarsop:RockSample_7_8.pomdpx", 0.95, 1e-3, 60,
          "bounds after 60 s beside SARSOP's; LB within 5% of SARSOP's"),
-    Case("large", "large", None, 0.1, 600, "10^7 states, certified gap reported, peak <= 2 GiB"),
+    Case("large", "large", None, 0.1, 600, "10^7 states, certified gap reported, peak <= 2 GiB", memory_gib=2),
 ]
 
 
@@ -117,6 +119,8 @@ def run_pbcp(case: Case, path: Path, directory: Path) -> Run:
     if case.discount is not None:
         command += ["--discount", str(case.discount)]
     environment = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    if case.memory_gib is not None:
+        environment["PBCP_DD_GROUNDING_MEMORY_GIB"] = str(case.memory_gib)
     done = subprocess.run(command, capture_output=True, text=True, env=environment)
     if done.returncode != 0 or not log.is_file():
         return Run(case.name, "pbcp-dd", "error: " + (done.stderr.strip().splitlines() or ["?"])[-1])
@@ -127,6 +131,16 @@ def run_pbcp(case: Case, path: Path, directory: Path) -> Run:
 
 
 _SARSOP_ROW = re.compile(r"^\s*([\d.]+)\s+(\d+)\s+(\d+)\s+(-?[\d.e+-]+)\s+(-?[\d.e+-]+)\s+([\d.e+-]+)\s+\d+\s+\d+\s*$")
+
+
+SARSOP_MEMORY_GIB = 8
+
+
+def _limit_sarsop() -> None:
+    import resource
+
+    limit = SARSOP_MEMORY_GIB << 30
+    resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
 
 
 def run_sarsop(case: Case, path: Path, directory: Path) -> Run:
@@ -140,13 +154,20 @@ def run_sarsop(case: Case, path: Path, directory: Path) -> Run:
                          encoding="ISO-8859-1")
     started = time.perf_counter()
     before = os.times()
-    done = subprocess.run(["pomdpsol", str(model), "--precision", str(case.precision), "--timeout", str(case.timeout),
-                           "-o", str(directory / f"{case.name}-sarsop.policy")], capture_output=True, text=True,
-                          cwd=directory)
+    try:
+        # SARSOP builds flat tables of the hidden states: bound its address space (it may
+        # otherwise take the machine's memory on the large case) and its wall time
+        done = subprocess.run(["pomdpsol", str(model), "--precision", str(case.precision), "--timeout",
+                               str(case.timeout), "-o", str(directory / f"{case.name}-sarsop.policy")],
+                              capture_output=True, text=True, cwd=directory, preexec_fn=_limit_sarsop,
+                              timeout=2 * case.timeout + 600)
+    except subprocess.TimeoutExpired:
+        return Run(case.name, "SARSOP", f"failed: no result after {2 * case.timeout + 600:.0f} s (wall)")
     after = os.times()
     rows = [m for line in done.stdout.splitlines() if (m := _SARSOP_ROW.match(line))]
     if not rows:
-        return Run(case.name, "SARSOP", f"error: exit {done.returncode}")
+        tail = (done.stderr.strip().splitlines() or done.stdout.strip().splitlines() or ["?"])[-1][:120]
+        return Run(case.name, "SARSOP", f"failed (exit {done.returncode}, {SARSOP_MEMORY_GIB} GiB address space): {tail}")
     seconds, trials, backups, lower, upper, _ = rows[-1].groups()
     stop = "precision reached" if "target precision reached" in done.stdout else (
         "timeout" if "Preset timeout reached" in done.stdout or "timeout" in done.stdout.lower() else "other")
@@ -183,7 +204,7 @@ def render(runs: list[Run], cases: list[Case]) -> str:
         if theirs is None:
             ratio = "SARSOP not run"
         elif ours.stop == theirs.stop == "precision reached":
-            ratio = f"{(theirs.cpu_seconds or 0) / max(ours.cpu_seconds or 1e-9, 1e-9):.1f}x (CPU seconds to the same precision)"
+            ratio = f"{(theirs.cpu_seconds or 0) / max(ours.cpu_seconds or 1e-9, 1e-9):.2g}x (CPU seconds to the same precision)"
         else:
             ratio = (f"SARSOP gap {_number(theirs.gap)} ({theirs.stop}, {_number(theirs.cpu_seconds, 1)} CPU s)"
                      + (f"; LB ours/SARSOP {ours.lower / theirs.lower:.3f}" if ours.lower and theirs.lower else ""))

@@ -51,10 +51,12 @@ def _parser() -> argparse.ArgumentParser:
         sub.add_argument("-c", "--const", action="append", default=[], metavar="NAME=VALUE",
                          help="define a constant (like clingo's -c); numbers with decimals are allowed")
         sub.add_argument("-q", "--quiet", action="store_true", help="no progress bars, no warnings")
-        sub.add_argument("-v", "--verbose", action="store_true", help="print notes on the model and statistics")
 
     compile_cmd = commands.add_parser("compile", help="compile an action description into a POMDP file")
     common(compile_cmd)
+    compile_cmd.add_argument("-v", "--verbose", action="store_true",
+                             help="print the model's notes and statistics: seconds per stage (front end, compiler, "
+                             "writer), the sizes of the model (`pbcp-dd info` shows the groundings and diagrams)")
     compile_cmd.add_argument("-o", "--output", required=True, metavar="OUT",
                              help="output file; the format follows the extension (.pomdpx, .pomdp, .json), or - for stdout")
     compile_cmd.add_argument("--format", choices=sorted(set(OUTPUT_FORMATS.values())),
@@ -148,10 +150,11 @@ def _parser() -> argparse.ArgumentParser:
                            help="domain sizes such as 2i2p2r 10i10p10r (default: the paper's and larger)")
     bench_cmd.add_argument("--repeat", type=int, default=3, help="runs per measurement (the median is shown)")
     bench_cmd.add_argument("--cap", type=float, default=600.0, help="seconds per run before giving up")
-    bench_cmd.add_argument("--enumerate-up-to", type=int, default=16, metavar="STATES",
-                           help="also run the enumeration for domains with at most this many states")
-    bench_cmd.add_argument("--compositional-up-to", type=int, default=50, metavar="STATES",
-                           help="also run the compositional enumeration up to this many states")
+    bench_cmd.add_argument("--enumerate-up-to", type=int, default=0, metavar="STATES",
+                           help="also run the enumeration (minutes per domain) for domains with at most this many "
+                           "states (default 0: not run)")
+    bench_cmd.add_argument("--compositional-up-to", type=int, default=0, metavar="STATES",
+                           help="also run the compositional enumeration up to this many states (default 0: not run)")
     return parser
 
 
@@ -285,34 +288,66 @@ def _compile(arguments: argparse.Namespace) -> int:
     progress = Progress(enabled=not arguments.quiet)
     started = time.perf_counter()
     program = load_program(arguments.inputs, _constants(arguments))
+    stages = [("front end", time.perf_counter() - started)]
     source = " ".join(arguments.inputs)
     target = "stdout" if arguments.output == "-" else arguments.output
+    statistics: list[str] = []
     if factored:
         from .compile import compile_factored
         from .io.pomdpx import write_pomdpx
 
+        mark = time.perf_counter()
         model = compile_factored(program, arguments.discount, progress=progress)
+        stages.append((f"{method} compiler", time.perf_counter() - mark))
+        mark = time.perf_counter()
         _write_file(lambda out: write_pomdpx(model, out, source=source), arguments.output, "ISO-8859-1")
+        stages.append(("POMDPX writer", time.perf_counter() - mark))
         notes = model.notes
         summary = (f"{len(model.state_variables)} state variables ({model.state_space_size} states), "
                    f"{len(model.actions)} actions, {len(model.observation_variables)} observation variables")
         filled = 0
+        if arguments.verbose:
+            statistics = _factored_statistics(model)
     else:
+        mark = time.perf_counter()
         flat = compile_flat(program, arguments.discount, method, progress=progress)
+        stages.append((f"{method} compiler", time.perf_counter() - mark))
+        mark = time.perf_counter()
         _write(flat, output_format, arguments.output, source=source)
+        stages.append((f"{output_format} writer", time.perf_counter() - mark))
         notes = flat.notes
         n_s, n_a, n_o = flat.sizes
         summary = f"{n_s} states, {n_a} actions, {n_o} observations"
         filled = len(flat.filled_observation_rows)
+        if arguments.verbose:
+            statistics = [f"nonzero entries: T {len(flat.trans_a_s_s2)}, O {len(flat.obs_a_s2_o)}, "
+                          f"R {len(flat.reward_a_s_s2)}"]
     if arguments.verbose:
         for note in notes:
             print(f"note: {note}", file=sys.stderr)
+        if not notes:
+            print("note: the compiler left no notes on this model", file=sys.stderr)
+        print("seconds per stage: " + ", ".join(f"{name} {seconds:.3f}" for name, seconds in stages), file=sys.stderr)
+        for line in statistics:
+            print(line, file=sys.stderr)
     if not arguments.quiet:
         print(f"wrote {target}: {summary} ({time.perf_counter() - started:.2f} s)", file=sys.stderr)
         if filled:
             print(f"note: {filled} observation row(s) left undefined by Definition 1 "
                   "were given the all-NA observation", file=sys.stderr)
     return 0
+
+
+def _factored_statistics(model: Any) -> list[str]:
+    """One line per kind of table of a factored model: variables and their sizes, entries."""
+    lines = ["state variables: " + ", ".join(
+        f"{v.name} ({v.size}{', observable' if v.fully_observable else ''})" for v in model.state_variables)]
+    lines.append("observation variables: " + ", ".join(f"{v.name} ({v.size})" for v in model.observation_variables))
+    for label, tables in (("transition", model.transitions), ("observation", model.observations),
+                          ("reward", model.rewards), ("initial", model.initial)):
+        entries = sum(int(t.values.size) for t in tables)
+        lines.append(f"{label} tables: {len(tables)}, {entries} entries")
+    return lines
 
 
 def _write(model: object, output_format: str, output: str, *, source: str) -> None:
@@ -423,7 +458,7 @@ def _translate(arguments: argparse.Namespace) -> int:
 
 def _diff(arguments: argparse.Namespace) -> int:
     from .compile import DEFAULT_METHOD, compile_flat
-    from .frontend import load_program
+    from .frontend import declared_parameters, load_program
     from .model.diff import diff_models, format_diff
 
     if arguments.elaboration:
@@ -439,8 +474,17 @@ def _diff(arguments: argparse.Namespace) -> int:
     constants = _constants(arguments)
     method = arguments.method or DEFAULT_METHOD
     progress = Progress(enabled=not arguments.quiet)
-    model_a, model_b = (compile_flat(load_program(files, constants), 0.95, method, progress=progress)
-                        for files in (first, second))
+    # a parameter goes to each side that declares it (an elaboration's own parameters to B
+    # only); one that neither declares is reported by B's front end
+    sides = []
+    for files in (first, second):
+        declared = declared_parameters(files)
+        sides.append(dict(constants) if declared is None else {k: v for k, v in constants.items() if k in declared})
+    undeclared = [k for k in constants if all(k not in side for side in sides)]
+    if undeclared:
+        sides[1] = {**sides[1], **{k: constants[k] for k in undeclared}}
+    model_a, model_b = (compile_flat(load_program(files, side), 0.95, method, progress=progress)
+                        for files, side in zip((first, second), sides, strict=True))
     diff = diff_models(model_a, model_b)
     print(format_diff(diff, " + ".join(first), " + ".join(second), arguments.limit))
     return 0

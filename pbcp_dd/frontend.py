@@ -31,6 +31,22 @@ def load_program(paths: Sequence[str | Path], constants: Mapping[str, str] | Non
     return load_lpmln(paths, constants)
 
 
+def declared_parameters(paths: Sequence[str | Path]) -> frozenset[str] | None:
+    """The parameters that pBC+ files declare (`:- parameters`), None for LPMLN files
+    (whose `-c` constants need no declaration)."""
+    if not paths or {_kind(Path(path)) for path in paths} != {"pbcp"}:
+        return None
+    from .lang.pbcp.parser import load_pbcp_file
+    from .lang.pbcp.syntax import Declaration, Parameter
+
+    names: set[str] = set()
+    for path in paths:
+        for statement in load_pbcp_file(path).statements:
+            if isinstance(statement, Declaration) and statement.kind == "parameters":
+                names.update(group.name for group in statement.groups if isinstance(group, Parameter))
+    return frozenset(names)
+
+
 def _kind(path: Path) -> str:
     suffix = path.suffix.lower()
     if suffix in LPMLN_SUFFIXES:
