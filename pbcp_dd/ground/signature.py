@@ -210,6 +210,9 @@ def classify(program: GroundProgram, source: LpmlnProgram) -> Signature:
                 f"action {constant} has the value {value} in {symbol}; actions are Boolean",
                 where, notes=["write act_Name(..., t, I) and act_Name(..., f, I), or act_Name(..., I)"],
             )
+        if kind == Kind.INITPF and step != 0:
+            raise InputError(f"initpf atom {symbol} is not at step 0", where,
+                             notes=["initpf constants belong to D_init and exist at step 0 only"])
         if step < 0 or step > horizon:
             raise InputError(
                 f"atom {symbol} is at step {step}, outside 0..m (m = {horizon})", where,
@@ -218,9 +221,6 @@ def classify(program: GroundProgram, source: LpmlnProgram) -> Signature:
         if kind in (Kind.ACTION, Kind.PF) and step >= horizon:
             outside[kind.description] += 1
             continue  # outside D_m's signature: an auxiliary atom
-        if kind == Kind.INITPF and step != 0:
-            raise InputError(f"initpf atom {symbol} is not at step 0", where,
-                             notes=["initpf constants belong to D_init and exist at step 0 only"])
         roles[atom] = ConstantAtom(constant, value, step)
         atoms[(constant, step)][value] = atom
         values[constant].add(value)

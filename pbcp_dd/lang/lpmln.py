@@ -511,14 +511,20 @@ def _build(sources: Sequence[tuple[str, str]], constants: dict[str, str]) -> Lpm
     soft_rules: list[SoftRule] = []
     head_locations: dict[tuple[str, int], SourceLocation] = {}
     parts: set[str] = {BASE_PART}
+    initpf_outside: list[tuple[SourceLocation, str]] = []
     for _path, scan, statements in scanned:
         by_position = {(w.rule_line, w.rule_column): w for w in scan.weights}
         matched: set[tuple[int, int]] = set()
+        part = BASE_PART  # every file starts in the base part, as in clingo
         for statement in statements:
             location = _location(statement.location)
             key = (statement.location.begin.line, statement.location.begin.column)
             weight = by_position.get(key)
             _check_statement(statement, location, parts)
+            if statement.ast_type == ast.ASTType.Program:
+                part = statement.name
+            elif part != INIT_PART and (initpf := _initpf_atom(statement)) is not None:
+                initpf_outside.append((weight.location if weight is not None else location, initpf))
             if weight is not None:
                 matched.add(key)
                 if statement.ast_type != ast.ASTType.Rule:
@@ -539,6 +545,8 @@ def _build(sources: Sequence[tuple[str, str]], constants: dict[str, str]) -> Lpm
                     "a weight must be followed by a rule", weight.location,
                     notes=["write `@log(0.85) head :- body.` or `2.5 head :- body.`"],
                 )
+    if initpf_outside:
+        raise _initpf_outside_init(initpf_outside, INIT_PART in parts)
     return LpmlnProgram(
         statements=tuple(result),
         soft_rules=tuple(soft_rules),
@@ -626,6 +634,48 @@ def _check_statement(statement: ast.AST, location: SourceLocation, parts: set[st
                        "`#program init.` (D_init: initial static laws and initpf declarations)"],
             )
         parts.add(statement.name)
+
+
+def _initpf_atom(statement: ast.AST) -> str | None:
+    """The first `initpf_` atom a rule or `#external` mentions (in its head, body or conditions)."""
+    if statement.ast_type not in (ast.ASTType.Rule, ast.ASTType.External):
+        return None
+    found: list[str] = []
+
+    class Finder(ast.Transformer):
+        def visit_SymbolicAtom(self, node: ast.AST) -> ast.AST:
+            term = node.symbol
+            if term.ast_type == ast.ASTType.UnaryOperation:
+                term = term.argument
+            name = term.name if term.ast_type == ast.ASTType.Function else (
+                term.symbol.name if term.ast_type == ast.ASTType.SymbolicTerm
+                and term.symbol.type == term.symbol.type.Function else "")
+            if name.startswith(INITPF_PREFIX) and len(name) > len(INITPF_PREFIX) and not found:
+                found.append(str(node))
+            return node
+
+    Finder()(statement)
+    return found[0] if found else None
+
+
+INITPF_PREFIX = "initpf_"
+
+
+def _initpf_outside_init(rules: Sequence[tuple[SourceLocation, str]], has_init: bool) -> InputError:
+    """The error for rules that mention initpf atoms in D0 and D1 (the base part)."""
+    location, atom = rules[0]
+    notes = [
+        "initpf constants exist only in D_init, the program of the initial belief (the paper's translation "
+        "puts the initpf declarations and the initial static laws that mention them there); in D0 and D1 "
+        "the rule would restrict the states and the transitions instead",
+        "move it under `#program init.`" + (
+            "" if has_init else " (the rules after a line `#program init.` form D_init, up to a `#program base.`)"),
+    ]
+    if len(rules) > 1:
+        others = ", ".join(str(other) for other, _ in rules[1:6]) + (", ..." if len(rules) > 6 else "")
+        notes.append(f"{len(rules) - 1} more rule(s) mention initpf atoms outside D_init: {others}")
+    return InputError(f"this rule mentions the initpf atom {atom} outside D_init",
+                      location, notes)
 
 
 def _mentions_theory(rule: ast.AST) -> bool:

@@ -23,7 +23,7 @@ from pbcp_dd.lang.lpmln import parse_lpmln
 
 def signature(text: str, horizon: int = 1):
     program = parse_lpmln(text, "t.lpmln")
-    return classify(ground(program, horizon), program)
+    return classify(ground(program, horizon, with_init=program.has_init), program)
 
 
 def test_constants_values_and_steps() -> None:
@@ -68,7 +68,7 @@ ERRORS = [
     ("utility(high, 1).", "t.lpmln:1:1: error: the reward high of utility(high,1) is not a number"),
     ('utility("x", 1).', 't.lpmln:1:1: error: the reward "x" of utility("x",1) is not a number'),
     ("utility(1, a).", "t.lpmln:1:1: error: the time step a of utility(1,a) is not an integer"),
-    ("initpf_I(v, 1).", "t.lpmln:1:1: error: initpf atom initpf_I(v,1) is not at step 0"),
+    ("#program init. initpf_I(v, 1).", "t.lpmln:1:16: error: initpf atom initpf_I(v,1) is not at step 0"),
 ]
 
 
