@@ -92,7 +92,9 @@ def test_invariants(path) -> None:
     model = compile_flat(load_lpmln([path]), 0.95, "compositional")
     check_model(model)
     assert len(set(model.states)) == len(model.states)
-    assert list(model.states) == sorted(model.states, key=lambda s: model.states.index(s))
+    # states in the canonical order: sorted by their assignments (every method lists them so)
+    assert list(model.states) == sorted(model.states)
+    assert list(model.observations) == sorted(model.observations)
     sums = model.trans_a_s_s2.sums_over_last()
     assert abs(sums - 1).max() <= 1e-12
     assert abs(model.obs_a_s2_o.sums_over_last() - 1).max() <= 1e-12
