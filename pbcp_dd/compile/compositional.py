@@ -380,7 +380,7 @@ def compile_compositional(
         statistics("d1_models", accumulator.model_count)
         statistics("groups", solved_groups)
     vocabulary, weights = accumulator.finish(sorted(d0.observation_set), relevant)
-    warn_never_executable(signature.of_kind(Kind.ACTION), vocabulary.actions)
+    warn_never_executable(signature.of_kind(Kind.ACTION), vocabulary.actions, program)
     return assemble(vocabulary, weights, {vocabulary.state_index[s]: w for s, w in initial.items()},
                     discount, tuple(signature.warnings))
 

@@ -24,6 +24,7 @@ from clingo._internal import _ffi  # the symbol array of a model, read without w
 from clingo.symbol import Symbol
 
 from ..errors import AssumptionViolation, InputError, PbcpError, PbcpWarning
+from ..ground.executable import never_executable_notes
 from ..ground.grounder import Grounding
 from ..ground.signature import Constant, ConstantAtom, Kind, Signature, SoftAtom, UtilityAtom
 from ..lang.program import LpmlnProgram
@@ -312,15 +313,20 @@ def clingo_satisfiable(control: clingo.Control) -> Callable[[list[int]], bool]:
     return satisfiable
 
 
-def warn_never_executable(candidates: Iterable[Action], found: Iterable[Action]) -> None:
-    """Warn about the actions no state allows: they are left out of A, which is rarely meant."""
+def warn_never_executable(candidates: Iterable[Action], found: Iterable[Action],
+                          program: LpmlnProgram | None = None) -> None:
+    """Warn about the actions no state allows: they are left out of A, which is rarely meant;
+    with `program`, the warning names the laws that rule them out."""
     present = set(found)
-    never = sort_actions([a for a in candidates if a is not None and a not in present])
+    never = [a for a in sort_actions(a for a in candidates if a not in present) if a is not None]
     if never:
         names = ", ".join(action_name(a) for a in never[:8]) + (", ..." if len(never) > 8 else "")
-        warnings.warn(PbcpWarning(
-            f"{len(never)} action(s) can be executed in no state and are left out of A: {names} "
-            "(a nonexecutable law or a constraint that always applies)"), stacklevel=3)
+        location, notes = (None, []) if program is None else \
+            never_executable_notes(program, never, [action_name(a) for a in never])
+        text = (f"{location}: " if location else "") + \
+            f"{len(never)} action(s) can be executed in no state and are left out of A: {names}" + \
+            ("" if notes else " (a nonexecutable law or a constraint that always applies)")
+        warnings.warn(PbcpWarning("\n".join([text, *(f"  note: {note}" for note in notes)])), stacklevel=3)
 
 
 D0_WITHOUT_MODELS = "D0 has no stable model, so there are no states"

@@ -169,7 +169,7 @@ def compile_enumerate(
         statistics("d0_models", d0.model_count)
         statistics("d1_models", accumulator.model_count)
     vocabulary, weights = accumulator.finish(sorted(d0.observation_set))
-    warn_never_executable(signature.of_kind(Kind.ACTION), vocabulary.actions)
+    warn_never_executable(signature.of_kind(Kind.ACTION), vocabulary.actions, program)
     notes = tuple(signature.warnings)
     return assemble(
         vocabulary, weights, {vocabulary.state_index[s]: w for s, w in initial.items()}, discount, notes,

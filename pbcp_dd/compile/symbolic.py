@@ -520,7 +520,7 @@ class SymbolicCompilation:
             found = [a for (a, _), end in zip(self._candidates, ends, strict=True) if not flat.is_false(end)]
         else:
             found = [a for a, literals in self._candidates if self.d1.satisfiable(literals)]
-        warn_never_executable((a for a, _ in self._candidates), found)
+        warn_never_executable((a for a, _ in self._candidates), found, self.source)
         return sort_actions(found)
 
     def _action_block(self, variable: int) -> tuple[KeptBlock | None, list[bool], int]:

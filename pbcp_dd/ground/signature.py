@@ -231,9 +231,11 @@ def classify(program: GroundProgram, source: LpmlnProgram) -> Signature:
     constants = tuple(sorted(domains, key=lambda c: c.sort_key))
     if not constants:
         files = ", ".join(source.sources) or "the program"
+        pbcp = bool(source.sources) and all(s.lower().endswith(".pbcp") for s in source.sources)
+        why = ("no constant has an instance (the sorts of their arguments have no objects)" if pbcp else
+               "no atom names a constant (fl_, act_, obs_, pf_, initpf_ prefixes, the time step last)")
         warnings.warn(PbcpWarning(
-            f"{files}: no atom names a constant (fl_, act_, obs_, pf_, initpf_ prefixes, the time step "
-            "last), so the POMDP has one state, the action none and one observation"), stacklevel=2)
+            f"{files}: {why}, so the POMDP has one state, the action none and one observation"), stacklevel=2)
     _warn_unnormalized(program, source, roles, atoms, domains)
     remarks = tuple(
         f"{count} {what} atom(s) at step m = {horizon} lie outside D{horizon}'s signature "

@@ -547,6 +547,12 @@ def _build(sources: Sequence[tuple[str, str]], constants: dict[str, str]) -> Lpm
                 )
     if initpf_outside:
         raise _initpf_outside_init(initpf_outside, INIT_PART in parts)
+    if sources and not any(s.ast_type == ast.ASTType.Rule for s in result):
+        raise InputError(
+            "the program has no rule, so there is nothing to compile", SourceLocation(sources[0][0], 1, 1),
+            notes=["an LPMLN program in the prototype's style consists of rules about fl_, act_, obs_, pf_ and "
+                   "initpf_ atoms with the time step last, e.g. `fl_Pos(D, I+1) :- fl_Pos(D, I), astep(I).`, "
+                   "each ending with `.`; comments start with %"])
     return LpmlnProgram(
         statements=tuple(result),
         soft_rules=tuple(soft_rules),

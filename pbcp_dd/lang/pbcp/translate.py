@@ -788,6 +788,7 @@ class Translator:
     # --- laws --------------------------------------------------------------------------
 
     def translate(self) -> Translation:
+        self._check_not_empty()
         for program in self.programs:
             for statement in program.statements:
                 if isinstance(statement, Law):
@@ -809,6 +810,18 @@ class Translator:
         check = [line for line, _ in lines if line.startswith(("#defined", "#program")) or _rigid_part(line)]
         return Translation(text, spans, tuple(p.path for p in self.programs), tuple(self.declarations),
                            self._pf_instances(), "\n".join(check) + "\n")
+
+    def _check_not_empty(self) -> None:
+        """A description without constants and laws would be a POMDP of one state: refuse it."""
+        if self.symbols.constants or any(isinstance(s, Law) for p in self.programs for s in p.statements):
+            return
+        paths = [p.path for p in self.programs]
+        what = "the description" if len(paths) == 1 else f"the description ({', '.join(paths)})"
+        raise _error(f"{what} declares no constant and states no law, so there is nothing to compile",
+                     Span(paths[0], 1, 1, 1, 1),
+                     "a pBC+ description declares its constants (`:- constants Pos :: inertialFluent(door).`) "
+                     "and states laws about them (`caused ...`, `observed ...`, `reward ...`), "
+                     "each ending with `.`; comments start with %")
 
     def _pf_instances(self) -> tuple[tuple[str, str, str, bool], ...]:
         instances = []
