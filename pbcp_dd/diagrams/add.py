@@ -10,14 +10,15 @@ one-hot codes).
 Nodes are plain integers owned by an :class:`AddManager`; operations are manager methods
 with memo tables.  :class:`Add` wraps a node with operators for code that prefers
 ``f + g`` (beliefs and alpha vectors in the solver).  The manager lives as long as one
-compilation or solver run; nothing is garbage collected before.
+compilation or solver run; nothing is garbage collected before, unless its owner calls
+:meth:`AddManager.collect` with the roots it still needs.
 """
 
 from __future__ import annotations
 
 import math
 import operator
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -34,6 +35,19 @@ _COMMUTATIVE = {ADD, MUL, MAX, MIN}
 
 def _safe_div(a: float, b: float) -> float:
     return a / b if b != 0.0 else 0.0
+
+
+def _grid(value: float, width: float, *, up: bool) -> float:
+    """The nearest multiple of `width` on one side of `value` (`value` itself for width 0),
+    corrected where the float product lands on the wrong side."""
+    if width == 0.0 or math.isinf(value):
+        return value
+    k = math.ceil(value / width) if up else math.floor(value / width)
+    result = k * width
+    while (result < value) if up else (result > value):
+        k += 1 if up else -1
+        result = k * width
+    return result
 
 
 _OPERATIONS: dict[int, Callable[[float, float], float]] = {
@@ -425,6 +439,127 @@ class AddManager:
                 prefix.pop()
 
         yield from walk(f, 0)
+
+    # --- directed tolerance merging, renaming, batch evaluation ------------------------------
+
+    def round_up(self, f: Node, tolerance: float, *, margin: float = 0.0) -> Node:
+        """Every terminal v moved up to the least multiple of `tolerance` >= v + `margin`.
+
+        Symbolic Perseus merges leaves within a tolerance; rounding towards one side keeps a
+        bound a bound (an upper bound stays >= what it bounds) while leaves that differ by
+        less than `tolerance` become one, so value diagrams stay small.  0 keeps `f`."""
+        if tolerance < 0.0 or margin < 0.0:
+            raise ValueError("the tolerance and the margin must not be negative")
+        if tolerance == 0.0 and margin == 0.0:
+            return f
+        return self.map_terminals(f, lambda v: _grid(v + margin, tolerance, up=True), f"up{tolerance!r},{margin!r}")
+
+    def round_down(self, f: Node, tolerance: float, *, margin: float = 0.0) -> Node:
+        """Every terminal v moved down to the largest multiple of `tolerance` <= v − `margin`
+        (the side of a lower bound; see :meth:`round_up`)."""
+        if tolerance < 0.0 or margin < 0.0:
+            raise ValueError("the tolerance and the margin must not be negative")
+        if tolerance == 0.0 and margin == 0.0:
+            return f
+        return self.map_terminals(f, lambda v: _grid(v - margin, tolerance, up=False), f"down{tolerance!r},{margin!r}")
+
+    def rename(self, f: Node, mapping: Mapping[Var, Var]) -> Node:
+        """`f` with each variable v it tests replaced by ``mapping[v]`` (others kept): the
+        current copy of a state variable by its next copy.  The renaming must keep the order
+        of the variables `f` tests, and a variable's domain size."""
+        if not mapping:
+            return f
+        memo: dict[Node, Node] = {}
+        for v, w in mapping.items():
+            if self.sizes[v] != self.sizes[w]:
+                raise ValueError(f"cannot rename {self.names[v]} ({self.sizes[v]} values) to {self.names[w]} ({self.sizes[w]})")
+
+        def walk(g: Node) -> Node:
+            v = self._var[g]
+            if v == _TERMINAL:
+                return g
+            cached = memo.get(g)
+            if cached is not None:
+                return cached
+            result = self.node(mapping.get(v, v), [walk(c) for c in self._children[g]])
+            memo[g] = result
+            return result
+
+        return walk(f)
+
+    def evaluate_many(self, f: Node, assignment: Mapping[Var, npt.ArrayLike]) -> npt.NDArray[np.float64]:
+        """The values of `f` at many points: ``assignment[v][j]`` is the value of v at point j
+        (equal-length index arrays, one per variable `f` tests); one walk down the diagram
+        with the points partitioned at each node, instead of one walk per point."""
+        arrays = {v: np.asarray(a, dtype=np.int64).reshape(-1) for v, a in assignment.items()}
+        lengths = {len(a) for a in arrays.values()}
+        if len(lengths) > 1:
+            raise ValueError("the index arrays of an assignment must have one length")
+        n = lengths.pop() if lengths else 1
+        for v, a in arrays.items():
+            if len(a) and (int(a.min()) < 0 or int(a.max()) >= self.sizes[v]):
+                raise ValueError(f"a value of {self.names[v]} lies outside 0..{self.sizes[v] - 1}")
+        out = np.empty(n, dtype=np.float64)
+        stack: list[tuple[Node, npt.NDArray[np.int64]]] = [(f, np.arange(n, dtype=np.int64))]
+        while stack:
+            g, points = stack.pop()
+            v = self._var[g]
+            if v == _TERMINAL:
+                out[points] = self._value[g]
+                continue
+            if v not in arrays:
+                raise ValueError(f"the diagram tests {self.names[v]}, which the assignment does not give")
+            kids = self._children[g]
+            distinct = list(dict.fromkeys(kids))
+            group = np.array([distinct.index(k) for k in kids], dtype=np.int64)[arrays[v][points]]
+            order = np.argsort(group, kind="stable")
+            bounds = np.searchsorted(group[order], np.arange(len(distinct) + 1))
+            for i, child in enumerate(distinct):
+                if bounds[i + 1] > bounds[i]:
+                    stack.append((child, points[order[bounds[i]:bounds[i + 1]]]))
+        return out
+
+    # --- node lifetime -----------------------------------------------------------------------
+
+    def collect(self, roots: Iterable[Node]) -> dict[Node, Node]:
+        """Free every node that no root reaches; return old node -> new node for those kept.
+
+        The unique table and the terminals are rebuilt from the reachable nodes (0 and 1
+        always kept, ``zero`` and ``one`` updated) and the memo tables are cleared, so that a
+        long iteration that keeps only its current diagrams runs in bounded memory.  Node
+        numbers held elsewhere become invalid: translate them through the returned mapping.
+        Variables stay declared."""
+        keep: set[Node] = {self.zero, self.one}
+        stack = list(roots)
+        while stack:
+            g = stack.pop()
+            if g in keep:
+                continue
+            keep.add(g)
+            stack.extend(self._children[g])
+        mapping: dict[Node, Node] = {}
+        var: list[int] = []
+        children: list[tuple[Node, ...]] = []
+        value: list[float] = []
+        unique: dict[tuple[Var, tuple[Node, ...]], Node] = {}
+        terminals: dict[float, Node] = {}
+        for old in sorted(keep):  # a node's children were made before it: smaller numbers
+            new = len(var)
+            v = self._var[old]
+            kids = tuple(mapping[k] for k in self._children[old])
+            var.append(v)
+            children.append(kids)
+            value.append(self._value[old])
+            if v == _TERMINAL:
+                terminals[self._value[old]] = new
+            else:
+                unique[(v, kids)] = new
+            mapping[old] = new
+        self._var, self._children, self._value = var, children, value
+        self._unique, self._terminals = unique, terminals
+        self.zero, self.one = mapping[self.zero], mapping[self.one]
+        self.clear_caches()
+        return mapping
 
     def clear_caches(self) -> None:
         """Forget memoized operations (nodes stay)."""

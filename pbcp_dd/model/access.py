@@ -371,6 +371,29 @@ class PlanningModel:
         return tuple(source._decl) if isinstance(source, _ReachableSource) else tuple(
             self.hidden[v] for v in source.declared_hidden)
 
+    @property
+    def factored(self) -> FactoredPomdp | None:
+        """The factored model behind this one (None for a flat model)."""
+        source = self._source
+        return source.model if isinstance(source, _FactoredSource) else None
+
+    def hidden_state_values(self) -> dict[str, IntArray]:
+        """For each hidden state variable of the factored model (by name), its value index at
+        every hidden index y (arrays of `n_hidden` entries): how y maps back to the model's
+        variables, also where y covers only the hidden states reachable from b0."""
+        source = self._source
+        if isinstance(source, _ReachableSource):
+            return {name: values.copy() for name, values in source._values.items()}
+        if not isinstance(source, _FactoredSource):
+            raise ModelError("a flat model has no state variables")
+        result: dict[str, IntArray] = {}
+        ys = np.arange(self.n_hidden, dtype=np.int64)
+        digits = np.unravel_index(ys, self.block_shape) if self.blocks else ()
+        for block, yb in zip(self.blocks, digits, strict=True):
+            for v, values in zip(block.variables, np.unravel_index(yb, block.sizes), strict=True):
+                result[self.hidden[v].name] = np.asarray(values, dtype=np.int64)
+        return result
+
     def symmetries(self) -> tuple[tuple[tuple[int, ...], ...], ...]:
         """Per belief block, classes of interchangeable values (each of at least two).
 

@@ -24,7 +24,7 @@ import itertools
 import re
 import time
 from collections import deque
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -616,22 +616,10 @@ def initial_bounds(model: PlanningModel, xs: Sequence[int], *, deadline: float,
     for x in xs:
         lower[x] = _prune_pointwise(lower[x])
 
-    # the fully observable MDP, from above
-    value = {x: np.full(model.n_hidden, ceiling) for x in xs}
-    continuation: dict[tuple[int, int], FloatArray] = {}
-    for _ in range(100_000):
-        change = 0.0
-        for x in xs:
-            best = np.full(model.n_hidden, -np.inf)
-            for k in range(len(classes)):
-                cont = _expected_next(model, steps[k, x], value, ceiling)
-                continuation[k, x] = cont
-                best = np.maximum(best, rewards[k, x].max(axis=0) + gamma * cont)
-            new = np.minimum(value[x], best)
-            change = max(change, float(np.max(value[x] - new)))
-            value[x] = new
-        if change <= tolerance * max(1.0, abs(ceiling)) or time.perf_counter() > deadline:
-            break
+    # the fully observable MDP, from above (from the symbolic value where that is cheaper)
+    start = symbolic_start(model, xs, ceiling, deadline=deadline, tolerance=tolerance, log=log)
+    _, continuation = mdp_upper(model, xs, steps, rewards, ceiling, deadline=deadline, tolerance=tolerance,
+                                start=start)
     # the fast informed bound, from the MDP's Q-values (a smaller upper bound)
     q = {(k, x): rewards[k, x] + gamma * continuation[k, x][None, :] for k in range(len(classes)) for x in xs}
     for _ in range(10_000):
@@ -654,6 +642,74 @@ def initial_bounds(model: PlanningModel, xs: Sequence[int], *, deadline: float,
     if log is not None:
         log(f"initial bounds in {seconds:.2f} s")
     return InitialBounds(lower, corners, fib, floor, ceiling, seconds)
+
+
+def mdp_upper(model: PlanningModel, xs: Sequence[int], steps: Mapping[tuple[int, int], Step],
+              rewards: Mapping[tuple[int, int], FloatArray], ceiling: float, *, deadline: float,
+              tolerance: float = 1e-6, start: Mapping[int, Vector] | None = None,
+              ) -> tuple[dict[int, Vector], dict[tuple[int, int], FloatArray]]:
+    """Value iteration on the fully observable MDP over (x in `xs`, y), from above: from the
+    ceiling, or from `start` (upper bounds of V*_MDP, such as the symbolic value).  Returns
+    the values per x and the expected next values per (action class, x) of the last sweep."""
+    gamma = model.discount
+    classes = model.action_classes
+    value = {x: np.full(model.n_hidden, ceiling) if start is None or x not in start else np.minimum(start[x], ceiling)
+             for x in xs}
+    continuation: dict[tuple[int, int], FloatArray] = {}
+    for _ in range(100_000):
+        change = 0.0
+        for x in xs:
+            best = np.full(model.n_hidden, -np.inf)
+            for k in range(len(classes)):
+                cont = _expected_next(model, steps[k, x], value, ceiling)
+                continuation[k, x] = cont
+                best = np.maximum(best, rewards[k, x].max(axis=0) + gamma * cont)
+            new = np.minimum(value[x], best)
+            change = max(change, float(np.max(value[x] - new)))
+            value[x] = new
+        if change <= tolerance * max(1.0, abs(ceiling)) or time.perf_counter() > deadline:
+            break
+    return value, continuation
+
+
+SYMBOLIC_FROM = 1 << 20
+"""Fully observable states (observed values times hidden states) from which the MDP bound
+starts from the symbolic value iterator's (:mod:`pbcp_dd.solve.mdp`) instead of the ceiling.
+Below it the flat sweeps are faster: 0.55 s against 3.6 s on the 10x10x10 busy dialog
+(2000 states), 2.3 s against minutes on RockSample_7_8 (12,800) and 0.75 s against minutes
+on the network of ``tests/solve/large_models.py`` (24 x 3777), whose value diagrams grow to
+10^4 nodes and more."""
+
+SYMBOLIC_SHARE = 0.25
+"""The share of the time left before the deadline the symbolic iterator may use; the flat
+sweeps go on from wherever it stopped (every iterate is an upper bound)."""
+
+
+def symbolic_start(model: PlanningModel, xs: Sequence[int], ceiling: float, *, deadline: float,
+                   tolerance: float = 1e-6, log: Callable[[str], None] | None = None) -> dict[int, Vector] | None:
+    """Upper bounds of V*_MDP at every (x in `xs`, y) from value iteration on ADDs over all
+    state variables (none for flat models or small state spaces): certified, since every
+    iterate of the symbolic iterator is, so the flat iteration may start from it."""
+    factored = model.factored
+    if factored is None or len(xs) * model.n_hidden < SYMBOLIC_FROM:
+        return None
+    from .mdp import evaluate, symbolic_mdp_value
+
+    # a grid of width w leaves the fixed point at most w / (1 − γ) above V*: as fine as the flat rule
+    now = time.perf_counter()
+    result = symbolic_mdp_value(factored, tolerance=tolerance * (1.0 - model.discount),
+                                deadline=now + SYMBOLIC_SHARE * max(0.0, deadline - now))
+    hidden = model.hidden_state_values()
+    start: dict[int, Vector] = {}
+    for x in xs:
+        values: dict[str, IntArray] = dict(hidden)
+        for variable, k in zip(model.observed, model.observed_values(x), strict=True):
+            values[variable.name] = np.full(model.n_hidden, k, dtype=np.int64)
+        start[x] = np.minimum(evaluate(result, values), ceiling)
+    if log is not None:
+        log(f"symbolic MDP value: {result.iterations} iterations, residual {result.residual:.3g}, "
+            f"{result.nodes} nodes, {result.seconds:.2f} s")
+    return start
 
 
 def _informed_continuation(model: PlanningModel, step: Step, vmax: dict[int, FloatArray],
