@@ -81,8 +81,12 @@ class SolverOptions:
     """Observed values the initial bounds cover at most (the nearest to the start)."""
     entries_limit: int = 1 << 26
     """Numbers the initial bounds may hold (observed values x actions x hidden states)."""
-    fibers: bool = True
-    """Use the bound along each belief block's fiber (see :class:`SolverRun`)."""
+    fibers: bool | None = None
+    """Use the bound along each belief block's fiber (see :class:`SolverRun`): True always
+    (with two blocks or more), False never, None where the model has 2 to
+    :data:`FIBER_BLOCKS` belief blocks (few blocks with much uncertainty each, as the
+    dialog's; with many small blocks, RockSample's eight rocks, the faces cost more time
+    than their bound saves)."""
     face_descent: bool = True
     """Trials may descend into a face of a belief's fibers when its weighted gap is the largest."""
     face_trials: bool = True
@@ -204,6 +208,27 @@ class _Context:
         self.member_blocks = np.zeros((0, faces[0].belief.blocks[block].size if faces else 0))
 
 
+FIBER_BLOCKS = 4
+"""The most belief blocks with which fibers are used by default."""
+
+FACE_LATTICE_LIMIT = 512
+"""A new face prepares the faces of its own fibers (recursively) only while the beliefs
+that fixing its uncertain blocks can give, Π (support + 1), are at most this many: the
+three blocks of the dialog are prepared down to the corners, the eight rocks of RockSample
+(3^7 faces below each face) are not."""
+
+
+def _face_lattice(belief: Belief) -> int:
+    size = 1
+    for block in belief.blocks:
+        support = int(np.count_nonzero(block))
+        if support > 1:
+            size *= support + 1
+            if size > FACE_LATTICE_LIMIT:
+                break
+    return size
+
+
 class SolverRun:
     """One run of the solver on a model (the bounds, the belief graph, the statistics)."""
 
@@ -228,7 +253,8 @@ class SolverRun:
         self.stop_reason = ""
         self.nodes: dict[bytes, _Node] = {}
         self.contexts: dict[bytes, _Context] = {}
-        self.contexts_enabled = options.fibers and len(model.blocks) > 1
+        self.contexts_enabled = len(model.blocks) > 1 and (
+            options.fibers if options.fibers is not None else len(model.blocks) <= FIBER_BLOCKS)
         self.information_enabled = options.information
         self._questions: dict[tuple[int, int], tuple[ObservationFactor, ...] | None] = {}
         self._continuation: dict[tuple[int, int], FloatArray] = {}
@@ -474,7 +500,8 @@ class SolverRun:
             return
         face.leaf_bounded = True
         self._refresh(face)
-        self._register_faces_only(face)
+        if _face_lattice(face.belief) <= FACE_LATTICE_LIMIT:
+            self._register_faces_only(face)
         self._face_bound(face)
         if self.information_enabled:
             face.leaf_bounded = False
