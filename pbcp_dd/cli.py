@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import gc
+import io
 import os
 import sys
 import tempfile
@@ -171,11 +172,15 @@ def _quiet_dd_shutdown(unraisable: Any) -> None:
 
 
 def _release(error: BaseException) -> None:
-    """Free what the traceback holds (diagrams) now, while the hook above is in place."""
+    """Free what the traceback holds (diagrams) now, while the hook above is in place.
+
+    dd's Cython wrapper also prints that complaint itself (as a traceback "during handling"
+    of the error), past any hook: what the collection prints is dropped."""
     error.__traceback__ = None
     error.__context__ = None
     error.__cause__ = None
-    gc.collect()
+    with contextlib.redirect_stderr(io.StringIO()):
+        gc.collect()
 
 
 def main(argv: Sequence[str] | None = None) -> int:

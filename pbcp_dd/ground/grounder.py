@@ -16,6 +16,7 @@ import clingo
 from clingo.symbol import Symbol
 
 from ..errors import GroundingError, PbcpWarning, SourceLocation, UnsupportedError
+from ..lang.hints import undefined_atom_note
 from ..lang.lpmln import clingo_constant_arguments
 from ..lang.program import BASE_PART, INIT_PART, LpmlnProgram
 from ..memory import MEMORY_LIMIT_VARIABLE, memory_limit, resident_bytes
@@ -154,7 +155,8 @@ class Grounding:
         if self.undefined:
             raise self._undefined_operation()
         for message in self.messages:
-            warnings.warn(PbcpWarning(_one_line(message)), stacklevel=2)
+            hint = undefined_atom_note(message, program.head_locations)
+            warnings.warn(PbcpWarning(_one_line(message) + hint), stacklevel=2)
         if observer.unsupported:
             raise UnsupportedError(
                 f"the ground program contains {observer.unsupported[0]}",

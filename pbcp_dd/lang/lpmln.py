@@ -32,6 +32,7 @@ from clingo.ast import Location, Position
 from clingo.symbol import Number
 
 from ..errors import InputError, SourceLocation, UnsupportedError, UsageError
+from .hints import LPMLN_OPERATORS, character_hint, comment_hint, decimal_comma_hint
 from .program import BASE_PART, INIT_PART, UNSAT_PREDICATE, LpmlnProgram, SoftRule
 from .source import read_source
 
@@ -343,6 +344,7 @@ class _WeightExpression:
     def __init__(self, text: str, constants: Mapping[str, Fraction], location: SourceLocation) -> None:
         self.location = location
         self.constants = constants
+        self.text = text
         self.tokens: list[tuple[str, str]] = []
         for match in self._TOKEN.finditer(text):
             number, name, other = match.groups()
@@ -354,9 +356,9 @@ class _WeightExpression:
                 self.tokens.append(("op", other))
         self.pos = 0
 
-    def error(self, message: str) -> InputError:
+    def error(self, message: str, *notes: str) -> InputError:
         return InputError(message, self.location, notes=[
-            "a weight is @log(p) with p built from numbers, #const constants, + - * / and parentheses",
+            *notes, "a weight is @log(p) with p built from numbers, #const constants, + - * / and parentheses",
         ])
 
     def peek(self) -> tuple[str, str] | None:
@@ -371,8 +373,10 @@ class _WeightExpression:
 
     def evaluate(self) -> Fraction:
         value = self.sum()
-        if self.peek() is not None:
-            raise self.error(f"unexpected {self.peek()[1]!r} in the weight expression")  # type: ignore[index]
+        token = self.peek()
+        if token is not None:
+            comma = decimal_comma_hint(self.text, self.text.find(",") + 1) if token[1] == "," else None
+            raise self.error(f"unexpected {token[1]!r} in the weight expression", *([comma] if comma else []))
         return value
 
     def sum(self) -> Fraction:
@@ -386,14 +390,25 @@ class _WeightExpression:
         value = self.unary()
         while (token := self.peek()) is not None and token[0] == "op" and token[1] in "*/":
             self.pos += 1
+            start = self.pos
             right = self.unary()
             if token[1] == "*":
                 value *= right
             else:
                 if right == 0:
-                    raise self.error("division by zero in the weight expression")
+                    raise self.error("division by zero in the weight expression", *self._zero_notes(start))
                 value /= right
         return value
+
+    def _zero_notes(self, start: int) -> list[str]:
+        """What the divisor (tokens from `start` on) is, and the constants it was computed from."""
+        divisor = " ".join(text for _, text in self.tokens[start:self.pos]).replace("( ", "(").replace(" )", ")")
+        names = sorted({text for kind, text in self.tokens[start:self.pos] if kind == "name"})
+        notes = [f"the divisor `{divisor}` is 0"]
+        if names:
+            values = ", ".join(f"{name} = {self.constants[name]}" for name in names)
+            notes.append(f"with {values}: change the constants (#const or -c NAME=VALUE)")
+        return notes
 
     def unary(self) -> Fraction:
         token = self.take()
@@ -566,6 +581,7 @@ def _build(sources: Sequence[tuple[str, str]], constants: dict[str, str]) -> Lpm
 def _clingo_parse(text: str, path: str) -> list[ast.AST]:
     statements: list[ast.AST] = []
     messages: list[str] = []
+    _check_ascii(text, path)
 
     def logger(_code: object, message: str) -> None:
         messages.append(message)
@@ -573,12 +589,12 @@ def _clingo_parse(text: str, path: str) -> list[ast.AST]:
     try:
         ast.parse_string(text, statements.append, logger=logger, message_limit=1)
     except RuntimeError:
-        raise _clingo_error(messages, path) from None
+        raise _clingo_error(messages, path, text) from None
     relocate = _Relocate(path)
     return [relocate(statement) for statement in statements]
 
 
-def _clingo_error(messages: Sequence[str], path: str) -> InputError:
+def _clingo_error(messages: Sequence[str], path: str, source: str = "") -> InputError:
     for message in messages:
         match = _CLINGO_MESSAGE.match(message.strip())
         if match and match.group(3) == "error":
@@ -588,9 +604,35 @@ def _clingo_error(messages: Sequence[str], path: str) -> InputError:
             if text.startswith("syntax error"):
                 notes.append("the input is clingo syntax; a rule may be preceded by a weight, "
                              "@log(p) or a number")
+            lines = source.splitlines()
+            line = lines[location.line - 1] if 0 < location.line <= len(lines) else ""
+            column = len(line.encode("utf-8")[:location.column - 1].decode("utf-8", "replace")) + 1
+            notes += [hint for hint in (comment_hint(line, column), decimal_comma_hint(line, column)) if hint]
             return InputError(text, location, notes)
     detail = " ".join(m.strip() for m in messages) or "syntax error"
     return InputError(detail.replace("<string>", path))
+
+
+def _check_ascii(text: str, path: str) -> None:
+    """clingo reads ASCII outside strings and comments (and aborts the process on some other
+    characters): refuse them first, with the ASCII spelling of typeset operators."""
+    positions = _Positions(text, path)
+    i, n = 0, len(text)
+    while i < n:
+        c = text[i]
+        if c == "%":
+            i = _skip_layout(text, i, positions)
+        elif c == '"':
+            i += 1
+            while i < n and text[i] != '"':
+                i += 2 if text[i] == "\\" else 1
+            i += 1
+        elif c.isascii():
+            i += 1
+        else:
+            hint = character_hint(c, LPMLN_OPERATORS)
+            raise InputError(f"unexpected character {c!r}", positions.location(i), notes=[
+                hint or "clingo syntax is ASCII outside strings and comments: names are letters, digits, _ and '"])
 
 
 class _Relocate(ast.Transformer):

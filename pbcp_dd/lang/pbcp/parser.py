@@ -6,6 +6,7 @@ of tokens a parser state accepts, which the error messages list.
 
 from __future__ import annotations
 
+import re
 from fractions import Fraction
 from functools import cache
 from pathlib import Path
@@ -21,6 +22,13 @@ from lark.exceptions import (
 )
 
 from ...errors import InputError, SourceLocation
+from ..hints import (
+    UNICODE_OPERATORS,
+    character_hint,
+    comment_hint,
+    decimal_comma_hint,
+    did_you_mean,
+)
 from ..source import read_source
 from .syntax import (
     And,
@@ -62,7 +70,12 @@ _READABLE = {
     "COMPARE": "a comparison (!=, <, <=, >, >=)", "SUM_OP": "+ or -", "PRODUCT_OP": "* or /", "EQUALS": "`=`",
     # the words of `exactly one action.` and `at least one action.` (regular expressions)
     "EXACTLY": "`exactly`", "AT": "`at`", "LEAST": "`least`", "ONE": "`one`", "ACTION": "`action`",
+    "IF": "`if`", "AFTER": "`after`", "UNLESS": "`unless`", "WHERE": "`where`",
 }
+
+
+_WORDS = {"if", "after", "unless", "where"}
+"""Keywords that the lexer reads as names where no keyword can stand (they are shown as keywords)."""
 
 
 @cache
@@ -103,11 +116,13 @@ def load_pbcp_file(path: str | Path) -> Program:
 
 def _syntax_error(error: UnexpectedInput, text: str, path: str) -> InputError:
     line, column = getattr(error, "line", 0) or 0, getattr(error, "column", 0) or 0
+    lines = text.splitlines()
     if isinstance(error, UnexpectedCharacters):
         position = error.pos_in_stream if error.pos_in_stream is not None else -1
         character = text[position] if 0 <= position < len(text) else "?"
+        hint = character_hint(character, UNICODE_OPERATORS)
         return InputError(f"unexpected character {character!r}", SourceLocation(path, line, column),
-                          notes=["names are letters, digits, _ and '; comments start with %"])
+                          notes=[hint or "names are letters, digits, _ and '; comments start with %"])
     accepted = getattr(error, "accepts", None) or getattr(error, "expected", None) or set()
     expected = sorted({_literal_text(name) for name in accepted})
     if isinstance(error, UnexpectedEOF) or (isinstance(error, UnexpectedToken) and error.token.type == "$END"):
@@ -118,7 +133,6 @@ def _syntax_error(error: UnexpectedInput, text: str, path: str) -> InputError:
     assert isinstance(error, UnexpectedToken)
     token = error.token
     notes = [f"expected {_one_of(expected)}"]
-    lines = text.splitlines()
     starts_line = bool(token.line and token.line <= len(lines)
                        and not lines[token.line - 1][: max(0, (token.column or 1) - 1)].strip())
     if "`.` (the end of the statement)" in expected and starts_line:
@@ -127,11 +141,18 @@ def _syntax_error(error: UnexpectedInput, text: str, path: str) -> InputError:
         notes.append("write conjunction as & and disjunction as |")
     if token.type == "NAME" and str(token) == "most" and "`least`" in expected:
         notes.append("at most one action at a time is written `noconcurrency.`")
+    elif token.type == "NAME" and str(token) not in ("and", "or") and len(expected) > 1:
+        keywords = [e.strip("`") for e in expected if re.fullmatch(r"`[a-z]+`", e)]
+        notes += did_you_mean(str(token), keywords, quote="`")
+    source_line = lines[token.line - 1] if token.line and token.line <= len(lines) else ""
+    for hint in (comment_hint(source_line, token.column or 1), decimal_comma_hint(source_line, token.column or 1)):
+        if hint is not None:
+            notes.append(hint)
     return InputError(f"unexpected {_describe(token)}", SourceLocation(path, token.line or line, token.column or column), notes)
 
 
 def _describe(token: Token) -> str:
-    if token.type == "NAME":
+    if token.type == "NAME" and str(token) not in _WORDS:
         return f"name {str(token)!r}"
     if token.type == "NUMBER":
         return f"number {token}"

@@ -39,11 +39,13 @@ from __future__ import annotations
 import itertools
 import re
 import warnings
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 
 from ...errors import AssumptionViolation, InputError, PbcpWarning, UsageError
+from ..hints import did_you_mean
+from .printer import format_expression
 from .syntax import (
     And,
     Arithmetic,
@@ -187,6 +189,7 @@ def _evaluate(expression: Expression, symbols: Symbols, variables: Mapping[str, 
             raise _error(f"the variable {expression.name} cannot occur in this expression", expression.span,
                          "probabilities and object conditions are built from numbers and parameters")
         raise _error(f"unknown parameter {expression.name!r}", expression.span,
+                     *did_you_mean(expression.name, symbols.parameters),
                      "declare it with `:- parameters NAME = VALUE.` or define it with -c NAME=VALUE")
     if isinstance(expression, Call):
         if expression.name == "size" and len(expression.arguments) == 1 and isinstance(expression.arguments[0], Reference):
@@ -194,7 +197,8 @@ def _evaluate(expression: Expression, symbols: Symbols, variables: Mapping[str, 
             if sort not in symbols.sorts:
                 raise _error(f"size({sort}) needs a declared sort", expression.span)
             return Fraction(len(symbols.sorts[sort]))
-        raise _error(f"unknown function {expression.name}", expression.span, "expressions may use size(SORT)")
+        raise _error(f"unknown function {expression.name}", expression.span,
+                     *did_you_mean(expression.name, ["size"]), "expressions may use size(SORT)")
     if isinstance(expression, Minus):
         return -_evaluate(expression.operand, symbols, variables)
     left = _evaluate(expression.left, symbols, variables)
@@ -206,8 +210,49 @@ def _evaluate(expression: Expression, symbols: Symbols, variables: Mapping[str, 
     if expression.operator == "*":
         return left * right
     if right == 0:
-        raise _error("division by zero", expression.span)
+        raise _error("division by zero", expression.span, *_division_notes(expression.right, symbols, variables))
     return left / right
+
+
+def _division_notes(divisor: Expression, symbols: Symbols, variables: Mapping[str, Value] | None) -> list[str]:
+    """What the divisor is and the values it was computed from."""
+    if isinstance(divisor, Number):
+        return ["the denominator of a fraction must not be 0"]
+    notes = [f"the divisor `{format_expression(divisor)}` is 0"]
+    names = sorted({n for n in _references(divisor) if variables is None or n not in variables})
+    values = [f"{n} = {_format_number(symbols.parameters[n]).strip(chr(34))}" for n in names if n in symbols.parameters]
+    sizes = [f"size({s}) = {len(symbols.sorts[s])}" for s in _sizes(divisor) if s in symbols.sorts]
+    if values:
+        notes.append(f"with {', '.join([*values, *sizes])}: change the parameters (`:- parameters` or -c NAME=VALUE)")
+    elif sizes:
+        notes.append(f"with {', '.join(sizes)}: declare more objects")
+    return notes
+
+
+def _references(expression: Expression) -> list[str]:
+    """The names an expression refers to (parameters or variables), in order."""
+    if isinstance(expression, Reference):
+        return [expression.name]
+    if isinstance(expression, Minus):
+        return _references(expression.operand)
+    if isinstance(expression, Arithmetic):
+        return _references(expression.left) + _references(expression.right)
+    if isinstance(expression, Call) and expression.name != "size":
+        return [n for a in expression.arguments for n in _references(a)]
+    return []
+
+
+def _sizes(expression: Expression) -> list[str]:
+    """The sorts whose size(SORT) an expression uses."""
+    if isinstance(expression, Call):
+        if expression.name == "size":
+            return [a.name for a in expression.arguments if isinstance(a, Reference)]
+        return [n for a in expression.arguments for n in _sizes(a)]
+    if isinstance(expression, Minus):
+        return _sizes(expression.operand)
+    if isinstance(expression, Arithmetic):
+        return _sizes(expression.left) + _sizes(expression.right)
+    return []
 
 
 def _holds(condition: Condition, symbols: Symbols, variables: Mapping[str, Value] | None = None) -> bool:
@@ -253,20 +298,22 @@ def collect_symbols(programs: Sequence[Program], constants: Mapping[str, str]) -
                              notes=["parameters of pBC+ descriptions are numbers: -c n_items=3 or -c acc=0.7"]) from None
     declarations = [s for p in programs for s in p.statements if isinstance(s, Declaration)]
     declared_in: dict[str, Span] = {}
+    first_declared: dict[str, Span] = {}
+    for declaration in declarations:
+        for parameter in declaration.groups if declaration.kind == "parameters" else ():
+            assert isinstance(parameter, Parameter)
+            first_declared.setdefault(parameter.name, parameter.span)
     for declaration in declarations:
         if declaration.kind == "parameters":
-            for parameter in declaration.groups:
-                assert isinstance(parameter, Parameter)
+            statement = [p for p in declaration.groups if isinstance(p, Parameter)]
+            for parameter in statement:
                 previous = declared_in.get(parameter.name)
                 if previous is not None and previous.path == parameter.span.path:
                     raise _error(f"the parameter {parameter.name} is declared twice", parameter.span,
                                  f"first declared at {previous.location()}; a later file (an elaboration) "
                                  "may change it")
                 declared_in[parameter.name] = parameter.span
-                if parameter.name in overrides:
-                    symbols.parameters[parameter.name] = overrides[parameter.name]
-                else:
-                    symbols.parameters[parameter.name] = _evaluate(parameter.value, symbols)
+            _define_parameters(statement, symbols, overrides, first_declared)
     unknown = sorted(set(overrides) - set(symbols.parameters))
     if unknown:
         raise UsageError(f"-c {unknown[0]}=...: the description has no parameter {unknown[0]}",
@@ -285,7 +332,7 @@ def collect_symbols(programs: Sequence[Program], constants: Mapping[str, str]) -
             for group in declaration.groups:
                 assert isinstance(group, ObjectGroup)
                 if group.sort not in symbols.sorts:
-                    raise _error(f"unknown sort {group.sort!r}", group.span,
+                    raise _error(f"unknown sort {group.sort!r}", group.span, *did_you_mean(group.sort, symbols.sorts),
                                  "declare it with `:- sorts NAME.`" + _known(symbols.sorts))
                 for item in group.items:
                     if item.condition is not None and not _holds(item.condition, symbols):
@@ -301,6 +348,8 @@ def collect_symbols(programs: Sequence[Program], constants: Mapping[str, str]) -
                 for value in _expand_object(term, symbols):  # type: ignore[arg-type]
                     if not any(value in objects for objects in symbols.sorts.values()):
                         raise _error(f"{value} is not an object", getattr(term, "span", None),
+                                     *did_you_mean(_written(term) if isinstance(term, Name) else str(value),
+                                                   symbols.object_names),
                                      "`:- remove` takes objects declared with `:- objects`")
                     removed.add(value)
                     symbols.removed.setdefault(value, getattr(term, "span", None))
@@ -317,6 +366,7 @@ def collect_symbols(programs: Sequence[Program], constants: Mapping[str, str]) -
                 assert isinstance(group, VariableGroup)
                 if group.sort not in symbols.sorts and group.sort != BOOLEAN:
                     raise _error(f"unknown sort {group.sort!r} for variables {', '.join(group.names)}", group.span,
+                                 *did_you_mean(group.sort, [*symbols.sorts, BOOLEAN]),
                                  "declare it with `:- sorts NAME.`" + _known(symbols.sorts))
                 for name in group.names:
                     if name in symbols.parameters:
@@ -335,6 +385,57 @@ def collect_symbols(programs: Sequence[Program], constants: Mapping[str, str]) -
         if name in symbols.object_names:
             raise _error(f"{name} is declared both as a constant and as an object", symbols.constants[name].span)
     return symbols
+
+
+def _define_parameters(group: Sequence[Parameter], symbols: Symbols, overrides: Mapping[str, Fraction],
+                       first_declared: Mapping[str, Span]) -> None:
+    """Evaluate the parameters of one `:- parameters` statement in the order their definitions
+    need (any order is allowed within a statement); a parameter that mentions itself means
+    its value from an earlier statement (an elaboration may write `n = n + 1`)."""
+    pending = {p.name: p for p in group if p.name not in overrides}
+    for parameter in group:
+        if parameter.name in overrides:
+            symbols.parameters[parameter.name] = overrides[parameter.name]
+
+    def waits_for(parameter: Parameter) -> list[str]:
+        return [n for n in _references(parameter.value) if n in pending and n != parameter.name]
+
+    while pending:
+        ready = [p for p in group if p.name in pending and not waits_for(p)]
+        if not ready:
+            raise _parameter_cycle(group, pending, waits_for)
+        for parameter in ready:
+            for name in _references(parameter.value):
+                if name in symbols.parameters or (name in pending and name != parameter.name):
+                    continue
+                if name == parameter.name:
+                    raise _error(f"the parameter {name} is defined from itself", parameter.span,
+                                 "give it a number, or define it from other parameters")
+                later = first_declared.get(name)
+                if later is not None:
+                    raise _error(f"the parameter {name} is used before its declaration at {later.location()}",
+                                 parameter.span, "declare it in an earlier `:- parameters` statement, or in "
+                                 "this one (the parameters of one statement may use each other in any order)")
+            symbols.parameters[parameter.name] = _evaluate(parameter.value, symbols)
+            del pending[parameter.name]
+
+
+def _parameter_cycle(group: Sequence[Parameter], pending: Mapping[str, Parameter],
+                     waits_for: Callable[[Parameter], list[str]]) -> InputError:
+    """The error for parameters defined from each other: the cycle, in the statement's order."""
+    path = [next(p for p in group if p.name in pending)]
+    while True:
+        following = pending[waits_for(path[-1])[0]]
+        if following in path:
+            cycle = path[path.index(following):]
+            break
+        path.append(following)
+    cycle = sorted(cycle, key=lambda p: group.index(p))
+    names = [p.name for p in cycle]
+    listed = ", ".join(names[:-1]) + " and " + names[-1]
+    definitions = ", ".join(f"{p.name} = {format_expression(p.value)}" for p in cycle)
+    return _error(f"the parameters {listed} are defined from each other ({definitions})", cycle[0].span,
+                  "give one of them a number")
 
 
 def _known(names: Mapping[str, object] | Sequence[str]) -> str:
@@ -383,9 +484,18 @@ def _interval(interval: Interval, symbols: Symbols) -> range:
     low, high = _evaluate(interval.low, symbols), _evaluate(interval.high, symbols)
     if low.denominator != 1 or high.denominator != 1:
         raise _error(f"the bounds of an interval must be integers, not {low} and {high}", interval.span)
-    if high - low > 100_000:
-        raise _error(f"the interval {low}..{high} has more than 100000 objects", interval.span)
+    if high - low + 1 > _INTERVAL_LIMIT:
+        raise _error(f"the interval {low}..{high} has {int(high - low + 1):,} objects, more than the limit of "
+                     f"{_INTERVAL_LIMIT:,}", interval.span,
+                     "the limit is fixed, and mostly catches a mistyped bound: every object is an instance of each "
+                     "constant and law over its sort, so a sort this large makes groundings and diagrams of that "
+                     "size for each of them",
+                     "write a smaller interval, or measure the quantity in coarser units")
     return range(int(low), int(high) + 1)
+
+
+_INTERVAL_LIMIT = 100_000
+"""The most objects one interval of an object declaration may give."""
 
 
 def _shown(value: Value, symbols: Symbols) -> str:
@@ -407,12 +517,13 @@ def _value_text(value: Value) -> str:
 def _declare_constants(group: ConstantGroup, symbols: Symbols) -> None:
     kind = group.kind
     if kind.name not in KINDS:
-        raise _error(f"unknown kind of constant {kind.name!r}", kind.span,
+        raise _error(f"unknown kind of constant {kind.name!r}", kind.span, *did_you_mean(kind.name, KINDS),
                      "the kinds are " + ", ".join(KINDS))
     pbcp_kind = KINDS[kind.name][0]
     sort = kind.sort or BOOLEAN
     if sort != BOOLEAN and sort not in symbols.sorts:
         raise _error(f"unknown sort {sort!r} for the values of {', '.join(s.name for s in group.signatures)}", kind.span,
+                     *did_you_mean(sort, [*symbols.sorts, BOOLEAN]),
                      "declare it with `:- sorts NAME.`" + _known(symbols.sorts))
     if pbcp_kind == "action" and sort != BOOLEAN:
         raise _error("actions are Boolean", kind.span, f"write `{kind.name}` without a sort")
@@ -423,6 +534,7 @@ def _declare_constants(group: ConstantGroup, symbols: Symbols) -> None:
         for argument in signature.argument_sorts:
             if argument not in symbols.sorts and argument != BOOLEAN:
                 raise _error(f"unknown sort {argument!r} in the arguments of {signature.name}", signature.span,
+                             *did_you_mean(argument, [*symbols.sorts, BOOLEAN]),
                              "declare it with `:- sorts NAME.`" + _known(symbols.sorts))
         symbols.constants[signature.name] = ConstantInfo(
             signature.name, pbcp_kind, signature.argument_sorts, sort, kind.name == "inertialFluent", signature.span)
@@ -564,7 +676,7 @@ class Translator:
                 raise _error(f"the parameter {term.name} = {value} is not an object of {sort}", term.span)
             return _format_number(value)
         if sort != BOOLEAN and not term.arguments and term.name not in symbols.object_names:
-            raise _error(f"undeclared name {_written(term)!r}", term.span,
+            raise _error(f"undeclared name {_written(term)!r}", term.span, *self._near_names(term.name, sort),
                          "declare it as an object, constant, variable or parameter",
                          *([self._objects_note(sort)] if sort is not None else []))
         text = self._object_text(term, context)
@@ -579,12 +691,24 @@ class Translator:
                              term.span, "an elaboration that removes an object must also drop or change the laws "
                              "that name it", self._objects_note(sort))
             if not any(text in objects for objects in symbols.sorts.values()) and _USER not in text:
-                raise _error(f"undeclared name {_written(term)!r}", term.span,
+                raise _error(f"undeclared name {_written(term)!r}", term.span, *self._near_names(term.name, sort),
                              "declare it as an object, constant, variable or parameter", self._objects_note(sort))
             if _USER not in text:
                 raise _error(f"{_written(term)} is not an object of the sort {sort} ({what})", term.span,
                              self._objects_note(sort))
         return text
+
+    def _near_names(self, name: str, sort: str | None) -> list[str]:
+        """`did you mean` for a name where a value of `sort` (None: any value, or a constant) is
+        expected: the objects of the sort, the variables over it, parameters."""
+        symbols = self.symbols
+        if sort is None:
+            candidates = [*symbols.object_names, *symbols.variables, *symbols.parameters, *symbols.constants]
+        else:
+            objects = set(symbols.sorts.get(sort, []))
+            candidates = [*(w for w, c in symbols.object_names.items() if c in objects),
+                          *(v for v, s in symbols.variables.items() if s == sort), *symbols.parameters]
+        return did_you_mean(name, candidates)
 
     def _object_text(self, term: Name, context: _Context) -> str:
         if not term.arguments:
@@ -618,6 +742,7 @@ class Translator:
             if term.name in symbols.variables or term.name in symbols.object_names or term.name in symbols.parameters:
                 raise _error(f"{term.name} is not a constant", term.span, "a law's atoms are c, ~c or c = v with c a constant")
             raise _error(f"undeclared constant {term.name!r}", term.span,
+                         *did_you_mean(term.name, [*symbols.constants, *symbols.abnormalities]),
                          "declare it in `:- constants`" + _known(symbols.constants),
                          "an abnormality atom is introduced by the `unless` part of a law")
         if len(term.arguments) != len(constant.argument_sorts):
@@ -656,6 +781,7 @@ class Translator:
             if literal.value is None or literal.tilde:
                 if isinstance(term, Name) and term.name not in symbols.variables and term.name not in symbols.object_names:
                     raise _error(f"undeclared constant {term.name!r}", term.span,
+                                 *did_you_mean(term.name, [*symbols.constants, *symbols.abnormalities]),
                                  "declare it in `:- constants`" + _known(symbols.constants))
                 raise _error(f"{_written(term)} is not a constant", getattr(term, "span", None),
                              "a law's atoms are c, ~c or c = v with c a constant")
