@@ -544,6 +544,7 @@ class SolverRun:
         best = []
         signature = self.canonical.tie_signature(model, node.belief) if self.merge else None
         orbits: set[str] = set()
+        node.klasses = []  # a node expanded again (after shrink) starts afresh
         for k, klass in enumerate(model.action_classes):
             if signature is not None and len(klass.members) == 1:
                 orbit = signature(model.actions[klass.representative])
