@@ -40,16 +40,23 @@ _HEADER = ('<Policy version="0.1" type="value" model={model} '
            'xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="policyx.xsd">')
 
 
+def check_policy_writable(model: PlanningModel) -> None:
+    """Refuse, before any solving, a model whose policies SARSOP's format cannot hold."""
+    if model.restricted:
+        combinations = float(np.prod([len(v.values) for v in model.source_hidden_variables()], dtype=np.float64))
+        raise FormatError(
+            "SARSOP's policy format needs vectors over every combination of the hidden variables, "
+            f"{combinations:.3g} here",
+            notes=[f"pbcp-dd solves this model on the {model.n_hidden:,} hidden states reachable from b0; "
+                   "leave out -o to get the certified bounds, or use the policy from Python "
+                   "(pbcp_dd.solve.solve, then pbcp_dd.solve.simulate on solution.policy)"])
+
+
 def write_policy(policy: AlphaVectorPolicy, out: TextIO, *, model_name: str = "") -> None:
     """Write `policy` in SARSOP's format (hidden states in declaration order)."""
     model = policy.model
     order = model.declaration_order()
-    if model.restricted:
-        raise FormatError(
-            "SARSOP's policy format needs vectors over every combination of the hidden variables, "
-            f"{int(np.prod([len(v.values) for v in model.source_hidden_variables()], dtype=np.float64)):.3g} here",
-            notes=["pbcp-dd solved this model on the hidden states reachable from b0; its policy can be "
-                   "simulated (pbcp-dd simulate) but not written for SARSOP"])
+    check_policy_writable(model)
     count = policy.size
     out.write('<?xml version="1.0" encoding="ISO-8859-1"?>\n')
     out.write(_HEADER.format(model=quoteattr(model_name or "pbcp-dd")) + "\n")
