@@ -556,6 +556,10 @@ def _solve(arguments: argparse.Namespace) -> int:
         _check_writable(arguments.log)
     model, name = _load_model(arguments)
     planning = planning_model(model)
+    if arguments.output is not None:
+        from .io.policy import check_policy_writable
+
+        check_policy_writable(planning)
     quiet = arguments.quiet
     log_file = open(arguments.log, "w", encoding="utf-8") if arguments.log else None  # noqa: SIM115
     log = JsonLog(log_file) if log_file else None
