@@ -11,6 +11,8 @@ from collections.abc import Callable, Sequence
 
 from ..errors import AssumptionViolation
 from ..ground.signature import Constant
+from ..lang.program import LpmlnProgram
+from . import violations
 from .engine import ConstantSlots
 
 Satisfiable = Callable[[list[int]], bool]
@@ -56,6 +58,7 @@ def value_cubes(atoms: Sequence[int | None], by_presence: bool) -> list[list[int
 
 
 def concurrency_violation(
+    program: LpmlnProgram,
     actions: Sequence[tuple[Constant, int]],
     states: Sequence[tuple[int, ...]],
     state_literals: Callable[[tuple[int, ...]], list[int]],
@@ -76,11 +79,5 @@ def concurrency_violation(
             if not satisfiable_with_two(pair):
                 continue
             state = next((s for s in states if satisfiable_with_two(pair + state_literals(s))), None)
-            where = f" (in state {{{fluents.describe(state)}}})" if state is not None else ""
-            return AssumptionViolation(
-                1,
-                f"actions {first} and {second} are executed together in a stable model of D1{where}",
-                notes=["at most one action may be true at a time: write `noconcurrency.` in pBC+, "
-                       "or add a constraint such as :- act_A(t, I), act_B(t, I). in LPMLN"],
-            )
+            return violations.concurrency(program, first, second, state, fluents)
     return None

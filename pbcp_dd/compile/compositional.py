@@ -32,7 +32,6 @@ from dataclasses import dataclass
 
 import clingo
 
-from ..errors import AssumptionViolation
 from ..ground.grounder import Grounding
 from ..ground.program import Atom, GroundProgram, GroundRule, GroundWeightRule
 from ..ground.signature import (
@@ -305,7 +304,7 @@ def check_no_concurrency(grounding: Grounding, actions: Sequence[ActionAtoms], f
         mapped = [mapping[lit] if lit > 0 else -mapping[-lit] for lit in literals]
         return bool(control.solve(assumptions=mapped).satisfiable)
 
-    violation = concurrency_violation(true_atoms, states, lambda s: _state_assumptions(s, decoder),
+    violation = concurrency_violation(grounding.source, true_atoms, states, lambda s: _state_assumptions(s, decoder),
                                       satisfiable_with_two, fluents)
     if violation is not None:
         raise violation
@@ -345,7 +344,7 @@ def compile_compositional(
     structure = _Structure(ground, signature, actions)
     groups = plan_groups(structure, [None, *(x.constant for x in actions)])
     named = {a for a, r in signature.roles.items() if isinstance(r, (ConstantAtom, UtilityAtom, SoftAtom))}
-    accumulator = D1Accumulator(d0.states, d0.fluents, d0.observations, decoder.pfs)
+    accumulator = D1Accumulator(program, d0.states, d0.fluents, d0.observations, decoder.pfs)
     relevant: dict[Action, tuple[int, ...]] = {}
     solved_groups = 0
     for group in groups:
@@ -355,8 +354,12 @@ def compile_compositional(
         # the group's own analysis decides (the free actions may connect more pf constants)
         relevant_pfs = tuple(sorted({p for a, p in structure.pf_atoms.items() if components.find(a) in interesting}))
         core_rules, nuisance = _split(structure, components, fixed, alive_action_rules, interesting)
-        if not _nuisance_allows_all(ground, nuisance, fixed, structure, decoder.pfs, named, deadline):
+        exclusions = _nuisance_exclusions(ground, nuisance, fixed, structure, decoder.pfs, named, deadline)
+        if exclusions is None:
             continue  # a nuisance module without models: these actions have no transitions
+        for action in group.actions:
+            for positions, excluded in exclusions:
+                accumulator.exclude(action, positions, excluded)
         group_atoms = [x for x in actions if x.constant in set(free)]
 
         def group_constraints(backend: clingo.Backend, atom: Callable[[int], int],
@@ -414,7 +417,7 @@ def _split(
     return core, nuisance
 
 
-def _nuisance_allows_all(
+def _nuisance_exclusions(
     ground: GroundProgram,
     nuisance: dict[int, list[GroundRule | GroundWeightRule]],
     fixed: dict[Atom, bool],
@@ -422,9 +425,12 @@ def _nuisance_allows_all(
     pfs: ConstantSlots,
     named: set[int],
     deadline: float | None,
-) -> bool:
-    """Solve each nuisance module (the fixed actions as facts or absent): False if one has
-    no model; Assumption 2 if a module excludes some assignment of its pf constants."""
+) -> list[tuple[tuple[int, ...], set[tuple[int, ...]]]] | None:
+    """Solve each nuisance module (the fixed actions as facts or absent): None if one has no
+    model; else, per module, its pf positions and the assignments of them it excludes (no
+    state has a successor under those: Assumption 2, reported with the others by
+    :meth:`D1Accumulator.finish`)."""
+    exclusions: list[tuple[tuple[int, ...], set[tuple[int, ...]]]] = []
     for rules in nuisance.values():
         positions = sorted({structure.pf_atoms[a] for r in rules for a in _rule_atoms(r) if a in structure.pf_atoms})
         control = _rebuild(ground, rules, named, true_atoms=[a for a, v in fixed.items() if v])
@@ -448,16 +454,14 @@ def _nuisance_allows_all(
                     values[position] = 0
             seen.add(tuple(values))
         if not any_model:
-            return False
+            return None
+        excluded: set[tuple[int, ...]] = set()
         for combination in itertools.product(*(range(len(pfs.domains[p])) for p in positions)):
             values = [-1] * len(pfs.constants)
             for p, v in zip(positions, combination, strict=True):
                 values[p] = v
             if tuple(values) not in seen:
-                raise AssumptionViolation(
-                    2,
-                    f"the pf assignment {{{pfs.describe(values)}}} is impossible in D1, so no state has a "
-                    "successor under it",
-                    notes=["pf constants must be independent: every combination of their values must be possible"],
-                )
-    return True
+                excluded.add(tuple(values))
+        if excluded:
+            exclusions.append((tuple(positions), excluded))
+    return exclusions

@@ -12,6 +12,7 @@ actions and values, whatever order the solver finds models in.
 from __future__ import annotations
 
 import itertools
+import math
 import time
 import warnings
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -23,12 +24,13 @@ import numpy as np
 from clingo._internal import _ffi  # the symbol array of a model, read without wrapping each atom
 from clingo.symbol import Symbol
 
-from ..errors import AssumptionViolation, InputError, PbcpError, PbcpWarning
+from ..errors import InputError, PbcpError, PbcpWarning
 from ..ground.executable import never_executable_notes
 from ..ground.grounder import Grounding
 from ..ground.signature import Constant, ConstantAtom, Kind, Signature, SoftAtom, UtilityAtom
 from ..lang.program import LpmlnProgram
 from ..progress import QUIET, Progress
+from . import violations
 from .definition import TransitionWeights
 from .vocabulary import Action, ValueTuple, Vocabulary, action_name, sort_actions
 
@@ -336,18 +338,12 @@ D0_HINT = "check the static laws and constraints at step 0"
 def without_models(message: str, hint: str, program: LpmlnProgram, horizon: int, *,
                    with_init: bool = False) -> InputError:
     """The error for a program without stable models, naming the laws that cannot hold together."""
-    return InputError(message, notes=[*conflict_notes(program, horizon, with_init=with_init), hint])
+    return violations.without_models(message, hint, program, horizon, with_init=with_init)
 
 
 def conflict_notes(program: LpmlnProgram, horizon: int, *, with_init: bool = False) -> list[str]:
     """Notes naming a minimal set of laws without a stable model together (none if not found)."""
-    from ..ground.explain import conflicting_laws, describe_laws
-
-    laws = conflicting_laws(program, horizon, with_init=with_init)
-    if not laws:
-        return []
-    head = "these laws cannot hold together" if len(laws) > 1 else "this law cannot hold"
-    return [f"{head} (whatever the other laws say):", *describe_laws(laws)]
+    return violations.conflict_notes(program, horizon, with_init=with_init)
 
 
 def require_d0_models(grounding: Grounding) -> None:
@@ -472,31 +468,19 @@ class _Concurrency:
         return (self.first.sort_key, self.second.sort_key, self.state)
 
 
-@dataclass(frozen=True)
-class _Branching:
-    """Two successors of one (state, action, pf assignment) (Assumption 2)."""
-
-    state: ValueTuple
-    action: Action
-    pf: tuple[int, ...]
-    first: ValueTuple
-    second: ValueTuple
-
-    @property
-    def key(self) -> tuple[object, ...]:
-        return (self.state, _action_key(self.action), self.pf, self.first, self.second)
-
-
 class D1Accumulator:
     """Sums D1 model weights by (s, a, s2, o) and checks Assumptions 1-2 on the way.
 
     `states` are the states of D0 (value tuples).  For Assumption 2 every (s, a, pf) must
     have exactly one successor; pf constants a compositional run left out are -1 in the
-    pf tuples and are checked separately.
+    pf tuples (they are independent of everything else, so that their first value stands
+    for them in the messages), and the assignments of them that a compositional run found
+    impossible are given by :meth:`exclude`.
     """
 
-    def __init__(self, vocabulary_states: Iterable[ValueTuple], fluents: ConstantSlots,
+    def __init__(self, program: LpmlnProgram, vocabulary_states: Iterable[ValueTuple], fluents: ConstantSlots,
                  observations: ConstantSlots, pfs: ConstantSlots) -> None:
+        self.program = program
         self.states = sorted(set(vocabulary_states))
         self.state_set = set(self.states)
         self.fluents = fluents
@@ -507,7 +491,9 @@ class D1Accumulator:
         self.successor: dict[tuple[ValueTuple, Action, tuple[int, ...]], ValueTuple] = {}
         self.model_count = 0
         self.concurrent: _Concurrency | None = None
-        self.branching: _Branching | None = None
+        self.branches: dict[tuple[ValueTuple, Action, tuple[int, ...]], list[ValueTuple]] = {}
+        """The two smallest successors of each (s, a, pf) seen with more than one."""
+        self.excluded: dict[Action, list[tuple[tuple[int, ...], set[tuple[int, ...]]]]] = {}
 
     def add(self, model: DecodedModel) -> None:
         self.model_count += 1
@@ -530,35 +516,24 @@ class D1Accumulator:
         triple = (s, a, model.pf)
         previous = self.successor.setdefault(triple, s2)
         if previous != s2:
-            low, high = sorted((previous, s2))
-            branch = _Branching(s, a, model.pf, low, high)
-            if self.branching is None or branch.key < self.branching.key:
-                self.branching = branch
+            pair = self.branches.setdefault(triple, [previous])
+            if s2 not in pair:
+                self.branches[triple] = sorted([*pair, s2])[:2]
+
+    def exclude(self, action: Action, positions: tuple[int, ...], assignments: set[tuple[int, ...]]) -> None:
+        """A compositional run found these assignments of the pf constants at `positions`
+        impossible under `action` (whatever the state)."""
+        self.excluded.setdefault(action, []).append((positions, assignments))
 
     def raise_violations(self) -> None:
         """Raise the canonical violation of Assumption 1 or 2 seen so far, if any."""
         if self.concurrent is not None:
             c = self.concurrent
-            raise AssumptionViolation(
-                1,
-                f"actions {c.first} and {c.second} are executed together in a stable model of D1 "
-                f"(in state {{{self.fluents.describe(c.state)}}})",
-                notes=["at most one action may be true at a time: write `noconcurrency.` in pBC+, "
-                       "or add a constraint such as :- act_A(t, I), act_B(t, I). in LPMLN"],
-            )
-        if self.branching is not None:
-            b = self.branching
-            raise AssumptionViolation(
-                2,
-                f"state {{{self.fluents.describe(b.state)}}}, action {action_name(b.action)}{self._pf_part(b.pf)} "
-                f"have two successor states: {{{self.fluents.describe(b.first)}}} and "
-                f"{{{self.fluents.describe(b.second)}}}",
-                notes=["nondeterminism must come from pf constants; make the successor a function "
-                       "of the state, the action and the pf constants"],
-            )
-
-    def _pf_part(self, pf: tuple[int, ...]) -> str:
-        return f" and pf assignment {{{self.pfs.describe(pf)}}}" if any(v >= 0 for v in pf) else ""
+            raise violations.concurrency(self.program, c.first, c.second, c.state, self.fluents)
+        if self.branches:
+            (s, a, pf), (first, second) = min(self.branches.items(), key=lambda item: _branch_key(*item))
+            raise violations.two_successors(self.program, s, a, _filled(pf), first, second, self.fluents,
+                                            self.pfs)
 
     def finish(
         self, observations: Sequence[ValueTuple], relevant_pfs: dict[Action, tuple[int, ...]] | None = None
@@ -596,20 +571,13 @@ class D1Accumulator:
                 )
         for a in sort_actions(self.actions):
             positions = all_positions if relevant_pfs is None else relevant_pfs.get(a, all_positions)
-            expected = 1
-            for p in positions:
-                expected *= len(self.pfs.domains[p])
+            excluded = [_excluded_first(self.pfs, where, values) for where, values in self.excluded.get(a, ())]
             for s in self.states:
                 got = seen.get((s, a), set())
-                if len(got) < expected:
-                    missing = _first_missing(got, self.pfs, positions)
-                    raise AssumptionViolation(
-                        2,
-                        f"state {{{self.fluents.describe(s)}}}, action {action_name(a)}{self._pf_part(missing)} "
-                        "have no successor state",
-                        notes=["every action must be executable in every state, for every value of the pf "
-                               "constants (a `nonexecutable` law or a constraint across steps breaks this)"],
-                    )
+                candidates = [*excluded, _first_missing(got, self.pfs, positions)]
+                missing = min((c for c in candidates if c is not None), default=None)
+                if missing is not None:
+                    raise violations.no_successor(self.program, s, a, missing, self.fluents, self.pfs)
         vocabulary = Vocabulary.build(
             self.fluents.constants, self.fluents.domains, self.observations.constants,
             self.observations.domains, self.states, observations, self.actions,
@@ -621,12 +589,39 @@ class D1Accumulator:
         return vocabulary, weights
 
 
-def _first_missing(seen: set[tuple[int, ...]], pfs: ConstantSlots, positions: tuple[int, ...]) -> tuple[int, ...]:
-    ranges = [range(len(pfs.domains[p])) for p in positions]
-    for values in itertools.product(*ranges):
-        full = [-1] * len(pfs.constants)
-        for p, v in zip(positions, values, strict=True):
-            full[p] = v
-        if tuple(full) not in seen:
+def _branch_key(triple: tuple[ValueTuple, Action, tuple[int, ...]],
+                pair: list[ValueTuple]) -> tuple[object, ...]:
+    s, a, pf = triple
+    return (s, _action_key(a), pf, pair[0], pair[1])
+
+
+def _filled(pf: tuple[int, ...]) -> tuple[int, ...]:
+    """A pf assignment with the constants a compositional run left out at their first value
+    (they are independent of the rest: every value of theirs gives the same)."""
+    return tuple(max(v, 0) for v in pf)
+
+
+def _first_missing(seen: set[tuple[int, ...]], pfs: ConstantSlots, positions: tuple[int, ...]) -> tuple[int, ...] | None:
+    """The first full pf assignment whose values at `positions` are not seen (the others at
+    their first value), None if every one is."""
+    projected = {tuple(pf[p] for p in positions) for pf in seen}
+    if len(projected) >= math.prod(len(pfs.domains[p]) for p in positions):
+        return None
+    for values in itertools.product(*(range(len(pfs.domains[p])) for p in positions)):
+        if values not in projected:
+            full = [0] * len(pfs.constants)
+            for p, v in zip(positions, values, strict=True):
+                full[p] = v
             return tuple(full)
-    return tuple([-1] * len(pfs.constants))
+    return None
+
+
+def _excluded_first(pfs: ConstantSlots, positions: tuple[int, ...], assignments: set[tuple[int, ...]]) -> tuple[int, ...] | None:
+    """The first full pf assignment whose values at `positions` are one of `assignments`."""
+    if not assignments:
+        return None
+    first = min(tuple(values[p] for p in positions) for values in assignments)
+    full = [0] * len(pfs.constants)
+    for p, v in zip(positions, first, strict=True):
+        full[p] = v
+    return tuple(full)

@@ -16,12 +16,13 @@ from dataclasses import dataclass
 
 import clingo
 
-from ..errors import AssumptionViolation, InputError
+from ..errors import InputError
 from ..ground.grounder import Grounding
 from ..ground.signature import Kind, classify
 from ..lang.program import LpmlnProgram
 from ..model.flat import FlatPomdp
 from ..progress import QUIET, Progress
+from . import violations
 from .definition import assemble
 from .engine import (
     D0_HINT,
@@ -36,7 +37,6 @@ from .engine import (
     D1Accumulator,
     Decoder,
     Weight,
-    conflict_notes,
     decode_all,
     require_d1_models,
     solve_models,
@@ -105,32 +105,26 @@ def initial_weights(
         weights[model.s0] = weights.get(model.s0, 0) + model.weight
         chosen.setdefault(model.initpf, set()).add(model.s0)
     if decoder.initpfs.constants:
-        check_initpf_successors(chosen, decoder.initpfs, d0.fluents)
-        check_initpf_coverage(chosen, decoder.initpfs)
+        check_initpf_successors(program, chosen, decoder.initpfs, d0.fluents)
+        check_initpf_coverage(program, chosen, decoder.initpfs)
     if not weights:
-        raise AssumptionViolation(3, "D_init ∪ D0 has no stable model: there is no initial state",
-                                  notes=[*conflict_notes(program, 0, with_init=True),
-                                         "the initial static laws exclude every state"])
+        raise violations.no_initial_states(program)
     return weights
 
 
 def check_initpf_successors(
-    chosen: dict[tuple[int, ...], set[ValueTuple]], initpfs: ConstantSlots, fluents: ConstantSlots
+    program: LpmlnProgram, chosen: dict[tuple[int, ...], set[ValueTuple]], initpfs: ConstantSlots,
+    fluents: ConstantSlots,
 ) -> None:
     """Assumption 3: one initpf assignment, one initial state (the first violation in order)."""
     for initpf in sorted(chosen):
         states = sorted(chosen[initpf])
         if len(states) > 1:
-            raise AssumptionViolation(
-                3,
-                f"the initpf assignment {{{initpfs.describe(initpf)}}} allows two initial states: "
-                f"{{{fluents.describe(states[0])}}} and {{{fluents.describe(states[1])}}}",
-                notes=["each initpf assignment must determine the initial value of every fluent "
-                       "(add `initially` laws for the fluents left open)"],
-            )
+            raise violations.two_initial_states(program, initpf, states[0], states[1], fluents, initpfs)
 
 
-def check_initpf_coverage(chosen: dict[tuple[int, ...], set[ValueTuple]], initpfs: ConstantSlots) -> None:
+def check_initpf_coverage(program: LpmlnProgram, chosen: dict[tuple[int, ...], set[ValueTuple]],
+                          initpfs: ConstantSlots) -> None:
     """Assumption 3: every initpf assignment has an initial state."""
     total = 1
     for domain in initpfs.domains:
@@ -139,11 +133,7 @@ def check_initpf_coverage(chosen: dict[tuple[int, ...], set[ValueTuple]], initpf
         return
     for values in itertools.product(*(range(len(d)) for d in initpfs.domains)):
         if values not in chosen:
-            raise AssumptionViolation(
-                3,
-                f"the initpf assignment {{{initpfs.describe(values)}}} allows no initial state",
-                notes=["the initial static laws must be consistent with every initpf outcome"],
-            )
+            raise violations.no_initial_state(program, values, initpfs)
 
 
 def compile_enumerate(
@@ -163,7 +153,7 @@ def compile_enumerate(
     signature = classify(grounding.program, program)
     decoder = Decoder.build("D1", signature, program, d0.fluents, d0.observations,
                             required={S0, S1, O1, PF}, utility_step=1)
-    accumulator = D1Accumulator(d0.states, d0.fluents, d0.observations, decoder.pfs)
+    accumulator = D1Accumulator(program, d0.states, d0.fluents, d0.observations, decoder.pfs)
     feed(accumulator, decoder, grounding.control, solve_models(grounding.control, progress, "D1", deadline))
     if statistics is not None:
         statistics("d0_models", d0.model_count)

@@ -39,7 +39,7 @@ from ..diagrams.answer_sets import (
 )
 from ..diagrams.counting import BlockWalker, FlatBdd, KeptBlock, add_to_bdd, weighted_count
 from ..diagrams.order import VariableOrder, choose_order
-from ..errors import AssumptionViolation, InputError, ModelError
+from ..errors import InputError, ModelError
 from ..ground.grounder import Grounding
 from ..ground.program import Atom, GroundProgram, GroundRule, GroundWeightRule
 from ..ground.signature import (
@@ -56,6 +56,7 @@ from ..lang.program import LpmlnProgram
 from ..model.flat import FlatPomdp
 from ..model.sparse import SparseTensor3
 from ..progress import QUIET, Progress
+from . import violations
 from .canonical import concurrency_violation, lexmin, value_cubes
 from .definition import weights_underflow
 from .engine import (
@@ -70,7 +71,6 @@ from .engine import (
     ConstantSlots,
     Decoder,
     canonical_input_error,
-    conflict_notes,
     require_d0_models,
     require_d1_models,
     warn_never_executable,
@@ -397,6 +397,8 @@ class SymbolicCompilation:
         obs_blocks = [action_block, *self._fluent_blocks(self.d1, 1, nxt), *self._observation_blocks(self.d1, 1, obs_next)]
         obs_weight = self._count(self.d1, obs_blocks, soft)[0]
 
+        # warned after the checks, as the enumeration does, so that every method says the same
+        warn_never_executable((a for a, _ in self._candidates), self.actions, self.source)
         # the ratios of Definition 1
         w_sa = manager.sum_out(weight, nxt)
         underflow = manager.multiply(states, manager.subtract(manager.one, manager.threshold(w_sa)))
@@ -520,7 +522,6 @@ class SymbolicCompilation:
             found = [a for (a, _), end in zip(self._candidates, ends, strict=True) if not flat.is_false(end)]
         else:
             found = [a for a, literals in self._candidates if self.d1.satisfiable(literals)]
-        warn_never_executable((a for a, _ in self._candidates), found, self.source)
         return sort_actions(found)
 
     def _action_block(self, variable: int) -> tuple[KeptBlock | None, list[bool], int]:
@@ -546,7 +547,7 @@ class SymbolicCompilation:
             return
         states = sorted(self._state_list())
         violation = concurrency_violation(
-            sorted(pairs, key=lambda p: p[0].sort_key), states, self._state_literals(self.d1, 0),
+            self.source, sorted(pairs, key=lambda p: p[0].sort_key), states, self._state_literals(self.d1, 0),
             lambda literals: self.d1.satisfiable(literals, within), self.fluents,
         )
         if violation is not None:
@@ -574,9 +575,7 @@ class SymbolicCompilation:
         if decoder.initpfs.constants:
             self._check_initpf(decoder)
         if manager.max_value(weight) <= 0.0:
-            raise AssumptionViolation(3, "D_init ∪ D0 has no stable model: there is no initial state",
-                                      notes=[*conflict_notes(self.source, 0, with_init=True),
-                                             "the initial static laws exclude every state"])
+            raise violations.no_initial_states(self.source)
         return weight
 
     def _check_initpf(self, decoder: Decoder) -> None:
@@ -604,23 +603,15 @@ class SymbolicCompilation:
             first_literals = [lit for cubes, v in zip(state_cubes, first, strict=True) for lit in cubes[v]]
             second = lexmin(lambda lits: init.satisfiable(lits, within & ~init.answer_sets.cube(first_literals)), state_cubes)
             assert second is not None
-            raise AssumptionViolation(
-                3,
-                f"the initpf assignment {{{initpfs.describe(chosen)}}} allows two initial states: "
-                f"{{{self.fluents.describe(first)}}} and {{{self.fluents.describe(second)}}}",
-                notes=["each initpf assignment must determine the initial value of every fluent "
-                       "(add `initially` laws for the fluents left open)"],
-            )
+            raise violations.two_initial_states(self.source, tuple(chosen), tuple(first), tuple(second),
+                                                self.fluents, initpfs)
         valid = _exactly_one_each(init, initpf_cubes)
         covered = bdd.exist(_names(init, state_atoms), relation)
         missing = valid & ~covered
         if missing != bdd.false:
             chosen = lexmin(lambda lits: (missing & init.answer_sets.cube(lits)) != bdd.false, initpf_cubes)
             assert chosen is not None
-            raise AssumptionViolation(
-                3, f"the initpf assignment {{{initpfs.describe(chosen)}}} allows no initial state",
-                notes=["the initial static laws must be consistent with every initpf outcome"],
-            )
+            raise violations.no_initial_state(self.source, tuple(chosen), initpfs)
 
     # --- D1 checks ------------------------------------------------------------------------
 
@@ -656,14 +647,7 @@ class SymbolicCompilation:
             rest = within & ~d1.answer_sets.cube(_literals(state1, first))
             second = lexmin(lambda lits: d1.satisfiable(lits, rest), state1)
             assert second is not None
-            raise AssumptionViolation(
-                2,
-                f"state {{{fluents.describe(s)}}}, action {action_name(a)}{self._pf_part(p)} "
-                f"have two successor states: {{{fluents.describe(tuple(first))}}} and "
-                f"{{{fluents.describe(tuple(second))}}}",
-                notes=["nondeterminism must come from pf constants; make the successor a function "
-                       "of the state, the action and the pf constants"],
-            )
+            raise violations.two_successors(self.source, s, a, p, tuple(first), tuple(second), fluents, self.pfs)
         # successors, step-0 states and observations must be those of D0
         state_bdd_0 = add_to_bdd(manager, states, bdd, self._variable_cubes(d1, now, state0))
         state_bdd_1 = add_to_bdd(manager, states, bdd, self._variable_cubes(d1, now, state1))
@@ -703,12 +687,7 @@ class SymbolicCompilation:
             a = self.actions[choice[0]]
             s = tuple(choice[1: 1 + len(state0)])
             p = tuple(choice[1 + len(state0):])
-            raise AssumptionViolation(
-                2,
-                f"state {{{fluents.describe(s)}}}, action {action_name(a)}{self._pf_part(p)} have no successor state",
-                notes=["every action must be executable in every state, for every value of the pf "
-                       "constants (a `nonexecutable` law or a constraint across steps breaks this)"],
-            )
+            raise violations.no_successor(self.source, s, a, p, fluents, self.pfs)
 
     def _action_set(self) -> Function:
         """The BDD of the action assignments in A (no action or one, t and f atoms agreeing)."""
@@ -746,9 +725,6 @@ class SymbolicCompilation:
 
     def _obs_now_vars(self) -> list[int]:
         return [self.manager.variable(_add_name(c, 0)) for c in self.observations_slots.constants]
-
-    def _pf_part(self, pf: tuple[int, ...]) -> str:
-        return f" and pf assignment {{{self.pfs.describe(pf)}}}" if pf else ""
 
     def _variable_cubes(self, compiled: CompiledProgram, variables: Sequence[int],
                         cubes: Sequence[Sequence[Sequence[int]]]) -> dict[int, list[Function]]:

@@ -146,7 +146,7 @@ def test_clingo_warnings_are_shown_with_their_location(tmp_path: Path, capsys) -
         assert code == 1 and "Assumption 2 violated" in err  # the typo breaks the flip
         assert f"warning: {source}:5:29: atom does not occur in any rule head: fl_x(t,I)" in err, method
     code, _, err = run(capsys, "compile", source, "-o", tmp_path / "x.json", "-q")
-    assert code == 1 and "warning" not in err
+    assert code == 1 and "warning:" not in err  # (the notes name files under this test's directory)
 
 
 @pytest.mark.parametrize("value", ["0.85", "1/3", ".5", "2e-1", "-3", '"x"', "f(1,2)", "a"])

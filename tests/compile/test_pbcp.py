@@ -226,8 +226,12 @@ def test_a_state_that_allows_no_action_is_reported(tmp_path: Path, method: str) 
     with pytest.raises(AssumptionViolation) as caught:
         compile_flat(load_program([path]), 0.9, method)
     message = ("error: Assumption 2 violated: state {F=t}, action A have no successor state\n"
-               "  note: every action must be executable in every state, for every value of the pf constants "
-               "(a `nonexecutable` law or a constraint across steps breaks this)")
+               "  note: this law rules out every successor (whatever the other laws say):\n"
+               f"  note: {path}:4:1: nonexecutable A if F.\n"
+               f"  note: {path}:4:1 is a precondition on a fluent, but the paper's POMDPs need every action to be "
+               "executable in every state (Assumption 2): let A have no effect where F holds, and a cost there: replace "
+               "the law by `reward -c after A & F.` (c the cost of trying), and add `& ~F` to the `after` part of the "
+               f"laws that give A an effect ({path}:3:1)")
     assert caught.value.render() == message
     # the same report as for one nonexecutable action, with or without `exactly one action`
     for text in (STUCK.replace("nonexecutable B if F.\n", ""),

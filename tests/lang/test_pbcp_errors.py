@@ -176,7 +176,11 @@ CASES = [
     ('remove-unknown', '!:- sorts s.\n:- objects A :: s.\n:- remove B.', {},
      '{path}:3:11: error: b is not an object\n  note: `:- remove` takes objects declared with `:- objects`'),
     ('concurrency', '!:- constants A, B :: exogenousAction; F :: inertialFluent.\ncaused F after A.', {},
-     'error: Assumption 1 violated: actions A and B are executed together in a stable model of D1 (in state {F=f})\n  note: at most one action may be true at a time: write `noconcurrency.` in pBC+, or add a constraint such as :- act_A(t, I), act_B(t, I). in LPMLN'),
+     'error: Assumption 1 violated: actions A and B are executed together in a stable model of D1 (in state {F=f})\n'
+     '  note: these laws make A and B true together:\n'
+     '  note: {path}:1:14: A, B :: exogenousAction; F :: inertialFluent.\n'
+     '  note: {path}:1:17: B :: exogenousAction; F :: inertialFluent.\n'
+     '  note: at most one action may be true at a time: write `noconcurrency.` (or `exactly one action.`)'),
     ('constant-as-argument', 'caused Pos = Left after Open(Pos).', {},
      '{path}:12:30: error: the constant Pos cannot be an argument or a value\n  note: compare constants through variables: `A = X & B = X`'),
     ('interval-in-law', 'caused Pos = Left after Open(1..2).', {},
@@ -230,7 +234,12 @@ CASES = [
     # for a single action that some state does not allow (the canonical first action named)
     ('exactly-one-action-none-executable-in-a-state',
      'exactly one action.\nnonexecutable Listen if Pos = Left.\nnonexecutable Open(d) if Pos = Left.', {},
-     'error: Assumption 2 violated: state {Pos=left, Sd=t}, action Listen and pf assignment {Pf_L=f} have no successor state\n  note: every action must be executable in every state, for every value of the pf constants (a `nonexecutable` law or a constraint across steps breaks this)'),
+     'error: Assumption 2 violated: state {Pos=left, Sd=t}, action Listen and pf assignment {Pf_L=f} have no successor state\n'
+     '  note: this law rules out every successor (whatever the other laws say):\n'
+     '  note: {path}:13:1: nonexecutable Listen if Pos = Left.\n'
+     "  note: {path}:13:1 is a precondition on a fluent, but the paper's POMDPs need every action to be executable in every "
+     'state (Assumption 2): let Listen have no effect where Pos = Left holds, and a cost there: replace the law by '
+     '`reward -c after Listen & Pos = Left.` (c the cost of trying; no law gives Listen an effect, so nothing else changes)'),
     ('exactly-one-action-none-executable', 'exactly one action.\nnonexecutable Listen.\nnonexecutable Open(d).', {},
      'error: D1 has no stable model, so there is no transition from any state, not even without an action\n'
      '  note: these laws cannot hold together (whatever the other laws say):\n'
@@ -239,7 +248,11 @@ CASES = [
      '  note: {path}:14:1: nonexecutable Open(d).\n'
      '  note: check the dynamic laws, the nonexecutable laws and that every pf constant has a distribution; the fluents at step 1 need a value (inertia or a law)'),
     ('at-least-one-action-concurrency', '!:- constants A, B :: exogenousAction; F :: inertialFluent.\nat least one action.\ncaused F after A.', {},
-     'error: Assumption 1 violated: actions A and B are executed together in a stable model of D1 (in state {F=f})\n  note: at most one action may be true at a time: write `noconcurrency.` in pBC+, or add a constraint such as :- act_A(t, I), act_B(t, I). in LPMLN'),
+     'error: Assumption 1 violated: actions A and B are executed together in a stable model of D1 (in state {F=f})\n'
+     '  note: these laws make A and B true together:\n'
+     '  note: {path}:1:14: A, B :: exogenousAction; F :: inertialFluent.\n'
+     '  note: {path}:1:17: B :: exogenousAction; F :: inertialFluent.\n'
+     '  note: at most one action may be true at a time: write `noconcurrency.` (or `exactly one action.`)'),
     ('initpf-two-declarations', 'caused Init = {Left: 0.3, Right: 0.7}.', {},
      "{path}:12:1: error: two initpf declarations give Init a distribution; the declaration at {path}:9:1 applies too\n  note: make them exclusive: `... unless ab` on the default declaration and `caused ab if CONDITION` (as in the paper's Elaboration 3)\n  note: pbcp-dd does not multiply two distributions"),
 ]
