@@ -104,3 +104,18 @@ def test_the_target_search_grid_is_large_and_reads_back() -> None:
     planning = planning_model(model)
     assert planning.n_hidden == 867
     assert len(planning.blocks) == 1  # the two targets and the bias are correlated
+
+
+def test_a_policy_over_the_reachable_states_is_refused_before_solving(tmp_path, capsys) -> None:
+    """SARSOP's format needs every hidden combination: `solve -o` says so at once."""
+    from pbcp_dd.cli import main
+    from pbcp_dd.io.pomdpx import save_pomdpx
+
+    path = tmp_path / "network.pomdpx"
+    save_pomdpx(network_repair(6, 2), path)
+    code = main(["solve", str(path), "-o", str(tmp_path / "p.policy"), "--timeout", "600", "-q"])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert "error: SARSOP's policy format needs vectors over every combination of the hidden variables" in err
+    assert "leave out -o to get the certified bounds" in err
+    assert not (tmp_path / "p.policy").exists()
