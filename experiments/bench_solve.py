@@ -11,7 +11,7 @@ Time column are CPU seconds, so the ratio compares CPU seconds.  Peak memory is 
     python experiments/bench_solve.py --cases tiger dialog-2i2p2r
     python experiments/bench_solve.py --no-sarsop
 
-Writes experiments/results/solve.{json,md}.
+Writes experiments/results/solve.{json,md}; cases not run keep their earlier rows there.
 """
 
 from __future__ import annotations
@@ -47,6 +47,8 @@ class Case:
     target_seconds: float | None = None
     memory_gib: float | None = None
     """pbcp-dd's memory limit (PBCP_DD_GROUNDING_MEMORY_GIB) for the case, if not the default."""
+    write_policy: bool = True
+    """False where SARSOP's format cannot hold the policy (solved on the reachable states only)."""
 
 
 CASES = [
@@ -56,7 +58,8 @@ CASES = [
     Case("dialog-10i10p10r", "dialog:10i10p10r", 0.9, 0.1, 600, "gap 0.1 in <= 10 min, no |S|^2 array", 600),
     Case("rocksample-7-8", "sarsop:RockSample_7_8.pomdpx", 0.95, 1e-3, 60,
          "bounds after 60 s beside SARSOP's; LB within 5% of SARSOP's"),
-    Case("large", "large", None, 0.1, 600, "10^7 states, certified gap reported, peak <= 2 GiB", memory_gib=2),
+    Case("large", "large", None, 0.1, 600, "10^7 states, certified gap reported, peak <= 2 GiB", memory_gib=2,
+         write_policy=False),
 ]
 
 
@@ -115,7 +118,9 @@ json.dump({"status": status, "peak_kib": resource.getrusage(resource.RUSAGE_SELF
 def run_pbcp(case: Case, path: Path, directory: Path) -> Run:
     log, info = directory / f"{case.name}.jsonl", directory / f"{case.name}.json"
     command = [sys.executable, "-c", _CHILD, str(info), "solve", str(path), "--precision", str(case.precision),
-               "--timeout", str(case.timeout), "--log", str(log), "-q", "-o", str(directory / f"{case.name}.policy")]
+               "--timeout", str(case.timeout), "--log", str(log), "-q"]
+    if case.write_policy:
+        command += ["-o", str(directory / f"{case.name}.policy")]
     if case.discount is not None:
         command += ["--discount", str(case.discount)]
     environment = dict(os.environ, OPENBLAS_NUM_THREADS="1")
@@ -133,7 +138,7 @@ def run_pbcp(case: Case, path: Path, directory: Path) -> Run:
 _SARSOP_ROW = re.compile(r"^\s*([\d.]+)\s+(\d+)\s+(\d+)\s+(-?[\d.e+-]+)\s+(-?[\d.e+-]+)\s+([\d.e+-]+)\s+\d+\s+\d+\s*$")
 
 
-SARSOP_MEMORY_GIB = 8
+SARSOP_MEMORY_GIB = 12
 
 
 def _limit_sarsop() -> None:
@@ -171,6 +176,9 @@ def run_sarsop(case: Case, path: Path, directory: Path) -> Run:
     seconds, trials, backups, lower, upper, _ = rows[-1].groups()
     stop = "precision reached" if "target precision reached" in done.stdout else (
         "timeout" if "Preset timeout reached" in done.stdout or "timeout" in done.stdout.lower() else "other")
+    if done.returncode != 0:
+        tail = (done.stderr.strip().splitlines() or ["?"])[-1].strip()[:80]
+        stop = f"ended with exit {done.returncode} ({tail}; {SARSOP_MEMORY_GIB} GiB address space): its last bounds"
     cpu = (after.children_user + after.children_system) - (before.children_user + before.children_system)
     del seconds
     return Run(case.name, "SARSOP", "ok", time.perf_counter() - started, cpu, float(lower), float(upper), stop,
@@ -179,6 +187,11 @@ def run_sarsop(case: Case, path: Path, directory: Path) -> Run:
 
 def _number(value: float | None, digits: int = 4) -> str:
     return "" if value is None else f"{value:.{digits}g}" if abs(value) >= 1e4 else f"{value:.{digits}f}"
+
+
+def _relative(ours: float, theirs: float) -> str:
+    """How much higher (better) our lower bound is, relative to SARSOP's magnitude."""
+    return f"{100 * (ours - theirs) / abs(theirs):+.1f}% of |SARSOP's|" if theirs else "SARSOP's is 0"
 
 
 def render(runs: list[Run], cases: list[Case]) -> str:
@@ -207,7 +220,8 @@ def render(runs: list[Run], cases: list[Case]) -> str:
             ratio = f"{(theirs.cpu_seconds or 0) / max(ours.cpu_seconds or 1e-9, 1e-9):.2g}x (CPU seconds to the same precision)"
         else:
             ratio = (f"SARSOP gap {_number(theirs.gap)} ({theirs.stop}, {_number(theirs.cpu_seconds, 1)} CPU s)"
-                     + (f"; LB ours/SARSOP {ours.lower / theirs.lower:.3f}" if ours.lower and theirs.lower else ""))
+                     + (f"; LB ours - SARSOP's {ours.lower - theirs.lower:+.4g} ({_relative(ours.lower, theirs.lower)})"
+                        if ours.lower is not None and theirs.lower is not None else ""))
         lines.append(f"| {case.name} | {case.target} | {verdict} | {ratio} |")
     return "\n".join(lines)
 
@@ -217,9 +231,12 @@ def main() -> None:
     parser.add_argument("--cases", nargs="+", default=[c.name for c in CASES], choices=[c.name for c in CASES])
     parser.add_argument("--no-sarsop", action="store_true", help="run pbcp-dd only")
     parser.add_argument("--no-save", action="store_true")
+    parser.add_argument("--render", action="store_true", help="run nothing: rewrite solve.md from solve.json")
     arguments = parser.parse_args()
     cases = [c for c in CASES if c.name in arguments.cases]
     runs: list[Run] = []
+    if arguments.render:
+        cases = []
     with tempfile.TemporaryDirectory() as scratch:
         directory = Path(scratch)
         for case in cases:
@@ -233,10 +250,19 @@ def main() -> None:
                 print(f"{case.name}: SARSOP ...", file=sys.stderr, flush=True)
                 runs.append(run_sarsop(case, path, directory))
             print(render(runs, cases), file=sys.stderr)
+    if (arguments.render or not arguments.no_save) and (RESULTS / "solve.json").is_file():
+        # (case, solver) pairs not run this time keep their earlier rows (the table covers every case)
+        earlier = [Run(**row) for row in json.loads((RESULTS / "solve.json").read_text())]
+        ran = {(r.case, r.solver) for r in runs}
+        runs = [r for r in earlier if (r.case, r.solver) not in ran and r.case in {c.name for c in CASES}] + runs
+        runs.sort(key=lambda r: ([c.name for c in CASES].index(r.case), r.solver != "pbcp-dd"))
+        cases = [c for c in CASES if any(r.case == c.name for r in runs)]
     table = render(runs, cases)
     rendered = (f"# Solver benchmark\n\n`python experiments/bench_solve.py` on {platform.machine()}, "
                 f"{os.cpu_count()} cores, Python {platform.python_version()}, {time.strftime('%Y-%m-%d')}; "
-                "one fresh process per run, both solvers on the same POMDPX file.\n\n" + table + "\n")
+                "one fresh process per run, both solvers on the same POMDPX file.  CPU seconds are the "
+                "comparable figure (SARSOP's --timeout counts CPU seconds, pbcp-dd's wall-clock seconds; "
+                "wall seconds grow when other jobs share the machine).\n\n" + table + "\n")
     print(rendered)
     if not arguments.no_save:
         RESULTS.mkdir(parents=True, exist_ok=True)
