@@ -214,8 +214,9 @@ def render(runs: list[Run], cases: list[Case]) -> str:
         if case.target_seconds is not None and ours.stop == "precision reached":
             met = "met" if (ours.cpu_seconds or 0) <= case.target_seconds else "not met"
         verdict = f"gap {_number(ours.gap)} after {_number(ours.cpu_seconds, 2)} CPU s {met}".strip()
+        failed = next((r for r in runs if r.case == case.name and r.solver == "SARSOP" and r.status != "ok"), None)
         if theirs is None:
-            ratio = "SARSOP not run"
+            ratio = f"SARSOP {failed.status}" if failed is not None else "SARSOP not run"
         elif ours.stop == theirs.stop == "precision reached":
             ratio = f"{(theirs.cpu_seconds or 0) / max(ours.cpu_seconds or 1e-9, 1e-9):.2g}x (CPU seconds to the same precision)"
         else:
