@@ -112,7 +112,7 @@ def test_a_policy_over_the_reachable_states_is_refused_before_solving(tmp_path, 
     from pbcp_dd.io.pomdpx import save_pomdpx
 
     path = tmp_path / "network.pomdpx"
-    save_pomdpx(network_repair(6, 2), path)
+    save_pomdpx(network_repair(components=24, zone_size=3), path)  # solved on its reachable states
     code = main(["solve", str(path), "-o", str(tmp_path / "p.policy"), "--timeout", "600", "-q"])
     err = capsys.readouterr().err
     assert code == 1
