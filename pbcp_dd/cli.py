@@ -26,6 +26,7 @@ for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 from . import __version__  # noqa: E402
 from .errors import PbcpError, PbcpWarning, UsageError  # noqa: E402
+from .memory import guard, limit_note, release_memory  # noqa: E402
 from .progress import Progress  # noqa: E402
 
 OUTPUT_FORMATS = {".pomdp": "pomdp", ".json": "json", ".pomdpx": "pomdpx"}
@@ -205,6 +206,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except MemoryError:  # outside every guarded stage (the guards turn theirs into errors)
+        release_memory()
+        print(f"error: out of memory\n  note: {limit_note()}", file=sys.stderr)
+        return 1
     except RecursionError:
         print("error: the input is nested too deeply for pbcp-dd", file=sys.stderr)
         return 1
@@ -452,8 +457,9 @@ def _translate(arguments: argparse.Namespace) -> int:
     from .lang.pbcp import program_of, translate_files
 
     _require_pbcp(arguments.inputs)
-    translation = translate_files(arguments.inputs, _constants(arguments))
-    program_of(translation)  # the LPMLN front end's checks, with locations in the .pbcp files
+    with guard("reading the input"):
+        translation = translate_files(arguments.inputs, _constants(arguments))
+        program_of(translation)  # the LPMLN front end's checks, with locations in the .pbcp files
     def write(out: TextIO) -> None:
         out.write(translation.text)
 

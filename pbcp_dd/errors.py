@@ -99,6 +99,12 @@ class UsageError(PbcpError):
     """The command line was used wrongly (unknown format, conflicting options)."""
 
 
+class MemoryLimitError(PbcpError):
+    """A stage (translation, grounding, diagrams, the flat model) outgrew the memory limit,
+    $PBCP_DD_GROUNDING_MEMORY_GIB, or would: the message names what grew, the notes how to
+    make it smaller (see :mod:`pbcp_dd.memory`)."""
+
+
 def location_note(location: SourceLocation | None) -> list[str]:
     """Return a note naming `location`, or nothing if it is unknown."""
     return [f"defined at {location}"] if location is not None else []

@@ -9,10 +9,15 @@ from .errors import UsageError
 from .lang.lpmln import load_lpmln
 from .lang.pbcp import PBCP_SUFFIXES, load_pbcp
 from .lang.program import LpmlnProgram
+from .memory import guarded
 
 LPMLN_SUFFIXES = (".lpmln", ".lp", ".asp")
 
+_SMALLER = ("to make it smaller: fewer objects in the sorts, fewer arguments for the pf constants (the "
+            "translation checks each instance's distribution), fewer alternatives in the conditions")
 
+
+@guarded("reading the input", advice=[_SMALLER])
 def load_program(paths: Sequence[str | Path], constants: Mapping[str, str] | None = None) -> LpmlnProgram:
     """Load the input files as one program: LPMLN (`.lpmln`, `.lp`) or pBC+ (`.pbcp`).
 

@@ -11,6 +11,7 @@ from collections.abc import Callable
 
 from ..errors import UsageError
 from ..lang.program import LpmlnProgram
+from ..memory import guarded
 from ..model.factored import FactoredPomdp, check_factored
 from ..model.flat import FlatPomdp
 from ..progress import QUIET, Progress
@@ -19,6 +20,7 @@ METHODS = ("symbolic", "enumerate", "compositional")
 DEFAULT_METHOD = "symbolic"
 
 
+@guarded("the compilation")
 def compile_flat(
     program: LpmlnProgram,
     discount: float,
@@ -46,6 +48,7 @@ def compile_flat(
     raise UsageError(f"unknown method {method!r}", notes=["choose one of " + ", ".join(METHODS)])
 
 
+@guarded("the compilation of the factored POMDP")
 def compile_factored(
     program: LpmlnProgram,
     discount: float,

@@ -53,6 +53,7 @@ from ..ground.signature import (
     classify,
 )
 from ..lang.program import LpmlnProgram
+from ..memory import guarded
 from ..model.flat import FlatPomdp
 from ..model.sparse import SparseTensor3
 from ..progress import QUIET, Progress
@@ -77,6 +78,7 @@ from .engine import (
     without_models,
 )
 from .rigid import check_rigid_constants
+from .room import check_flat_room
 from .vocabulary import NA, Action, ValueTuple, Vocabulary, action_name, domains_of, sort_actions
 
 # ---------------------------------------------------------------------------------------
@@ -179,7 +181,7 @@ def _compile(name: str, grounding: Grounding, source: LpmlnProgram, excluded: fr
     care = [actions, *(set(block.atoms) for block in order.blocks
                        if block.kind in (Kind.FLUENT.value, Kind.OBSERVATION.value) and len(block.atoms) > 1)]
     answer_sets = build_answer_sets(grounding.program, order, excluded=excluded, care=care,
-                                    determined=determined or {})
+                                    determined=determined or {}, name=name)
     return CompiledProgram(name, grounding, signature, order, answer_sets, excluded)
 
 
@@ -350,6 +352,7 @@ class SymbolicCompilation:
 
     # --- the diagrams -------------------------------------------------------------------
 
+    @guarded("the ADDs of S, T, O and R (weighted counting on the BDDs)")
     def diagrams(self) -> Diagrams:
         """Check the assumptions and compute all ADDs."""
         if self._diagrams is not None:
@@ -809,10 +812,12 @@ class SymbolicCompilation:
 
     # --- the flat model -----------------------------------------------------------------------
 
+    @guarded("the flat POMDP (every state, observation and entry of T, O and R)")
     def flat(self, discount: float) -> FlatPomdp:
         """The flat POMDP of Definition 1 (states, observations and entries enumerated)."""
         d = self.diagrams()
         manager = d.manager
+        check_flat_room(manager, d.states, d.fluent_now, self.fluents.constants)
         states = [s for s, _ in manager.items(d.states, list(d.fluent_now))]
         observations = [o for o, _ in manager.items(d.observations, list(d.observation_now))]
         vocabulary = Vocabulary.build(self.fluents.constants, self.fluents.domains,

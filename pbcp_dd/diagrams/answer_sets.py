@@ -31,6 +31,7 @@ from dd.cudd import Function
 
 from ..errors import UnsupportedError
 from ..ground.program import Atom, GroundProgram, GroundRule, GroundWeightRule
+from ..memory import Growth, bdd_memory_cap, guard, quiet_cudd, stack_room
 from .order import VariableOrder
 
 Rule = GroundRule | GroundWeightRule
@@ -100,6 +101,46 @@ def build_answer_sets(
     care: Iterable[Iterable[Atom]] = (),
     determined: Mapping[Atom, bool] | None = None,
     deadline: Callable[[], None] | None = None,
+    name: str | None = None,
+) -> AnswerSetBdd:
+    """The answer sets of `program` as a BDD (see :func:`_build_answer_sets`), under the memory
+    guard: CUDD gets what the limit leaves as its hard bound, and an error names the program
+    and its largest constants when the diagram outgrows it."""
+    built: list[cudd.BDD] = []
+    rules = len(program.rules) + len(program.weight_rules)
+    what = name or f"the program at m = {program.horizon}"
+
+    def growth() -> Growth:
+        nodes = f"{len(built[0]):,} nodes, " if built else ""
+        largest = _largest_constants(order)
+        return Growth(f"its BDD had {nodes}{len(order.atoms):,} variables, from {rules:,} ground rules",
+                      notes=[f"the constants with the most atoms: {largest}"] if largest else [])
+
+    with guard(f"the BDD of the answer sets of {what}", growth=growth,
+               advice=["to make it smaller: fewer constants or fewer values (each value of each instance of "
+                       "a constant at each step is a BDD variable), or laws that relate fewer constants"]):
+        return _build_answer_sets(program, order, excluded=excluded, care=care, determined=determined,
+                                  deadline=deadline, built=built)
+
+
+def _largest_constants(order: VariableOrder, count: int = 3) -> str:
+    atoms: dict[str, int] = defaultdict(int)
+    for block in order.blocks:
+        if block.constant is not None:
+            atoms[f"{block.kind} {block.constant.name}"] += len(block.atoms)
+    ranked = sorted(atoms.items(), key=lambda item: -item[1])[:count]
+    return ", ".join(f"{constant} ({n:,} atoms)" for constant, n in ranked)
+
+
+def _build_answer_sets(
+    program: GroundProgram,
+    order: VariableOrder,
+    *,
+    excluded: Iterable[Atom] = (),
+    care: Iterable[Iterable[Atom]] = (),
+    determined: Mapping[Atom, bool] | None = None,
+    deadline: Callable[[], None] | None = None,
+    built: list[cudd.BDD],
 ) -> AnswerSetBdd:
     """Compile the answer sets of `program` (without the rules of `excluded` atoms).
 
@@ -142,12 +183,15 @@ def build_answer_sets(
                 if atom in heads:
                     constant_completions.append(atom)
 
+    quiet_cudd()
     bdd = cudd.BDD()
-    bdd.configure(reordering=False)
+    bdd.configure(reordering=False, max_memory=bdd_memory_cap())
+    built.append(bdd)
     variables = [a for a in order.atoms if a not in fixed and a not in skip]
     missing = {a for a in heads if a not in fixed} | set(program.free_externals)
     missing -= set(variables) | skip
     variables.extend(sorted(missing))
+    stack_room(len(variables), "the BDD of the answer sets", f"{len(rules):,} ground rules")
     bdd.declare(*(variable_name(a) for a in variables))
     result = AnswerSetBdd(bdd, order, bdd.true, fixed, {a: i for i, a in enumerate(variables)})
 
@@ -159,16 +203,30 @@ def build_answer_sets(
     group_of: dict[Atom, int] = {}
     locals_: list[Function] = []
     defined_inside: set[Atom] = set()
+    # which rules mention an atom, so that each group looks at its own rules only (looking at
+    # all of them made the groups cost groups × rules: minutes for 900 fluents of 30 values)
+    rules_with: dict[Atom, list[int]] = defaultdict(list)
+    constant_rules: set[int] = set()  # no atom with a variable: part of every subprogram
+    for number, rule in enumerate(rules):
+        atoms = rule_atoms[id(rule)]
+        if not atoms:
+            constant_rules.add(number)
+        for atom in atoms:
+            rules_with[atom].append(number)
+    position = {atom: i for i, atom in enumerate(variables)}
     for group in care:
-        closure = _care_closure(set(group) - set(fixed) - set(group_of), heads, rule_atoms) - set(group_of)
+        closure = _care_closure(set(group) - set(fixed) - set(group_of), heads, rule_atoms, rules, rules_with)
+        closure -= set(group_of)
         if not closure:
             continue
         index = len(locals_)
         # atoms defined inside the group (an action's choice); the others (a fluent's next
         # value, defined from the previous step) keep their completion in the big conjunction
         inside = {atom for atom in closure if all(rule_atoms[id(r)] <= closure for r in heads.get(atom, []))}
-        local_parts = [builder.completion(atom, heads.get(atom, [])) for atom in variables if atom in inside]
-        local_parts += [builder.rule_constraint(rule) for rule in rules if rule_atoms[id(rule)] <= closure]
+        local_parts = [builder.completion(atom, heads.get(atom, []))
+                       for atom in sorted((a for a in inside if a in position), key=position.__getitem__)]
+        touching = sorted(constant_rules.union(*(rules_with.get(atom, ()) for atom in closure)))
+        local_parts += [builder.rule_constraint(rules[i]) for i in touching if rule_atoms[id(rules[i])] <= closure]
         locals_.append(conjoin(bdd, local_parts, deadline))
         group_of.update((atom, index) for atom in closure)
         defined_inside.update(inside)
@@ -201,23 +259,29 @@ def _atoms_of(rule: Rule) -> set[Atom]:
     return {*rule.head, *(abs(lit) for lit, _ in rule.body)}
 
 
-def _care_closure(care: set[Atom], heads: Mapping[Atom, Sequence[Rule]],
-                  rule_atoms: Mapping[int, frozenset[Atom]]) -> set[Atom]:
-    """The care atoms and the atoms all of whose rules mention only care (or closure) atoms."""
+def _care_closure(care: set[Atom], heads: Mapping[Atom, Sequence[Rule]], rule_atoms: Mapping[int, frozenset[Atom]],
+                  rules: Sequence[Rule], rules_with: Mapping[Atom, Sequence[int]]) -> set[Atom]:
+    """The care atoms and the atoms all of whose rules mention only care (or closure) atoms.
+
+    An atom joins when its last missing atom does, so only the heads of the rules that
+    mention a new member are looked at."""
     if not care:
         return set()
     closure = set(care)
-    candidates = [a for a, rules in heads.items() if a not in closure and rules and a in _unfixed(rules, rule_atoms)]
-    changed = True
-    while changed:
-        changed = False
-        for atom in candidates:
-            if atom in closure:
-                continue
-            # defined from the group only: every rule mentions the group, and nothing else
-            if all(rule_atoms[id(rule)] - {atom} and rule_atoms[id(rule)] - {atom} <= closure for rule in heads[atom]):
-                closure.add(atom)
-                changed = True
+    frontier = list(care)
+    while frontier:
+        member = frontier.pop()
+        for number in rules_with.get(member, ()):
+            for atom in rules[number].head:
+                if atom in closure:
+                    continue
+                own = heads.get(atom)
+                if not own or atom not in _unfixed(own, rule_atoms):
+                    continue
+                # defined from the group only: every rule mentions the group, and nothing else
+                if all(rule_atoms[id(rule)] - {atom} and rule_atoms[id(rule)] - {atom} <= closure for rule in own):
+                    closure.add(atom)
+                    frontier.append(atom)
     return closure
 
 

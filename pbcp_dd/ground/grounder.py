@@ -15,12 +15,13 @@ from collections.abc import Sequence
 import clingo
 from clingo.symbol import Symbol
 
-from ..errors import GroundingError, PbcpWarning, SourceLocation, UnsupportedError
+from ..errors import GroundingError, MemoryLimitError, PbcpWarning, SourceLocation, UnsupportedError
 from ..lang.hints import undefined_atom_note
 from ..lang.lpmln import clingo_constant_arguments
 from ..lang.program import BASE_PART, INIT_PART, LpmlnProgram
-from ..memory import MEMORY_LIMIT_VARIABLE, memory_limit, resident_bytes
+from ..memory import MEMORY_LIMIT_VARIABLE, Guard, guard, memory_limit, resident_bytes
 from .program import GroundProgram, GroundRule, GroundWeightRule
+from .size import GroundSize
 from .termination import suspect_rules
 
 _MESSAGE = re.compile(
@@ -50,25 +51,21 @@ _EMBEDDED_NOTE = re.compile(r"\s(?P<where>\S+:\d+:\d+)(?:-\d+(?::\d+)?)?: note: 
 class _Observer:
     """Collects the ground program clingo produces."""
 
-    def __init__(self, memory_limit: int) -> None:
+    def __init__(self) -> None:
         self.rules: list[GroundRule] = []
         self.weight_rules: list[GroundWeightRule] = []
         self.free_externals: set[int] = set()
         self.facts: set[int] = set()
         self.unsupported: list[str] = []
-        self.memory_limit = memory_limit
-        self.exceeded: str | None = None
+        self.guard: Guard | None = None
         self._count = 0
 
     def _grew(self) -> None:
-        """Every few thousand rules, stop clingo if the process outgrew the memory limit."""
+        """Every few thousand rules, stop clingo if the process outgrew the memory limit
+        (the watchdog of :mod:`pbcp_dd.memory` does it too, between these calls)."""
         self._count += 1
-        if self._count % _CHECK_EVERY == 0:
-            used = resident_bytes()
-            if used > self.memory_limit:
-                self.exceeded = (f"{self._count:,} ground rules, {used / 2**30:.1f} GiB of memory "
-                                 f"(limit {self.memory_limit / 2**30:.1f} GiB)")
-                raise RuntimeError(self.exceeded)
+        if self._count % _CHECK_EVERY == 0 and self.guard is not None:
+            self.guard.check()
 
     def rule(self, choice: bool, head: Sequence[int], body: Sequence[int]) -> None:
         self._grew()
@@ -131,32 +128,33 @@ class Grounding:
                 stacklevel=2)
         if suspects:
             limit = min(limit, resident_bytes() + _SUSPECT_GROWTH)
-        observer = _Observer(limit)
+        name = "D_init ∪ D0" if with_init and program.has_init else f"D{horizon}"
+        stage = f"grounding {name} (m = {horizon})"
+        size = GroundSize(program, horizon, with_init=with_init)
+        advice = []
+        if suspects:
+            advice = [*(f"{s.location}: {s.variable} grows without a bound" for s in suspects),
+                      "the program may have no finite grounding: every rule that derives an atom at a later "
+                      "step must bound the step, e.g. `fl_c(V, I+1) :- ..., I < m` or `step(I)` in the body"]
+        observer = _Observer()
         self.control.register_observer(observer)  # type: ignore[arg-type]
         try:
-            with clingo.ast.ProgramBuilder(self.control) as builder:
-                for statement in program.statements:
-                    builder.add(statement)
-            parts: list[tuple[str, list[clingo.Symbol]]] = [(BASE_PART, [])]
-            if with_init and program.has_init:
-                parts.append((INIT_PART, []))
-            self.control.ground(parts)
-        except RuntimeError as error:
-            if observer.exceeded:
-                raise GroundingError(
-                    f"grounding stopped after {observer.exceeded} (with m = {self.horizon})",
-                    notes=[*(f"{s.location}: {s.variable} grows without a bound" for s in suspects),
-                           "the program may have no finite grounding: every rule that derives an atom at "
-                           "a later step must bound the step, e.g. `fl_c(V, I+1) :- ..., I < m` or "
-                           "`step(I)` in the body",
-                           f"if the program is just large, raise the limit with {MEMORY_LIMIT_VARIABLE}=GIB"],
-                ) from None
-            raise self._error(str(error)) from None
+            with guard(stage, limit=limit, growth=size.growth, advice=advice,
+                       precheck=lambda allowance: size.refusal(stage, allowance, limit)) as current:
+                observer.guard = current
+                self._ground(program, with_init)
+                self.program = self._read(program, observer)
+        except MemoryLimitError:
+            observer.rules, observer.weight_rules = [], []
+            del self.control  # clingo's memory goes now, not when the error is dropped
+            raise
+
+    def _read(self, program: LpmlnProgram, observer: _Observer) -> GroundProgram:
         if self.undefined:
             raise self._undefined_operation()
         for message in self.messages:
             hint = undefined_atom_note(message, program.head_locations)
-            warnings.warn(PbcpWarning(_one_line(message) + hint), stacklevel=2)
+            warnings.warn(PbcpWarning(_one_line(message) + hint), stacklevel=3)
         if observer.unsupported:
             raise UnsupportedError(
                 f"the ground program contains {observer.unsupported[0]}",
@@ -173,8 +171,8 @@ class Grounding:
              *(abs(lit) for r in observer.weight_rules for lit in (*r.head, *(b for b, _ in r.body))),
              *observer.free_externals],
         )
-        self.program = GroundProgram(
-            horizon=horizon,
+        return GroundProgram(
+            horizon=self.horizon,
             rules=tuple(observer.rules),
             weight_rules=tuple(observer.weight_rules),
             symbols=symbols,
@@ -183,6 +181,20 @@ class Grounding:
             facts=frozenset(observer.facts),
             messages=tuple(self.messages),
         )
+
+    def _ground(self, program: LpmlnProgram, with_init: bool) -> None:
+        parts: list[tuple[str, list[clingo.Symbol]]] = [(BASE_PART, [])]
+        if with_init and program.has_init:
+            parts.append((INIT_PART, []))
+        try:
+            with clingo.ast.ProgramBuilder(self.control) as builder:
+                for statement in program.statements:
+                    builder.add(statement)
+            self.control.ground(parts)
+        except RuntimeError as error:
+            if "bad_alloc" in str(error):
+                raise
+            raise self._error(str(error)) from None
 
     def _log(self, code: clingo.MessageCode, message: str) -> None:
         self.messages.append(message.strip())

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from pbcp_dd.errors import GroundingError, UsageError
+from pbcp_dd.errors import MemoryLimitError, UsageError
 from pbcp_dd.ground.grounder import MEMORY_LIMIT_VARIABLE, ground, grounding_memory_limit
 from pbcp_dd.lang.lpmln import parse_lpmln
 
@@ -19,10 +19,12 @@ def test_unbounded_step_argument_stops_at_the_memory_limit(monkeypatch: pytest.M
 
     used = grounder._resident_bytes()
     monkeypatch.setenv(MEMORY_LIMIT_VARIABLE, str((used + 150 * 2**20) / 2**30))
-    with pytest.raises(GroundingError) as error:
+    with pytest.raises(MemoryLimitError) as error:
         ground(parse_lpmln(UNBOUNDED, "loop.lpmln"), 1)
     message = error.value.render()
-    assert "grounding stopped after" in message
+    assert message.startswith("loop.lpmln:3:1: error: grounding D1 (m = 1) stopped at the memory limit (")
+    assert "this rule has unboundedly many ground instances by the estimate" in message
+    assert "fl_X/2 has unboundedly many atoms: its argument 2 grows without a bound" in message
     assert "no finite grounding" in message
     assert MEMORY_LIMIT_VARIABLE in message
 
@@ -64,7 +66,7 @@ def test_a_suspect_rule_fails_fast_and_is_named(monkeypatch: pytest.MonkeyPatch)
     from pbcp_dd.ground import grounder
 
     monkeypatch.setattr(grounder, "_SUSPECT_GROWTH", 100 * 2**20)
-    with warnings.catch_warnings(record=True) as caught, pytest.raises(GroundingError) as error:
+    with warnings.catch_warnings(record=True) as caught, pytest.raises(MemoryLimitError) as error:
         warnings.simplefilter("always", PbcpWarning)
         ground(parse_lpmln("{fl_X(t,0); fl_X(f,0)} = 1.\nfl_X(V,I+1) :- fl_X(V,I).\n", "loop.lpmln"), 1)
     assert any("loop.lpmln:2:1: this rule may have no finite grounding: I grows" in str(w.message) for w in caught)
