@@ -470,22 +470,7 @@ class SolverRun:
                 continue
             context = self.contexts.get(key)
             if context is None:
-                faces = []
-                size = node.belief.blocks[k].size
-                for v in range(size):
-                    vertex = np.zeros(size)
-                    vertex[v] = 1.0
-                    vertex.flags.writeable = False
-                    blocks = list(node.belief.blocks)
-                    blocks[k] = vertex
-                    belief = Belief(node.belief.x, tuple(blocks))
-                    faces.append(self._node(self.canonical.canonical_belief(belief)[0] if self.merge else belief))
-                context = _Context(k, faces)
-                self.contexts[key] = context
-                for face_node in faces:
-                    face_node.in_contexts.append(context)
-                for face_node in {id(f): f for f in faces}.values():
-                    self._prepare_face(face_node)
+                context = self._new_context(node, k, key)
             if node not in context.member_nodes:
                 context.member_nodes.append(node)
                 node.in_contexts.append(context)
@@ -512,22 +497,28 @@ class SolverRun:
         for k, key in enumerate(self._context_keys(node)):
             if key is None or key in self.contexts:
                 continue
-            faces = []
-            size = node.belief.blocks[k].size
-            for v in range(size):
-                vertex = np.zeros(size)
-                vertex[v] = 1.0
-                vertex.flags.writeable = False
-                blocks = list(node.belief.blocks)
-                blocks[k] = vertex
-                belief = Belief(node.belief.x, tuple(blocks))
-                faces.append(self._node(self.canonical.canonical_belief(belief)[0] if self.merge else belief))
-            context = _Context(k, faces)
-            self.contexts[key] = context
-            for face_node in faces:
-                face_node.in_contexts.append(context)
-            for face_node in {id(f): f for f in faces}.values():
-                self._prepare_face(face_node)
+            self._new_context(node, k, key)
+
+    def _new_context(self, node: _Node, k: int, key: bytes) -> _Context:
+        """The fiber of block `k` through `node`: its face beliefs (the block's value known),
+        registered and prepared."""
+        faces = []
+        size = node.belief.blocks[k].size
+        for v in range(size):
+            vertex = np.zeros(size)
+            vertex[v] = 1.0
+            vertex.flags.writeable = False
+            blocks = list(node.belief.blocks)
+            blocks[k] = vertex
+            belief = Belief(node.belief.x, tuple(blocks))
+            faces.append(self._node(self.canonical.canonical_belief(belief)[0] if self.merge else belief))
+        context = _Context(k, faces)
+        self.contexts[key] = context
+        for face_node in faces:
+            face_node.in_contexts.append(context)
+        for face_node in {id(f): f for f in faces}.values():
+            self._prepare_face(face_node)
+        return context
 
     def bounds(self) -> tuple[float, float]:
         lower = sum(p * n.lb for p, n in self.roots)
