@@ -1,10 +1,29 @@
-"""Shared fixtures: paths of the bundled encodings and small helpers."""
+"""Shared fixtures: paths of the bundled encodings, Hypothesis profiles and small helpers.
+
+Hypothesis profiles (choose with ``HYPOTHESIS_PROFILE``): ``ci`` (the default, what CI and
+the README's test command run: every property test with the number of examples written in
+it), ``dev`` (a fifth of them, for a quick loop; with ``-m "not slow"`` the suite takes a
+fraction of its time) and ``thorough`` (five times as many, before a release).
+"""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
+
+settings.register_profile("ci", deadline=None, print_blob=True)
+settings.register_profile("dev", deadline=None, max_examples=20)
+settings.register_profile("thorough", deadline=None, max_examples=500, print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
+
+def examples(count: int) -> int:
+    """``count`` examples under the ``ci`` profile, scaled for the others."""
+    return max(1, round(count * settings.default.max_examples / 100))
+
 
 ROOT = Path(__file__).resolve().parent.parent
 ENCODINGS = ROOT / "encodings"

@@ -1,8 +1,9 @@
 """Exact LPMLN inference by enumeration: the probability of every atom.
 
 P(atom) = Σ_{I ∋ atom} W(I) / Σ_I W(I) over the stable models I (those satisfying every
-hard rule), with W(I) = exp(Σ of the weights of the soft rules I satisfies).  Used by
-`pbcp-dd query` and to cross-check against other LPMLN systems (plingo).
+hard rule), with W(I) = exp(Σ of the weights of the soft rules I satisfies).  The
+tests cross-check it against other LPMLN systems (plingo); it lists models, so it is for
+small programs only.
 """
 
 from __future__ import annotations

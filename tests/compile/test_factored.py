@@ -7,11 +7,10 @@ from hypothesis import HealthCheck, given, settings
 
 from pbcp_dd.compile.factor import factored_model
 from pbcp_dd.compile.symbolic import SymbolicCompilation
-from pbcp_dd.errors import PbcpError
 from pbcp_dd.lang.lpmln import load_lpmln, parse_lpmln
-from pbcp_dd.model.factored import ACTION_PARENT, Parent, check_factored, flatten
-from tests.compile.test_generated import assert_agree
-from tests.conftest import DIALOG, TIGER, TWO_TIGERS
+from pbcp_dd.model.factored import ACTION_PARENT, Parent, check_factored
+from tests.conformance import assert_flattens_to
+from tests.conftest import DIALOG, TIGER, TWO_TIGERS, examples
 from tests.generators import action_descriptions
 
 
@@ -22,10 +21,6 @@ def both(program):
     check_factored(factored)
     return flat, factored
 
-
-def assert_flattens_to(factored, flat) -> None:
-    back = flatten(factored, flat.states, flat.observations, flat.filled_observation_rows)
-    assert_agree(flat, back)
 
 
 @pytest.mark.parametrize("path", [TIGER, TWO_TIGERS, DIALOG])
@@ -79,12 +74,11 @@ def test_correlated_next_values_become_one_compound_variable() -> None:
     assert_flattens_to(factored, flat)
 
 
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(100), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(action_descriptions())
 def test_generated_programs_flatten_to_the_flat_model(text: str) -> None:
-    try:
-        flat, factored = both(parse_lpmln(text, "generated.lpmln"))
-    except PbcpError:
-        return
+    # the generator's programs all compile (test_generated holds it to 80% at least; an
+    # error here is a failure of the factored path)
+    flat, factored = both(parse_lpmln(text, "generated.lpmln"))
     assert_flattens_to(factored, flat)
     assert factored.state_space_size == len(flat.states)

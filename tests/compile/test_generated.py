@@ -1,7 +1,9 @@
 """Every method agrees on random action descriptions (hypothesis).
 
 The symbolic compiler is checked against the enumeration oracle on 300 generated programs
-per run, entry by entry within 1e-12; compositional enumeration on 60.
+per run (``ci`` profile), entry by entry; compositional enumeration on 60.  A check that
+both methods failed alike would pass without comparing models, so a second test holds the
+generator to compiling at least 80% of its programs.
 """
 
 from __future__ import annotations
@@ -9,39 +11,37 @@ from __future__ import annotations
 from hypothesis import HealthCheck, given, settings
 
 from pbcp_dd.compile import compile_flat
-from pbcp_dd.errors import PbcpError
 from pbcp_dd.lang.lpmln import parse_lpmln
+from tests.conformance import Outcome, assert_same_outcome, compiled_share, outcome
+from tests.conftest import examples
 from tests.generators import action_descriptions
 
 
-def compile_or_error(text: str, method: str):
-    try:
-        return compile_flat(parse_lpmln(text, "generated.lpmln"), 0.9, method)
-    except PbcpError as error:
-        return error.render()
+def compile_generated(text: str, method: str) -> Outcome:
+    return outcome(lambda: compile_flat(parse_lpmln(text, "generated.lpmln"), 0.9, method))
 
 
-def assert_agree(reference, other) -> None:
-    if isinstance(reference, str):
-        assert other == reference
-        return
-    assert not isinstance(other, str), other
-    assert reference.states == other.states
-    assert reference.actions == other.actions
-    assert reference.observations == other.observations
-    assert reference.filled_observation_rows == other.filled_observation_rows
-    assert abs(reference.initial - other.initial).max() <= 1e-12
-    for name in ("trans_a_s_s2", "obs_a_s2_o", "reward_a_s_s2"):
-        assert getattr(reference, name).max_abs_difference(getattr(other, name)) <= 1e-12, name
-
-
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(60), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(action_descriptions())
 def test_enumerate_and_compositional_agree(text: str) -> None:
-    assert_agree(compile_or_error(text, "enumerate"), compile_or_error(text, "compositional"))
+    assert_same_outcome(compile_generated(text, "enumerate"), compile_generated(text, "compositional"), context=text)
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(300), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(action_descriptions())
 def test_symbolic_matches_enumeration(text: str) -> None:
-    assert_agree(compile_or_error(text, "enumerate"), compile_or_error(text, "symbolic"))
+    assert_same_outcome(compile_generated(text, "enumerate"), compile_generated(text, "symbolic"), context=text)
+
+
+def test_the_generator_keeps_its_programs_compilable() -> None:
+    outcomes: list[Outcome] = []
+
+    @settings(max_examples=100, derandomize=True, database=None, deadline=None,
+              suppress_health_check=[HealthCheck.too_slow])
+    @given(action_descriptions())
+    def collect(text: str) -> None:
+        outcomes.append(compile_generated(text, "symbolic"))
+
+    collect()
+    assert len(outcomes) == 100
+    assert compiled_share(outcomes) >= 0.8

@@ -11,6 +11,7 @@ from pbcp_dd.compile import METHODS, compile_flat
 from pbcp_dd.errors import AssumptionViolation, PbcpError
 from pbcp_dd.frontend import load_program
 from pbcp_dd.model.flat import FlatPomdp
+from tests.conformance import assert_same_model
 from tests.conftest import (
     BUSY_LPMLN,
     DIALOG,
@@ -25,18 +26,11 @@ from tests.conftest import (
 PAPER = {"n_items": "4", "n_persons": "3", "n_rooms": "3"}
 
 
-def assert_same(a: FlatPomdp, b: FlatPomdp, tolerance: float = 0.0) -> None:
-    assert (a.states, a.actions, a.observations) == (b.states, b.actions, b.observations)
-    assert a.filled_observation_rows == b.filled_observation_rows
-    assert abs(a.initial - b.initial).max() <= tolerance
-    for name in ("trans_a_s_s2", "obs_a_s2_o", "reward_a_s_s2"):
-        assert getattr(a, name).max_abs_difference(getattr(b, name)) <= tolerance, name
-
 
 @pytest.mark.parametrize(("pbcp", "lpmln"), [(TIGER_PBCP, TIGER), (TWO_TIGERS_PBCP, TWO_TIGERS)], ids=["tiger", "two_tigers"])
 @pytest.mark.parametrize("method", METHODS)
 def test_twins_compile_to_the_same_model(pbcp: Path, lpmln: Path, method: str) -> None:
-    assert_same(compile_flat(load_program([pbcp]), 0.95, method), compile_flat(load_program([lpmln]), 0.95, method))
+    assert_same_model(compile_flat(load_program([pbcp]), 0.95, method), compile_flat(load_program([lpmln]), 0.95, method), exact=True)
 
 
 @pytest.mark.parametrize("size", [(2, 2, 2), (2, 3, 2), (3, 2, 3), (4, 3, 2)], ids=lambda s: f"{s[0]}i{s[1]}p{s[2]}r")
@@ -44,14 +38,14 @@ def test_dialog_twins(size: tuple[int, int, int]) -> None:
     constants = dict(zip(("n_items", "n_persons", "n_rooms"), map(str, size), strict=True))
     a = compile_flat(load_program([DIALOG_PBCP], constants), 0.9)
     b = compile_flat(load_program([DIALOG], constants), 0.9)
-    assert_same(a, b)
+    assert_same_model(a, b, exact=True)
 
 
 def test_dialog_parameters_from_the_command_line() -> None:
     constants = {"r": "50", "c1": "1", "item_odds": "3", "n_items": "3"}
     a = compile_flat(load_program([DIALOG_PBCP], constants), 0.9)
     b = compile_flat(load_program([DIALOG], constants), 0.9)
-    assert_same(a, b)
+    assert_same_model(a, b, exact=True)
     which = a.actions.index("WhichItem")
     assert min(r for (x, _, _), r in a.reward_a_s_s2.as_dict().items() if x == which) == -1.0
     heard = [p for x, _, _, p in a.obs_a_s2_o.items() if x == which and 0.5 < p < 1]  # 1: NA after the end
@@ -107,13 +101,13 @@ def test_elaboration_3_noise() -> None:
         {"coke": 6 / 10, "coffee": 4 / 30, "cookies": 4 / 30, "burger": 4 / 30}, abs=1e-12)
     # without noise the defeasible distribution of dialog.pbcp is back: the same POMDP
     quiet = compile_flat(load_program([DIALOG_PBCP, ELABORATIONS["noise"]], {**PAPER, "noisy": "0"}), 0.9)
-    assert_same(quiet, compile_flat(load_program([DIALOG_PBCP], PAPER), 0.9))
+    assert_same_model(quiet, compile_flat(load_program([DIALOG_PBCP], PAPER), 0.9), exact=True)
 
 
 @pytest.mark.parametrize("elaboration", sorted(ELABORATIONS))
 def test_elaborations_agree_across_methods(elaboration: str) -> None:
     program = load_program([DIALOG_PBCP, ELABORATIONS[elaboration]], {"n_items": "4", "n_persons": "2", "n_rooms": "2"})
-    assert_same(compile_flat(program, 0.9, "symbolic"), compile_flat(program, 0.9, "compositional"), 1e-12)
+    assert_same_model(compile_flat(program, 0.9, "symbolic"), compile_flat(program, 0.9, "compositional"))
 
 
 # --- an action at every step: `exactly one action.` and the busy dialog -------------------------
@@ -148,7 +142,7 @@ def test_busy_dialog_twins(size: tuple[int, int, int]) -> None:
     constants = dict(zip(("n_items", "n_persons", "n_rooms"), map(str, size), strict=True))
     pbcp = compile_flat(load_program([DIALOG_PBCP, BUSY], constants), 0.9)
     lpmln = compile_flat(load_program([DIALOG, BUSY_LPMLN], constants), 0.9)
-    assert_same(pbcp, lpmln)
+    assert_same_model(pbcp, lpmln, exact=True)
     assert "none" not in lpmln.actions
 
 
@@ -158,9 +152,9 @@ def test_busy_dialog_methods_agree() -> None:
     program = load_program([DIALOG_PBCP, BUSY])
     enumerated = compile_flat(program, 0.9, "enumerate")
     assert enumerated.sizes == (16, 17, 9)
-    assert_same(enumerated, compile_flat(program, 0.9, "compositional"))
-    assert_same(enumerated, compile_flat(program, 0.9, "symbolic"), 1e-12)
-    assert_same(enumerated, compile_flat(load_program([DIALOG, BUSY_LPMLN]), 0.9, "compositional"))
+    assert_same_model(enumerated, compile_flat(program, 0.9, "compositional"), exact=True)
+    assert_same_model(enumerated, compile_flat(program, 0.9, "symbolic"))
+    assert_same_model(enumerated, compile_flat(load_program([DIALOG, BUSY_LPMLN]), 0.9, "compositional"), exact=True)
 
 
 @pytest.mark.parametrize("constants", [{}, SIZES_4I3P2R], ids=["2i2p2r", "4i3p2r"])
@@ -168,14 +162,12 @@ def test_busy_dialog_factored(constants: dict[str, str]) -> None:
     from pbcp_dd.compile.factor import factored_model
     from pbcp_dd.compile.symbolic import SymbolicCompilation
     from pbcp_dd.model.factored import check_factored, flatten
-    from tests.compile.test_generated import assert_agree
-
     compilation = SymbolicCompilation(load_program([DIALOG_PBCP, BUSY], constants))
     flat = compilation.flat(0.9)
     factored = factored_model(compilation, 0.9)
     check_factored(factored)
     assert factored.state_space_size == len(flat.states)
-    assert_agree(flat, flatten(factored, flat.states, flat.observations, flat.filled_observation_rows))
+    assert_same_model(flat, flatten(factored, flat.states, flat.observations, flat.filled_observation_rows))
 
 
 def test_busy_dialog_pomdpx_from_the_command_line(tmp_path: Path) -> None:
@@ -204,7 +196,7 @@ def test_exactly_one_action_is_the_tiger_s_hand_written_constraint(tmp_path: Pat
     path.write_text(text.replace(TIGER_WITHOUT_IDLE, replacement), encoding="utf-8")
     reference = compile_flat(load_program([TIGER_PBCP]), 0.95, method)
     assert "none" not in reference.actions
-    assert_same(compile_flat(load_program([path]), 0.95, method), reference)
+    assert_same_model(compile_flat(load_program([path]), 0.95, method), reference, exact=True)
 
 
 STUCK = """\
@@ -336,11 +328,9 @@ caused Pos = {b} after Right & Pos = {a} & Pf where {b} = {a} + 1.
 
 
 def test_variables_named_like_the_translations_own_do_not_clash(tmp_path) -> None:
-    from tests.compile.test_generated import assert_agree
-
     reference = _model_of(tmp_path, CORRIDOR.format(a="c", b="d"), "ref.pbcp")
     for a, b in (("I", "J"), ("V", "W"), ("X_I", "X_V")):
-        assert_agree(reference, _model_of(tmp_path, CORRIDOR.format(a=a, b=b)))
+        assert_same_model(reference, _model_of(tmp_path, CORRIDOR.format(a=a, b=b)))
 
 
 def test_fractional_parameters_in_comparisons_are_exact(tmp_path) -> None:
@@ -361,8 +351,6 @@ caused ~Alarm if Level = n where thr > n.
 def test_a_deterministic_corridor_of_40_cells(tmp_path) -> None:
     """Without a pf constant the conjunction once remembered every subset of cells (minutes,
     gigabytes); each step's own subprogram (exactly one cell) now keeps it small."""
-    from tests.compile.test_generated import assert_agree
-
     text = """\
 :- sorts cell.
 :- objects 1..40 :: cell.
@@ -380,4 +368,4 @@ caused Pos = c1 after Left & Pos = c where c1 = c - 1.
     program = load_program([str(path)])
     reference = compile_flat(program, 0.9, "enumerate")
     assert reference.sizes == (40, 3, 1)
-    assert_agree(reference, compile_flat(program, 0.9, "symbolic"))
+    assert_same_model(reference, compile_flat(program, 0.9, "symbolic"))

@@ -18,9 +18,15 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from pbcp_dd.compile import compile_flat
-from pbcp_dd.errors import PbcpError
 from pbcp_dd.frontend import load_program
-from tests.compile.test_pbcp import assert_same
+from tests.conformance import (
+    Outcome,
+    assert_same_outcome,
+    compiled_share,
+    outcome,
+    without_pf_assignment,
+)
+from tests.conftest import examples
 
 
 @st.composite
@@ -57,61 +63,79 @@ def descriptions(draw: st.DrawFn) -> str:
     if ":: initpf(v)" in lines[2]:
         lines += ["caused I = {" + ", ".join(f"{o}: 1/{len(objects)}" for o in objects) + "}.",
                   "initially F = d if I = d.", "initially ~G."]
-    templates = [
-        lambda: f"caused F = {draw(value)} after X & P.",
+    # one value for every effect of X on F (two would fight over the successor)
+    effect = draw(value)
+    # with three values, the wrong answer is drawn from Q (O = e for every e != d would
+    # give O two values at once)
+    noise = "" if len(objects) == 2 else " & Q = e"
+    laws = [
+        lambda: f"caused F = {effect} after X & P.",
         lambda: "caused F = d after Y & Q = d.",
         lambda: f"caused G after X & F = {draw(value)}.",
         lambda: "caused ~G after Y & ~P.",
         lambda: "observed O = d if F = d after X & P.",
-        lambda: "observed O = e if F = d after X & ~P where d != e.",
+        lambda: f"observed O = e if F = d after X & ~P{noise} where d != e.",
         lambda: "observed O = d after Y & Q = d.",
         lambda: f"reward {draw(st.integers(-20, 20))} if F = {draw(value)} after X.",
         lambda: f"reward {draw(st.integers(-5, 5))} after Y & G.",
         lambda: f"reward {draw(st.integers(-5, 5))} if G after X" + (" & S." if with_sd else "."),
+    ]
+    if with_sd:
+        laws.append(lambda: f"caused G if F = {draw(value)} & S.")
+    # laws that often break Assumption 2 or 3 (a precondition on a fluent, a static law
+    # that fights an effect, constraints): at most one per description, so that most
+    # descriptions compile and the failures, which every method must report alike, stay
+    # a minority that is still there (test_the_generator_keeps_its_descriptions_compilable)
+    breaking = [
         lambda: f"nonexecutable Y if F = {draw(value)}.",
         lambda: f"caused false if F = {draw(value)} & ~G.",
-        lambda: f"caused G if F = {draw(value)}" + (" & S." if with_sd else "."),
+        lambda: f"caused G if F = {draw(value)}.",
         lambda: "caused false if O = A & F = B.",
     ]
-    for index in draw(st.lists(st.integers(0, len(templates) - 1), min_size=2, max_size=7)):
-        lines.append(templates[index]())
+    for index in draw(st.lists(st.integers(0, len(laws) - 1), min_size=2, max_size=7)):
+        lines.append(laws[index]())
+    # (hypothesis favours the ends of a range, so the choice is spread over a list)
+    if draw(st.sampled_from([False, True, False, True, False, False])):
+        lines.append(breaking[draw(st.integers(0, len(breaking) - 1))]())
     return "\n".join(lines) + "\n"
 
 
-def _outcome(path: Path, method: str):
-    try:
-        return compile_flat(load_program([path]), 0.9, method)
-    except PbcpError as error:
-        return type(error).__name__ + ": " + error.render()
+def _outcome(tmp_path: Path, text: str, method: str) -> Outcome:
+    path = tmp_path / "generated.pbcp"
+    path.write_text(text, encoding="utf-8")
+    return outcome(lambda: compile_flat(load_program([path]), 0.9, method))
 
 
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@settings(max_examples=examples(100), deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(descriptions())
 def test_symbolic_agrees_with_enumeration(tmp_path: Path, text: str) -> None:
-    path = tmp_path / "generated.pbcp"
-    path.write_text(text, encoding="utf-8")
-    symbolic, enumerated = _outcome(path, "symbolic"), _outcome(path, "enumerate")
-    if isinstance(symbolic, str) or isinstance(enumerated, str):
-        assert symbolic == enumerated, text
-        return
-    assert_same(symbolic, enumerated, 1e-9)
+    assert_same_outcome(_outcome(tmp_path, text, "enumerate"), _outcome(tmp_path, text, "symbolic"), context=text)
 
 
-@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@settings(max_examples=examples(30), deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(descriptions())
 def test_compositional_agrees_with_enumeration(tmp_path: Path, text: str) -> None:
-    path = tmp_path / "generated.pbcp"
-    path.write_text(text, encoding="utf-8")
-    compositional, enumerated = _outcome(path, "compositional"), _outcome(path, "enumerate")
-    if isinstance(compositional, str) or isinstance(enumerated, str):
-        # compositional enumeration leaves the pf constants an action cannot affect out of
-        # its Assumption 2 counterexample; the rest of the message is the same
-        assert _without_pf_part(compositional) == _without_pf_part(enumerated), text
-        return
-    assert_same(compositional, enumerated)
+    # compositional enumeration leaves the pf constants an action cannot affect out of its
+    # Assumption 2 counterexample; the rest of the message is the same
+    assert_same_outcome(
+        _outcome(tmp_path, text, "enumerate"),
+        _outcome(tmp_path, text, "compositional"),
+        same_message=without_pf_assignment,
+        context=text,
+    )
 
 
-def _without_pf_part(outcome) -> str:
-    import re
+def test_the_generator_keeps_its_descriptions_compilable(tmp_path: Path) -> None:
+    outcomes: list[Outcome] = []
 
-    return outcome if not isinstance(outcome, str) else re.sub(r" and pf assignment \{[^}]*\}", "", outcome)
+    @settings(max_examples=100, derandomize=True, database=None, deadline=None,
+              suppress_health_check=[HealthCheck.too_slow])
+    @given(descriptions())
+    def collect(text: str) -> None:
+        outcomes.append(_outcome(tmp_path, text, "symbolic"))
+
+    collect()
+    assert len(outcomes) == 100
+    assert compiled_share(outcomes) >= 0.8
+    # and the failures that every method must report alike are still generated
+    assert compiled_share(outcomes) < 1

@@ -13,7 +13,7 @@ from pbcp_dd.compile.symbolic import SymbolicCompilation
 from pbcp_dd.errors import InputError, PbcpWarning, UnsupportedError
 from pbcp_dd.lang.lpmln import parse_lpmln
 from pbcp_dd.model.factored import flatten
-from tests.compile.test_generated import assert_agree
+from tests.conformance import assert_same_model
 
 # a fluent and an observation constant with the same name
 SHARED_NAME = """
@@ -47,9 +47,9 @@ def test_all_methods_agree(text: str) -> None:
     program = parse_lpmln(text, "case.lpmln")
     reference = compile_flat(program, 0.9, "enumerate")
     for method in ("symbolic", "compositional"):
-        assert_agree(reference, compile_flat(program, 0.9, method))
+        assert_same_model(reference, compile_flat(program, 0.9, method))
     compilation = SymbolicCompilation(program)
-    assert_agree(reference, flatten(factored_model(compilation, 0.9)))
+    assert_same_model(reference, flatten(factored_model(compilation, 0.9)))
 
 
 def test_acyclicity_directives_are_refused() -> None:

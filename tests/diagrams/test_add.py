@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from pbcp_dd.diagrams.add import ADD, DIV, MAX, MIN, MUL, SUB, Add, AddManager
+from tests.conftest import examples
 
 SIZES = (2, 3, 2)
 
@@ -38,7 +39,7 @@ def reachable_nodes_are_reduced(manager: AddManager, root: int) -> None:
             stack.extend(children)
 
 
-@settings(max_examples=80, deadline=None)
+@settings(max_examples=examples(80), deadline=None)
 @given(tables, tables)
 def test_apply_matches_numpy(a: np.ndarray, b: np.ndarray) -> None:
     manager, variables = manager_with_variables()
@@ -53,7 +54,7 @@ def test_apply_matches_numpy(a: np.ndarray, b: np.ndarray) -> None:
         reachable_nodes_are_reduced(manager, result)
 
 
-@settings(max_examples=80, deadline=None)
+@settings(max_examples=examples(80), deadline=None)
 @given(tables, st.lists(st.sampled_from([0, 1, 2]), unique=True))
 def test_abstraction_and_restriction(a: np.ndarray, summed: list[int]) -> None:
     manager, variables = manager_with_variables()
@@ -67,7 +68,7 @@ def test_abstraction_and_restriction(a: np.ndarray, summed: list[int]) -> None:
     np.testing.assert_array_equal(manager.to_array(restricted, [variables[0], variables[2]]), a[:, 2, :])
 
 
-@settings(max_examples=50, deadline=None)
+@settings(max_examples=examples(50), deadline=None)
 @given(tables)
 def test_hash_consing_gives_one_node_per_function(a: np.ndarray) -> None:
     manager, variables = manager_with_variables()

@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from pbcp_dd.diagrams.add import AddManager
+from tests.conftest import examples
 
 SIZES = (2, 3, 2)
 
@@ -25,7 +26,7 @@ def manager_with_variables() -> tuple[AddManager, list[int]]:
     return manager, [manager.declare(f"x{i}", size) for i, size in enumerate(SIZES)]
 
 
-@settings(max_examples=120, deadline=None)
+@settings(max_examples=examples(120), deadline=None)
 @given(tables, widths, st.sampled_from([0.0, 1e-9, 0.5]))
 def test_rounding_moves_every_value_to_its_side_by_less_than_the_width(table: np.ndarray, width: float,
                                                                        margin: float) -> None:
@@ -65,7 +66,7 @@ def test_a_product_that_lands_below_the_value_is_corrected() -> None:
         assert down <= value <= up, (value, width, down, up)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(tables)
 def test_rename_moves_a_function_to_other_variables(table: np.ndarray) -> None:
     # interleaved next copies, as the symbolic value iterator declares them
@@ -89,7 +90,7 @@ def test_rename_refuses_other_sizes_and_orders() -> None:
         manager.rename(f, {a: c, c: a})
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(tables, st.integers(0, 2**32 - 1))
 def test_evaluate_many_equals_pointwise_evaluation(table: np.ndarray, seed: int) -> None:
     manager, variables = manager_with_variables()
@@ -112,7 +113,7 @@ def test_evaluate_many_checks_its_points() -> None:
     assert manager.evaluate_many(manager.constant(4.0), {}).tolist() == [4.0]
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(st.lists(tables, min_size=2, max_size=5), st.integers(1, 4))
 def test_collect_keeps_the_functions_of_the_roots(tables_: list[np.ndarray], kept: int) -> None:
     manager, variables = manager_with_variables()

@@ -14,6 +14,7 @@ from pbcp_dd.errors import UnsupportedError
 from pbcp_dd.ground.grounder import Grounding
 from pbcp_dd.ground.signature import classify
 from pbcp_dd.lang.lpmln import parse_lpmln
+from tests.conftest import examples
 
 
 def answer_sets_both_ways(text: str) -> tuple[set[frozenset[str]], set[frozenset[str]]]:
@@ -94,7 +95,7 @@ def normal_programs(draw: st.DrawFn) -> str:
     return "\n".join(rules)
 
 
-@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(200), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(normal_programs())
 def test_random_programs(text: str) -> None:
     from_bdd, from_clingo = answer_sets_both_ways(text)

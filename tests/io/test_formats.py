@@ -15,6 +15,7 @@ from pbcp_dd.errors import FormatError, ModelError
 from pbcp_dd.io.cassandra import read_cassandra, write_cassandra
 from pbcp_dd.io.json_model import KEYS, load_json, model_from_json, model_to_json, write_json
 from pbcp_dd.lang.lpmln import load_lpmln
+from tests.conformance import assert_same_model as assert_exactly_the_same_model
 from tests.conftest import DIALOG, TIGER, TWO_TIGERS
 
 GOLDEN = Path(__file__).parent / "golden"
@@ -40,12 +41,9 @@ def test_json_golden(tiger) -> None:
 
 
 def assert_same_model(a, b) -> None:
+    """A format round trip keeps every entry exactly, and the discount."""
     assert a.discount == b.discount
-    assert a.states == b.states and a.actions == b.actions and a.observations == b.observations
-    assert np.array_equal(a.initial, b.initial)
-    assert a.filled_observation_rows == b.filled_observation_rows
-    for name in ("trans_a_s_s2", "obs_a_s2_o", "reward_a_s_s2"):
-        assert getattr(a, name).as_dict() == getattr(b, name).as_dict(), name
+    assert_exactly_the_same_model(a, b, exact=True)
 
 
 @pytest.mark.parametrize("path", [TIGER, TWO_TIGERS, DIALOG])

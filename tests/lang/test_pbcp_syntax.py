@@ -42,7 +42,7 @@ from pbcp_dd.lang.pbcp.syntax import (
     Truth,
     VariableGroup,
 )
-from tests.conftest import PBCP_FILES
+from tests.conftest import PBCP_FILES, examples
 
 
 def test_a_law_and_its_spans() -> None:
@@ -204,14 +204,14 @@ declarations = st.one_of(
 programs = st.lists(st.one_of(declarations, laws), max_size=6).map(lambda statements: Program(tuple(statements)))
 
 
-@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(400), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(programs)
 def test_print_then_parse_gives_the_same_tree(program: Program) -> None:
     text = format_program(program)
     assert parse_pbcp(text).statements == program.statements, text
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=examples(100), deadline=None)
 @given(programs)
 def test_printing_is_stable(program: Program) -> None:
     text = format_program(program)

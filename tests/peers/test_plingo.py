@@ -22,7 +22,7 @@ from pbcp_dd.compile import compile_flat
 from pbcp_dd.compile.inference import marginals
 from pbcp_dd.errors import InputError
 from pbcp_dd.lang.lpmln import load_lpmln, parse_lpmln
-from tests.conftest import TIGER
+from tests.conftest import TIGER, examples
 
 pytest.importorskip("plingo")
 
@@ -57,14 +57,17 @@ def to_plingo(rules: list[Rule]) -> str:
     return "\n".join(lines)
 
 
-def plingo(program: str, queries: list[str], tmp_path: Path, arguments: tuple[str, ...] = ()) -> dict[str, float]:
+def plingo_output(program: str, queries: list[str], tmp_path: Path, arguments: tuple[str, ...] = ()) -> str:
     path = tmp_path / "plingo_input.lp"
     path.write_text(program)
     command = [sys.executable, "-c", "import plingo; plingo.main()", str(path), "-q1", *arguments]
     command += [f"--query={q}" for q in queries]
-    output = subprocess.run(command, capture_output=True, text=True, timeout=120).stdout
+    return subprocess.run(command, capture_output=True, text=True, timeout=120).stdout
+
+
+def plingo(program: str, queries: list[str], tmp_path: Path, arguments: tuple[str, ...] = ()) -> dict[str, float]:
     found = {}
-    for line in output.splitlines():
+    for line in plingo_output(program, queries, tmp_path, arguments).splitlines():
         match = re.fullmatch(r"(\S+): ([0-9.]+)", line.strip())
         if match and match.group(1) != "Optimization":
             found[match.group(1)] = float(match.group(2))
@@ -120,15 +123,18 @@ def programs(draw: st.DrawFn) -> list[Rule]:
     return rules
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=examples(25), deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(rules=programs())
 def test_generated_programs_agree_with_plingo(rules: list[Rule], tmp_path: Path) -> None:
     if all(w is None for w, _, _ in rules):
         rules = [*rules, (0.5, "a", "")]
     try:
         ours = marginals(parse_lpmln(to_ours(rules), "t.lpmln"))
-    except InputError:
-        return  # no stable model: plingo prints nothing to compare
+    except InputError as error:
+        # the hard rules have no stable model: plingo must find none either
+        assert "has no stable model that satisfies its hard rules" in error.render()
+        assert "UNSATISFIABLE" in plingo_output(to_plingo(rules), ATOMS, tmp_path), rules
+        return
     theirs = plingo(to_plingo(rules), ATOMS, tmp_path)
     # plingo prints no probabilities when grounding simplified every weight away
     assume(theirs)

@@ -13,6 +13,7 @@ from pbcp_dd.model.factored import FactoredPomdp
 from pbcp_dd.model.flat import FlatPomdp
 from pbcp_dd.solve import Solution, SolverOptions, initial_beliefs, solve
 from pbcp_dd.solve.search import STOP_PRECISION
+from tests.conftest import examples
 from tests.solve.models import (
     TIGER_LPMLN,
     TIGER_PBCP,
@@ -124,13 +125,13 @@ def _check_flat(model: FlatPomdp) -> None:
     assert_vectors_sound(solution, FlatView(model, solution.model), reference)
 
 
-@settings(max_examples=100, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(100), deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(flat_pomdps())
 def test_generated_flat_models(model: FlatPomdp) -> None:
     _check_flat(model)
 
 
-@settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(40), deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(factored_pomdps(), st.booleans(), st.booleans(), st.booleans())
 def test_generated_factored_models(model: FactoredPomdp, blocks: bool, fibers: bool, symmetries: bool) -> None:
     """Blocks, observed variables (the MOMDP form) and several observation variables: the

@@ -15,6 +15,7 @@ from pbcp_dd.model.factored import FactoredPomdp, flatten
 from pbcp_dd.solve.bounds import initial_bounds, observed_reachable
 from pbcp_dd.solve.mdp import SymbolicValue, evaluate, symbolic_mdp_value
 from pbcp_dd.solve.search import initial_beliefs
+from tests.conftest import examples
 from tests.solve.models import BUSY, TIGER_PBCP, TWO_TIGERS_PBCP, factored, factored_pomdps
 
 EXACT = 1e-6
@@ -65,7 +66,7 @@ def test_bundled_encodings(files: tuple, discount: float) -> None:
     check(factored(*files, discount=discount))
 
 
-@settings(max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(60), deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(factored_pomdps())
 def test_generated_factored_models(model: FactoredPomdp) -> None:
     check(model)

@@ -10,6 +10,7 @@ import pytest
 from hypothesis import HealthCheck, given, reject, settings
 
 from pbcp_dd.model.flat import FlatPomdp
+from tests.conftest import examples
 from tests.solve.models import TIGER_PBCP, TIGER_SARSOP, flat, flat_pomdp, flat_pomdps
 from tests.solve.reference import (
     Tables,
@@ -66,7 +67,7 @@ def test_the_horizon_makes_the_tail_small_enough() -> None:
     assert horizon_for(0.0, 5, 1e-6) == 1 and horizon_for(0.5, 0, 1e-6) == 1
 
 
-@settings(max_examples=30, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(30), deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(flat_pomdps())
 def test_finite_horizons_agree_with_the_full_belief_tree(model: FlatPomdp) -> None:
     """The alpha-vector backups against expectimax over every action and observation."""
@@ -77,7 +78,7 @@ def test_finite_horizons_agree_with_the_full_belief_tree(model: FlatPomdp) -> No
         assert result.lower - 1e-9 <= expected <= result.upper + 1e-9, horizon
 
 
-@settings(max_examples=15, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(15), deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(flat_pomdps())
 def test_the_simple_bounds_hold(model: FlatPomdp) -> None:
     """The blind policies and the fast informed bound bracket the exact value everywhere."""
