@@ -120,7 +120,7 @@ def _parser() -> argparse.ArgumentParser:
     simulate_cmd = commands.add_parser(
         "simulate", help="run a policy in simulation with exact belief tracking",
         description="Simulate POLICY (pbcp-dd's or SARSOP's .policy) from the initial belief: mean discounted "
-        "and undiscounted reward with 95%% confidence intervals, actions taken and the reward per action.")
+        "and undiscounted reward with 95% confidence intervals, actions taken and the reward per action.")
     model_inputs(simulate_cmd)
     simulate_cmd.add_argument("--policy", required=True, metavar="POLICY", help="a .policy file for this model")
     simulate_cmd.add_argument("--trials", type=int, default=1000, metavar="N", help="number of trials (default 1000)")
@@ -129,6 +129,19 @@ def _parser() -> argparse.ArgumentParser:
     simulate_cmd.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the random generator (default 0)")
     simulate_cmd.add_argument("--start", action="append", default=[], metavar="CONSTANT=VALUE",
                               help="fix part of the true start state (the agent still starts from b0)")
+
+    query_cmd = commands.add_parser(
+        "query", help="the probability of a formula about the state after a history of actions and observations",
+        description="Track the belief exactly from b0 through the history (each --step is an action, with the "
+        "values of the observation constants seen after it; those not given are summed over) and print "
+        "P(FORMULA | history) for each --formula, or, without one, the posterior distribution of every state constant.  "
+        "Formulas are written as in pBC+ bodies: C = v, C != v, a Boolean C, ~F, F & G, F | G, parentheses.")
+    model_inputs(query_cmd)
+    query_cmd.add_argument("-f", "--formula", action="append", default=[], metavar="FORMULA",
+                           help="a formula to evaluate after the history, for example 'ItemReq = coffee & "
+                           "~Terminated' (quote it for the shell; repeat for several)")
+    query_cmd.add_argument("--step", action="append", default=[], metavar="'ACTION[: OBS=VALUE, ...]'",
+                           help="one step of the history, in order (for example --step 'Listen: Heard=left')")
 
     graph_cmd = commands.add_parser(
         "policy-graph", help="draw the policy as a graph of beliefs (Graphviz DOT)",
@@ -248,6 +261,8 @@ def _run(arguments: argparse.Namespace) -> int:
         return _solve(arguments)
     if arguments.command == "simulate":
         return _simulate(arguments)
+    if arguments.command == "query":
+        return _query(arguments)
     if arguments.command == "policy-graph":
         return _policy_graph(arguments)
     raise UsageError(f"unknown command {arguments.command}")
@@ -649,6 +664,28 @@ def _simulate(arguments: argparse.Namespace) -> int:
                       start=start)
     for line in result.lines():
         print(line)
+    return 0
+
+
+def _query(arguments: argparse.Namespace) -> int:
+    from .model.access import planning_model
+    from .solve.query import marginals, parse_formula, parse_step, posterior, probability
+
+    formulas = [(text, parse_formula(text)) for text in arguments.formula]
+    history = [parse_step(text) for text in arguments.step]
+    model, _ = _load_model(arguments)
+    planning = planning_model(model, blocks=True)
+    belief = posterior(planning, history)
+    steps = len(history)
+    print(f"P(history observations | actions) = {belief.evidence:.10g} after {steps} step{'s' if steps != 1 else ''}")
+    for text, formula in formulas:
+        shown = text.strip() if "|" not in text else f"({text.strip()})"
+        print(f"P({shown} | history) = {probability(planning, belief, formula):.10g}")
+    if formulas:
+        return 0
+    for constant, distribution in marginals(planning, belief).items():
+        shown = ", ".join(f"{value}: {p:.6g}" for value, p in sorted(distribution.items()) if p > 0)
+        print(f"{constant}: {{{shown}}}")
     return 0
 
 

@@ -48,7 +48,7 @@ import scipy.sparse as sp
 
 from ..errors import ModelError
 from .factored import ACTION_PARENT, FactoredPomdp, Parent, Slice, Table, Variable
-from .flat import FlatPomdp
+from .flat import Assignment, FlatPomdp
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -509,20 +509,21 @@ def planning_model(model: FlatPomdp | FactoredPomdp, *, blocks: bool = True,
 # ---------------------------------------------------------------------------------------
 
 
-def _flat_state_variable(model: FlatPomdp, names: tuple[str, ...]) -> Variable:
-    """The flat state space as one variable; where every state assigns the model's state
-    constants, the variable carries them, so that a start can be fixed by constant."""
-    constants = model.state_constants
+def _flat_variable(name: str, items: Sequence[Assignment], constants: tuple[str, ...],
+                   names: tuple[str, ...]) -> Variable:
+    """The flat states (or observations) as one variable; where every item assigns the
+    model's constants, the variable carries them, so that a start can be fixed, or a query
+    asked, by constant."""
     if constants:
         rows = []
-        for state in model.states:
-            values = dict(state)
+        for item in items:
+            values = dict(item)
             if len(values) != len(constants) or any(c not in values for c in constants):
                 break
             rows.append(tuple(values[c] for c in constants))
         else:
-            return Variable("state", names, tuple(constants), tuple(rows))
-    return Variable("state", names, ("state",), tuple((n,) for n in names))
+            return Variable(name, names, tuple(constants), tuple(rows))
+    return Variable(name, names, (name,), tuple((n,) for n in names))
 
 
 class _Source:
@@ -562,10 +563,11 @@ class _FlatSource(_Source):
         self.actions = model.actions
         self.observed = ()
         names = tuple(model.state_name(s) for s in range(n_s))
-        self.hidden = (_flat_state_variable(model, names),)
+        self.hidden = (_flat_variable("state", model.states, model.state_constants, names),)
         self.blocks = (Block((0,), (n_s,)),)
         onames = tuple(model.observation_name(o) for o in range(n_o))
-        self.observation_variables = (Variable("observation", onames, ("observation",), tuple((n,) for n in onames)),)
+        self.observation_variables = (_flat_variable("observation", model.observations, model.observation_constants,
+                                                     onames),)
         self._trans = [_csr(model.trans_a_s_s2, a, n_s, n_s) for a in range(n_a)]
         self._obs = [_csr(model.obs_a_s2_o, a, n_s, n_o) for a in range(n_a)]
         self._reward = model.expected_reward_a_s()
