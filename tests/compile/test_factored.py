@@ -74,6 +74,7 @@ def test_correlated_next_values_become_one_compound_variable() -> None:
     assert_flattens_to(factored, flat)
 
 
+@pytest.mark.slow
 @settings(max_examples=examples(100), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(action_descriptions())
 def test_generated_programs_flatten_to_the_flat_model(text: str) -> None:

@@ -8,6 +8,7 @@ generator to compiling at least 80% of its programs.
 
 from __future__ import annotations
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 
 from pbcp_dd.compile import compile_flat
@@ -21,12 +22,14 @@ def compile_generated(text: str, method: str) -> Outcome:
     return outcome(lambda: compile_flat(parse_lpmln(text, "generated.lpmln"), 0.9, method))
 
 
+@pytest.mark.slow
 @settings(max_examples=examples(60), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(action_descriptions())
 def test_enumerate_and_compositional_agree(text: str) -> None:
     assert_same_outcome(compile_generated(text, "enumerate"), compile_generated(text, "compositional"), context=text)
 
 
+@pytest.mark.slow
 @settings(max_examples=examples(300), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(action_descriptions())
 def test_symbolic_matches_enumeration(text: str) -> None:

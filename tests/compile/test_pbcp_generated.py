@@ -14,6 +14,7 @@ from __future__ import annotations
 from fractions import Fraction
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -106,12 +107,14 @@ def _outcome(tmp_path: Path, text: str, method: str) -> Outcome:
     return outcome(lambda: compile_flat(load_program([path]), 0.9, method))
 
 
+@pytest.mark.slow
 @settings(max_examples=examples(100), deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(descriptions())
 def test_symbolic_agrees_with_enumeration(tmp_path: Path, text: str) -> None:
     assert_same_outcome(_outcome(tmp_path, text, "enumerate"), _outcome(tmp_path, text, "symbolic"), context=text)
 
 
+@pytest.mark.slow
 @settings(max_examples=examples(30), deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(descriptions())
 def test_compositional_agrees_with_enumeration(tmp_path: Path, text: str) -> None:

@@ -123,6 +123,7 @@ def programs(draw: st.DrawFn) -> list[Rule]:
     return rules
 
 
+@pytest.mark.slow
 @settings(max_examples=examples(25), deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(rules=programs())
 def test_generated_programs_agree_with_plingo(rules: list[Rule], tmp_path: Path) -> None:
