@@ -37,6 +37,7 @@ from ..errors import FormatError, SourceLocation
 from ..model.check import check_model
 from ..model.flat import Assignment, FlatPomdp
 from ..model.sparse import FloatArray, IntArray, SparseTensor3
+from .files import read_text
 from .names import unique_identifiers
 
 _MARK = "# pbcp-dd:"
@@ -762,8 +763,5 @@ def read_cassandra(text: str, path: str = "<input>") -> FlatPomdp:
 
 def load_cassandra(path: str | Path) -> FlatPomdp:
     """Read a `.pomdp` file."""
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as error:
-        raise FormatError(f"cannot read {str(path)!r}: {error.strerror or error}") from None
+    text = read_text(path)
     return read_cassandra(text, str(path))

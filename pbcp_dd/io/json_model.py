@@ -20,6 +20,7 @@ from ..errors import FormatError
 from ..model.check import check_model
 from ..model.flat import FlatPomdp
 from ..model.sparse import SparseTensor3
+from .files import read_text
 
 KEYS = ("discount", "states", "actions", "observations", "initial", "T", "O", "R", "filled_observation_rows")
 
@@ -100,11 +101,9 @@ def model_from_json(data: Any, path: str = "<json>") -> FlatPomdp:
 
 def load_json(path: str | Path) -> FlatPomdp:
     """Read a JSON model dump."""
+    text = read_text(path)
     try:
-        with open(path, encoding="utf-8") as handle:
-            data = json.load(handle)
-    except OSError as error:
-        raise FormatError(f"cannot read {str(path)!r}: {error.strerror or error}") from None
+        data = json.loads(text)
     except json.JSONDecodeError as error:
         raise FormatError(f"{path}:{error.lineno}:{error.colno}: invalid JSON: {error.msg}") from None
     return model_from_json(data, str(path))

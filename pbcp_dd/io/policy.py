@@ -30,6 +30,7 @@ import numpy as np
 
 from ..errors import FormatError
 from .cassandra import format_number
+from .files import read_text
 
 if TYPE_CHECKING:
     from ..model.access import PlanningModel
@@ -199,10 +200,7 @@ def _rows(vectors: list[np.ndarray], length: int) -> np.ndarray | Rows:
 
 
 def load_policy(path: str | Path, model: PlanningModel) -> AlphaVectorPolicy:
-    try:
-        text = Path(path).read_text(encoding="ISO-8859-1")
-    except OSError as error:
-        raise FormatError(f"cannot read {str(path)!r}: {error.strerror or error}") from None
+    text = read_text(path, "ISO-8859-1")
     return read_policy_text(text, model, str(path))
 
 

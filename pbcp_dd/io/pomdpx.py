@@ -43,6 +43,7 @@ from ..model.factored import (
     check_factored,
 )
 from .cassandra import format_number
+from .files import read_text
 from .names import unique_identifiers
 
 _DENSE_LIMIT = 4096
@@ -366,8 +367,5 @@ def _fill(values: npt.NDArray[np.float64], axes: Sequence[Sequence[str]], instan
 
 
 def load_pomdpx(path: str | Path) -> FactoredPomdp:
-    try:
-        text = Path(path).read_text(encoding="ISO-8859-1")
-    except OSError as error:
-        raise FormatError(f"cannot read {str(path)!r}: {error.strerror or error}") from None
+    text = read_text(path, "ISO-8859-1")
     return read_pomdpx(text, str(path))

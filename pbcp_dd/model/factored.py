@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import enum
 import itertools
-from collections.abc import Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -240,16 +240,8 @@ def flatten(
     for a in range(n_a):
         for s, now in enumerate(state_values):
             rows = [lookup(t, a, now, None) for t in transition_tables]
-            supports = [np.nonzero(row)[0] for row in rows]
-            for choice in itertools.product(*supports):
-                p = float(np.prod([row[v] for row, v in zip(rows, choice, strict=True)]))
-                target = state_index.get(tuple(int(v) for v in choice))
-                if target is None:
-                    if p > ROW_TOLERANCE:
-                        raise ModelError(f"the factored transition leads outside the given states (probability {p})")
-                    continue
-                if p:
-                    trans[a, s, target] = p
+            for target, p in _joint_row(rows, state_index, "the factored transition leads outside the given states"):
+                trans[a, s, target] = p
     reward: dict[tuple[int, int, int], float] = {}
     for (a, s, s2) in trans:
         total = sum(float(lookup(t, a, state_values[s], state_values[s2])) for t in model.rewards)
@@ -261,16 +253,9 @@ def flatten(
     for a in range(n_a):
         for s2, nxt in enumerate(state_values):
             rows = [lookup(t, a, None, nxt) for t in observation_tables]
-            supports = [np.nonzero(row)[0] for row in rows]
-            for values in itertools.product(*supports):
-                p = float(np.prod([row[v] for row, v in zip(rows, values, strict=True)]))
-                target = observation_index.get(tuple(int(v) for v in values))
-                if target is None:
-                    if p > ROW_TOLERANCE:
-                        raise ModelError(f"the factored observation function leaves the given observations (probability {p})")
-                    continue
-                if p:
-                    obs[a, s2, target] = p
+            for target, p in _joint_row(rows, observation_index,
+                                        "the factored observation function leaves the given observations"):
+                obs[a, s2, target] = p
     by_initial = {t.child: t for t in model.initial}
     initial = np.zeros(n_s, dtype=np.float64)
     for s, now in enumerate(state_values):
@@ -295,6 +280,21 @@ def flatten(
     check_model(flat)
     return flat
 
+
+
+def _joint_row(rows: Sequence[np.ndarray], index: Mapping[tuple[int, ...], int], outside: str) -> Iterator[tuple[int, float]]:
+    """The nonzero entries of the product of independent per-variable rows, as (index of
+    the joint value, probability); mass on joint values outside `index` is an error."""
+    supports = [np.nonzero(row)[0] for row in rows]
+    for choice in itertools.product(*supports):
+        p = float(np.prod([row[v] for row, v in zip(rows, choice, strict=True)]))
+        target = index.get(tuple(int(v) for v in choice))
+        if target is None:
+            if p > ROW_TOLERANCE:
+                raise ModelError(f"{outside} (probability {p})")
+            continue
+        if p:
+            yield target, p
 
 def _assignment(variables: Sequence[Variable], values: Sequence[int]) -> Assignment:
     pairs: list[tuple[str, str]] = []

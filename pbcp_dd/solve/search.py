@@ -758,6 +758,16 @@ class SolverRun:
     def _heaviest_face(self, node: _Node, expected: float) -> tuple[_Node | None, float]:
         """The face of the node's fibers with the largest mass times excess gap."""
         best, chosen, chosen_mass = 0.0, None, 0.0
+        for face, mass in self._face_masses(node):
+            score = mass * (face.ub - face.lb - expected)
+            if score > best and face is not node:
+                best, chosen, chosen_mass = score, face, mass
+        return chosen, chosen_mass
+
+    def _face_masses(self, node: _Node) -> list[tuple[_Node, float]]:
+        """The faces of the node's fibers, each with the probability the node's belief gives
+        its values (faces equal by symmetry count together)."""
+        found: list[tuple[_Node, float]] = []
         for k, key in enumerate(self._context_keys(node)):
             context = self.contexts.get(key) if key is not None else None
             if context is None:
@@ -768,11 +778,8 @@ class SolverRun:
             for v, face in enumerate(context.faces):
                 mass[id(face)] = mass.get(id(face), 0.0) + float(marginal[v])
                 faces[id(face)] = face
-            for key_, face in faces.items():
-                score = mass[key_] * (face.ub - face.lb - expected)
-                if score > best and face is not node:
-                    best, chosen, chosen_mass = score, face, mass[key_]
-        return chosen, chosen_mass
+            found.extend((face, mass[key_]) for key_, face in faces.items())
+        return found
 
     def _face_to_refine(self, path: Sequence[_Node]) -> _Node | None:
         """Among the faces of the fibers of a trial's beliefs, the one whose gap weighs most:
@@ -782,20 +789,10 @@ class SolverRun:
         best, chosen = 0.0, None
         weight = 1.0
         for node in path:
-            for k, key in enumerate(self._context_keys(node)):
-                context = self.contexts.get(key) if key is not None else None
-                if context is None:
-                    continue
-                marginal = node.belief.blocks[k]
-                mass: dict[int, float] = {}
-                faces: dict[int, _Node] = {}
-                for v, face in enumerate(context.faces):  # faces equal by symmetry count together
-                    mass[id(face)] = mass.get(id(face), 0.0) + float(marginal[v])
-                    faces[id(face)] = face
-                for key_, face in faces.items():
-                    score = weight * mass[key_] * (face.ub - face.lb)
-                    if score > best and face is not node:
-                        best, chosen = score, face
+            for face, mass in self._face_masses(node):
+                score = weight * mass * (face.ub - face.lb)
+                if score > best and face is not node:
+                    best, chosen = score, face
             weight *= self.gamma
         return chosen
 
