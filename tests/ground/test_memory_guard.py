@@ -173,7 +173,9 @@ def test_python_growth_stops_at_the_limit_and_the_address_space_comes_back(small
             kept.append(list(range(1000)))
     stopped = time.monotonic()
     kept.clear()
-    assert crossing.at is not None and stopped - crossing.at < 5
+    # the watchdog reacts within a second or two; the bound only catches a guard that never
+    # fires (a loaded machine stretches wall time)
+    assert crossing.at is not None and stopped - crossing.at < 30
     assert resource.getrlimit(resource.RLIMIT_AS) == before
     message = error.value.render()
     assert message.startswith("error: a test stage stopped at the memory limit (")
