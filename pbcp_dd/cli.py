@@ -29,7 +29,8 @@ from .errors import PbcpError, PbcpWarning, UsageError  # noqa: E402
 from .memory import guard, limit_note, release_memory  # noqa: E402
 from .progress import Progress  # noqa: E402
 
-OUTPUT_FORMATS = {".pomdp": "pomdp", ".json": "json", ".pomdpx": "pomdpx"}
+OUTPUT_FORMATS = {".pomdp": "pomdp", ".json": "json", ".pomdpx": "pomdpx", ".rddl": "rddl"}
+FACTORED_FORMATS = ("pomdpx", "rddl")
 
 
 class _ArgumentParser(argparse.ArgumentParser):
@@ -60,11 +61,16 @@ def _parser() -> argparse.ArgumentParser:
                              help="print the model's notes and statistics: seconds per stage (front end, compiler, "
                              "writer), the sizes of the model (`pbcp-dd info` shows the groundings and diagrams)")
     compile_cmd.add_argument("-o", "--output", required=True, metavar="OUT",
-                             help="output file; the format follows the extension (.pomdpx, .pomdp, .json), or - for stdout")
+                             help="output file; the format follows the extension (.pomdpx, .pomdp, .json, .rddl), "
+                             "or - for stdout; with --format rddl a directory that gets domain.rddl and instance.rddl "
+                             "(pyRDDLGym's layout)")
     compile_cmd.add_argument("--format", choices=sorted(set(OUTPUT_FORMATS.values())),
                              help="output format (default: from the extension of OUT)")
     compile_cmd.add_argument("--factored", action="store_true",
-                             help="write the factored model (state and observation variables, CPTs) as POMDPX")
+                             help="write the factored model (state and observation variables, CPTs) as POMDPX "
+                             "(or RDDL, with .rddl)")
+    compile_cmd.add_argument("--horizon", type=int, default=100, metavar="H",
+                             help="the horizon written into an RDDL instance (default 100)")
     compile_cmd.add_argument("--method", default=None, choices=["symbolic", "enumerate", "compositional"],
                              help="symbolic (decision diagrams, the default), enumerate (the reference oracle) "
                              "or compositional (enumeration per group of actions)")
@@ -272,8 +278,8 @@ def _output_format(arguments: argparse.Namespace) -> str:
     if suffix not in OUTPUT_FORMATS:
         raise UsageError(
             f"cannot tell the output format from {arguments.output!r}",
-            notes=["use the extension .pomdpx (factored, SARSOP), .pomdp (Cassandra) or .json (model dump), "
-                   "or give --format"],
+            notes=["use the extension .pomdpx (factored, SARSOP), .rddl (factored, pyRDDLGym), .pomdp (Cassandra) "
+                   "or .json (model dump), or give --format"],
         )
     return OUTPUT_FORMATS[suffix]
 
@@ -283,12 +289,14 @@ def _compile(arguments: argparse.Namespace) -> int:
     from .frontend import load_program
 
     output_format = _output_format(arguments)
-    factored = arguments.factored or output_format == "pomdpx"
-    if factored and output_format != "pomdpx":
+    factored = arguments.factored or output_format in FACTORED_FORMATS
+    if factored and output_format not in FACTORED_FORMATS:
         raise UsageError(
-            f"the factored model is written as POMDPX, not as {output_format}",
-            notes=["use -o MODEL.pomdpx with --factored, or leave out --factored for a flat .pomdp or .json"],
+            f"the factored model is written as POMDPX or RDDL, not as {output_format}",
+            notes=["use -o MODEL.pomdpx or -o MODEL.rddl with --factored, or leave out --factored for a flat .pomdp or .json"],
         )
+    if arguments.horizon < 1:
+        raise UsageError(f"--horizon {arguments.horizon} is not a positive number of steps")
     method = arguments.method or DEFAULT_METHOD
     if factored and method != "symbolic":
         raise UsageError(f"the factored model comes from the symbolic compiler, not from --method {method}",
@@ -304,14 +312,19 @@ def _compile(arguments: argparse.Namespace) -> int:
     statistics: list[str] = []
     if factored:
         from .compile import compile_factored
-        from .io.pomdpx import write_pomdpx
 
         mark = time.perf_counter()
         model = compile_factored(program, arguments.discount, progress=progress)
         stages.append((f"{method} compiler", time.perf_counter() - mark))
         mark = time.perf_counter()
-        _write_file(lambda out: write_pomdpx(model, out, source=source), arguments.output, "ISO-8859-1")
-        stages.append(("POMDPX writer", time.perf_counter() - mark))
+        if output_format == "rddl":
+            target = _write_rddl(model, arguments, source)
+            stages.append(("RDDL writer", time.perf_counter() - mark))
+        else:
+            from .io.pomdpx import write_pomdpx
+
+            _write_file(lambda out: write_pomdpx(model, out, source=source), arguments.output, "ISO-8859-1")
+            stages.append(("POMDPX writer", time.perf_counter() - mark))
         notes = model.notes
         summary = (f"{len(model.state_variables)} state variables ({model.state_space_size} states), "
                    f"{len(model.actions)} actions, {len(model.observation_variables)} observation variables")
@@ -346,6 +359,31 @@ def _compile(arguments: argparse.Namespace) -> int:
             print(f"note: {filled} observation row(s) left undefined by Definition 1 "
                   "were given the all-NA observation", file=sys.stderr)
     return 0
+
+
+def _write_rddl(model: Any, arguments: argparse.Namespace, source: str) -> str:
+    """Write one .rddl file, or domain.rddl and instance.rddl into a directory; return what was written."""
+    from .io.rddl import rddl_files
+
+    name = Path(arguments.inputs[0]).stem
+    files = rddl_files(model, name=name, horizon=arguments.horizon, source=source)
+    output = arguments.output
+    if output == "-" or Path(output).suffix.lower() == ".rddl":
+        _write_file(lambda out: out.write(files.text()), output, "utf-8")
+        return "stdout" if output == "-" else output
+    directory = Path(output)
+    if directory.exists() and not directory.is_dir():
+        raise UsageError(f"cannot write the RDDL files into {output!r}: it is not a directory",
+                         notes=["give a directory (it gets domain.rddl and instance.rddl) or a file MODEL.rddl"])
+    if not directory.parent.is_dir():
+        raise UsageError(f"cannot write {output!r}: the directory {str(directory.parent)!r} does not exist")
+    try:
+        directory.mkdir(exist_ok=True)
+    except OSError as error:
+        raise UsageError(f"cannot create {output!r}: {error.strerror or error}") from None
+    _write_file(lambda out: out.write(files.domain), str(directory / "domain.rddl"), "utf-8")
+    _write_file(lambda out: out.write(files.instance), str(directory / "instance.rddl"), "utf-8")
+    return f"{directory / 'domain.rddl'} and {directory / 'instance.rddl'}"
 
 
 def _factored_statistics(model: Any) -> list[str]:
