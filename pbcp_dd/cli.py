@@ -369,7 +369,7 @@ def _write_rddl(model: Any, arguments: argparse.Namespace, source: str) -> str:
     files = rddl_files(model, name=name, horizon=arguments.horizon, source=source)
     output = arguments.output
     if output == "-" or Path(output).suffix.lower() == ".rddl":
-        _write_file(lambda out: out.write(files.text()), output, "utf-8")
+        _write_file(_text_writer(files.text()), output, "utf-8")
         return "stdout" if output == "-" else output
     directory = Path(output)
     if directory.exists() and not directory.is_dir():
@@ -381,9 +381,16 @@ def _write_rddl(model: Any, arguments: argparse.Namespace, source: str) -> str:
         directory.mkdir(exist_ok=True)
     except OSError as error:
         raise UsageError(f"cannot create {output!r}: {error.strerror or error}") from None
-    _write_file(lambda out: out.write(files.domain), str(directory / "domain.rddl"), "utf-8")
-    _write_file(lambda out: out.write(files.instance), str(directory / "instance.rddl"), "utf-8")
+    _write_file(_text_writer(files.domain), str(directory / "domain.rddl"), "utf-8")
+    _write_file(_text_writer(files.instance), str(directory / "instance.rddl"), "utf-8")
     return f"{directory / 'domain.rddl'} and {directory / 'instance.rddl'}"
+
+
+def _text_writer(text: str) -> Callable[[TextIO], None]:
+    def write(out: TextIO) -> None:
+        out.write(text)
+
+    return write
 
 
 def _factored_statistics(model: Any) -> list[str]:

@@ -104,7 +104,7 @@ class RddlFiles:
         return f"{self.domain}\n{self.instance}"
 
 
-class _Names:
+class RddlNames:
     """RDDL names of the types, literals, fluents and actions of a model."""
 
     def __init__(self, model: FactoredPomdp) -> None:
@@ -155,7 +155,7 @@ def _signed(value: float) -> str:
 class _Writer:
     """Builds the expressions of one model."""
 
-    def __init__(self, model: FactoredPomdp, names: _Names, uncertain: set[str]) -> None:
+    def __init__(self, model: FactoredPomdp, names: RddlNames, uncertain: set[str]) -> None:
         self.model = model
         self.names = names
         self.uncertain = uncertain
@@ -198,7 +198,7 @@ class _Writer:
     def _tree(self, values: npt.NDArray[np.float64], parents: Sequence[Parent], leaf: Callable[[npt.NDArray[np.float64]], str],
               reference: Callable[[Parent], str], depth: int, child: str | None) -> str:
         kept = []
-        for axis, parent in enumerate(parents):
+        for axis in range(len(parents)):
             first = np.take(values, [0], axis=axis)
             if not np.array_equal(np.broadcast_to(first, values.shape), values):
                 kept.append(axis)
@@ -288,7 +288,7 @@ def rddl_files(model: FactoredPomdp, *, name: str = "pbcp", horizon: int = 100, 
     check_factored(model)
     if horizon < 1:
         raise UsageError(f"the RDDL horizon must be at least 1, not {horizon}")
-    names = _Names(model)
+    names = RddlNames(model)
     uncertain, fixed = _uncertain_variables(model)
     writer = _Writer(model, names, uncertain)
     domain_name = rddl_identifier(name, "pbcp")
