@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -52,6 +52,8 @@ class SimulationResult:
     ended_absorbing: int
     """Trials that reached an absorbing state where the policy earns nothing and learns
     nothing any more (the others stopped at the step limit)."""
+    returns: tuple[float, ...] = field(default=(), compare=False)
+    """The undiscounted reward of each trial, in order (to compare distributions)."""
 
     def lines(self) -> list[str]:
         out = [f"trials: {self.trials} ({self.ended_absorbing} ended in an absorbing state)",
@@ -169,4 +171,4 @@ def simulate(model: PlanningModel, policy: AlphaVectorPolicy, *, trials: int = 1
         lengths[trial] = step
     used = {a: c for a, c in counts.items() if c}
     return SimulationResult(trials, Estimate.of(discounted), Estimate.of(undiscounted), Estimate.of(lengths), used,
-                            {a: rewards[a] / trials for a in used}, ended)
+                            {a: rewards[a] / trials for a in used}, ended, tuple(float(r) for r in undiscounted))
