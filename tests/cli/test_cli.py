@@ -65,7 +65,7 @@ ERRORS = [
     (["compile", TIGER, "-o", "x.pomdp", "--method", "magic"],
      "error: argument --method: invalid choice: 'magic'"),
     (["compile", TIGER], "error: the following arguments are required: -o/--output"),
-    (["compile", TIGER, "-o", "x.pomdp", "--factored"], "error: the factored model is written as POMDPX, not as pomdp"),
+    (["compile", TIGER, "-o", "x.pomdp", "--factored"], "error: the factored model is written as POMDPX or RDDL, not as pomdp"),
     (["compile", TIGER, "-o", "x.pomdpx", "--method", "enumerate"],
      "error: the factored model comes from the symbolic compiler, not from --method enumerate"),
     (["frobnicate"], "error: argument COMMAND: invalid choice: 'frobnicate'"),

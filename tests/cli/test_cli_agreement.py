@@ -88,3 +88,15 @@ def test_verbose_prints_notes_stages_and_sizes(tmp_path: Path, capsys) -> None:
 def test_bench_runs_no_enumeration_unless_asked() -> None:
     arguments = _parser().parse_args(["bench", "--sizes", "2i2p2r"])
     assert arguments.enumerate_up_to == 0 and arguments.compositional_up_to == 0
+
+
+def test_ci_runs_the_readmes_test_command_verbatim() -> None:
+    """CI installs and tests exactly as the README says (the test extra includes the interop
+    extra, so pyRDDLGym and pomdp-py are installed and their tests run)."""
+    readme = (ROOT / "README.md").read_text()
+    command = 'python3 -m pip install ".[test]" && python3 -m pytest'
+    assert f"```sh\n{command}\n```" in readme
+    assert command in (ROOT / ".ci" / "run").read_text().splitlines()
+    pyproject = (ROOT / "pyproject.toml").read_text()
+    test_extra = pyproject.split("test = [", 1)[1].split("\n]", 1)[0]
+    assert '"pbcp-dd[interop]"' in test_extra
