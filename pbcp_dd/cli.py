@@ -372,6 +372,9 @@ def _write_rddl(model: Any, arguments: argparse.Namespace, source: str) -> str:
         _write_file(_text_writer(files.text()), output, "utf-8")
         return "stdout" if output == "-" else output
     directory = Path(output)
+    if directory.suffix.lower() in OUTPUT_FORMATS:
+        raise UsageError(f"{output!r} names a {directory.suffix} file, but --format rddl writes RDDL",
+                         notes=["give -o MODEL.rddl for one file, or a directory for domain.rddl and instance.rddl"])
     if directory.exists() and not directory.is_dir():
         raise UsageError(f"cannot write the RDDL files into {output!r}: it is not a directory",
                          notes=["give a directory (it gets domain.rddl and instance.rddl) or a file MODEL.rddl"])

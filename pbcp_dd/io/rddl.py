@@ -3,7 +3,8 @@
 The factored model becomes a POMDP domain and an instance:
 
 * one enumerated type per distinct set of values (``@left``; a value that two types share is
-  prefixed with its type's name, since an enum literal belongs to one type in pyRDDLGym);
+  prefixed with its variable's name, ``@Heard_left``, since an enum literal belongs to one
+  type in pyRDDLGym);
 * a ``state-fluent`` per state variable, an ``observ-fluent`` per observation variable and a
   Boolean ``action-fluent`` per action; ``none`` (where A has it) is the default, no action
   set; ``max-nondef-actions = 1``, and where A has no ``none`` an action precondition asks
@@ -128,7 +129,8 @@ class RddlNames:
                 type_name = _unique([f"{self.fluent[variable.name]}_value"], "t", used)[0]
                 plain = [rddl_identifier(v, "v") for v in variable.values]
                 clash = len(set(plain)) != len(plain) or any(p in literal_owner for p in plain)
-                owner = self.fluent[variable.name]
+                # a compound variable's literals take the name of its first constant's function
+                owner = rddl_identifier(variable.constants[0].split("(")[0]) if variable.is_compound else self.fluent[variable.name]
                 literals = [f"{owner}_{p}" for p in plain] if clash else plain
                 if len(set(literals)) != len(literals) or any(p in literal_owner for p in literals):
                     literals = [f"{type_name}_{i}" for i in range(len(plain))]

@@ -374,3 +374,5 @@ def test_compile_rejects_a_bad_horizon_and_a_file_in_place_of_the_directory(tmp_
     assert main(["compile", str(TIGER_PBCP), "-o", str(tmp_path / "file"), "--format", "rddl", "-q"]) == 1
     assert "it is not a directory" in capsys.readouterr().err
     assert main(["compile", str(TIGER_PBCP), "-o", str(tmp_path / "t.pomdp"), "--format", "rddl", "-q"]) == 1
+    assert "names a .pomdp file, but --format rddl writes RDDL" in capsys.readouterr().err
+    assert not (tmp_path / "t.pomdp").exists()
