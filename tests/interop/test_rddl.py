@@ -10,10 +10,12 @@ import itertools
 import math
 from collections import Counter, defaultdict
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 from pyRDDLGym import RDDLEnv  # the interop extra, part of the test extra
+from pyRDDLGym.core.compiler.model import RDDLLiftedModel
 from pyRDDLGym.core.debug.exception import (
     RDDLActionPreconditionNotSatisfiedError,
     RDDLInvalidActionError,
@@ -56,11 +58,26 @@ def compiled(name: str) -> FactoredPomdp:
     return _MODELS[name]
 
 
+_PARSER: list[RDDLParser] = []
+
+
+def parse(domain: Path, instance: Path | None) -> Any:
+    """pyRDDLGym's reader and parser on the files (one parser for the module: building its
+    LALR tables takes a second)."""
+    if not _PARSER:
+        parser = RDDLParser(lexer=None, verbose=False)
+        parser.build()
+        _PARSER.append(parser)
+    return _PARSER[0].parse(RDDLReader(str(domain), None if instance is None else str(instance)).rddltxt)
+
+
 def environment(model: FactoredPomdp, tmp_path: Path, *, seed: int = 0) -> RDDLEnv:
+    """pyRDDLGym's environment on the two files of `model` (horizon 1000), seeded."""
     files = rddl_files(model, name="test", horizon=1000)
     (tmp_path / "domain.rddl").write_text(files.domain)
     (tmp_path / "instance.rddl").write_text(files.instance)
-    env = RDDLEnv(str(tmp_path / "domain.rddl"), str(tmp_path / "instance.rddl"), enforce_action_constraints=True)
+    lifted = RDDLLiftedModel(parse(tmp_path / "domain.rddl", tmp_path / "instance.rddl"))
+    env = RDDLEnv(lifted, None, enforce_action_constraints=True)
     env.seed(seed)
     return env
 
@@ -252,11 +269,9 @@ def test_every_bundled_encoding_loads_and_parses_back(name: str, tmp_path: Path)
     model = compiled(name)
     files = rddl_files(model, name=name.replace(".", "_"))
     # pyRDDLGym's own parser reads the text back: the types, fluents and expressions it names
-    parser = RDDLParser()
-    parser.build()
     (tmp_path / "d.rddl").write_text(files.domain)
     (tmp_path / "i.rddl").write_text(files.instance)
-    rddl = parser.parse(RDDLReader(str(tmp_path / "d.rddl"), str(tmp_path / "i.rddl")).rddltxt)
+    rddl = parse(tmp_path / "d.rddl", tmp_path / "i.rddl")
     names = RddlNames(model)
     domain = rddl.domain
     types = dict(domain.types)
@@ -356,6 +371,8 @@ def test_compile_writes_one_file_or_the_two_file_layout(tmp_path: Path, capsys: 
     assert main(["compile", str(TIGER_PBCP), "-o", str(tmp_path / "tiger.rddl"), "-q"]) == 0
     text = (tmp_path / "tiger.rddl").read_text()
     assert text.startswith("// POMDP of Definition 1") and "domain tiger {" in text and "instance tiger_inst {" in text
+    single = RDDLLiftedModel(parse(tmp_path / "tiger.rddl", None))  # the one file holds all three blocks
+    assert single.horizon == 100 and single.discount == 0.95
     assert main(["compile", str(TIGER_PBCP), "-o", str(tmp_path / "out"), "--format", "rddl", "--horizon", "40"]) == 0
     err = capsys.readouterr().err
     assert f"wrote {tmp_path / 'out' / 'domain.rddl'} and {tmp_path / 'out' / 'instance.rddl'}" in err
