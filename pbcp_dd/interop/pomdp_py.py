@@ -29,6 +29,8 @@ from ..model.factored import FactoredPomdp, Slice, Table, check_factored
 from ..model.flat import FlatPomdp, render_assignment
 
 Values = tuple[int, ...]
+HISTOGRAM_LIMIT = 1 << 20
+"""Largest factored state space whose b0 is listed as a Histogram."""
 
 
 def _pomdp_py() -> Any:
@@ -276,6 +278,9 @@ def problem(model: FlatPomdp | FactoredPomdp, *, seed: int = 0, particles: int |
             return actions
 
     if particles is None:
+        if isinstance(model, FactoredPomdp) and model.state_space_size > HISTOGRAM_LIMIT:
+            raise UsageError(f"b0 as a Histogram would list {model.state_space_size:,} states",
+                             notes=["give particles=N for a belief of N states drawn from b0 (what POMCP needs)"])
         belief = pp.Histogram({state(s): p for s, p in dynamics.initial()})
     else:
         if particles < 1:

@@ -194,6 +194,22 @@ def test_without_pomdp_py_the_error_says_what_to_install(monkeypatch: pytest.Mon
     assert "'.[interop]'" in caught.value.render()
 
 
+def test_a_histogram_of_a_huge_state_space_is_refused_with_what_to_do() -> None:
+    model = compile_factored(load_program([DIALOG_PBCP]), 0.95)
+    assert model.state_space_size == 16
+    import pbcp_dd.interop.pomdp_py as adapter
+
+    limit = adapter.HISTOGRAM_LIMIT
+    try:
+        adapter.HISTOGRAM_LIMIT = 10
+        with pytest.raises(UsageError, match=r"b0 as a Histogram would list 16 states") as caught:
+            problem(model)
+        assert "particles=N" in caught.value.render()
+        assert len(problem(model, particles=10).agent.belief.particles) == 10
+    finally:
+        adapter.HISTOGRAM_LIMIT = limit
+
+
 def test_the_readme_example_runs_as_written() -> None:
     """The README's POMCP example on dialog.pbcp (its ten lines, run from the project root)."""
     readme = (ROOT / "README.md").read_text()
