@@ -154,7 +154,7 @@ CASES = [
     ('pf-value-outside-domain', 'caused Pf_L = {true: 0.5, Left: 0.5}.', {},
      '{path}:12:27: error: Left is not a value of Pf_L\n  note: the values of a Boolean constant are true and false'),
     ('probability-with-variable', 'caused Pf_L = {true: d, false: 0.5}.', {},
-     '{path}:12:22: error: the variable d cannot occur in this expression\n  note: probabilities and object conditions are built from numbers and parameters'),
+     '{path}:12:22: error: the probability depends on the variable d, which neither the constant\'s arguments nor a where condition bind\n  note: use d in the arguments of Pf_L or in a where condition'),
     ('boolean-constant-with-object', 'caused Loud = Left.', {},
      '{path}:12:15: error: Left is not a truth value (Loud)\n  note: Boolean values are true and false'),
     ('observation-value-outside', 'observed Heard = true after Listen.', {},

@@ -67,7 +67,7 @@ GRAMMAR = Path(__file__).with_name("grammar.lark")
 
 _READABLE = {
     "NAME": "a name", "NUMBER": "a number", "DOT": "`.` (the end of the statement)", "$END": "the end of the file",
-    "COMPARE": "a comparison (!=, <, <=, >, >=)", "SUM_OP": "+ or -", "PRODUCT_OP": "* or /", "EQUALS": "`=`",
+    "COMPARE": "a comparison (!=, <, <=, >, >=)", "SUM_OP": "+ or -", "PRODUCT_OP": "* or /", "POWER_OP": "**", "EQUALS": "`=`",
     # the words of `exactly one action.` and `at least one action.` (regular expressions)
     "EXACTLY": "`exactly`", "AT": "`at`", "LEAST": "`least`", "ONE": "`one`", "ACTION": "`action`",
     "IF": "`if`", "AFTER": "`after`", "UNLESS": "`unless`", "WHERE": "`where`",
@@ -185,7 +185,7 @@ class _ToSyntax(Transformer):  # type: ignore[type-arg,unused-ignore]
 
     @staticmethod
     def _values(children: list[Any]) -> list[Any]:
-        return [c for c in children if not isinstance(c, Token) or c.type in ("NAME", "NUMBER", "COMPARE", "SUM_OP", "PRODUCT_OP", "EQUALS")]
+        return [c for c in children if not isinstance(c, Token) or c.type in ("NAME", "NUMBER", "COMPARE", "SUM_OP", "PRODUCT_OP", "POWER_OP", "EQUALS")]
 
     def start(self, children: list[Any]) -> list[Any]:
         return children
@@ -252,8 +252,8 @@ class _ToSyntax(Transformer):  # type: ignore[type-arg,unused-ignore]
     @v_args(meta=True)
     def parameter(self, meta: Any, children: list[Any]) -> Parameter:
         name = next(c for c in children if isinstance(c, Token) and c.type == "NAME")
-        value = [c for c in children if not isinstance(c, Token)][-1]
-        return Parameter(str(name), value, self._span(meta))
+        *indices, value = [c for c in children if not isinstance(c, Token)]
+        return Parameter(str(name), value, self._span(meta), tuple(indices))
 
     @v_args(meta=True)
     def remove(self, meta: Any, children: list[Any]) -> Declaration:

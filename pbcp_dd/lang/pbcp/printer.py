@@ -88,7 +88,7 @@ def _declaration(declaration: Declaration) -> str:
             f"{', '.join(g.names)} :: {g.sort}" for g in groups if isinstance(g, VariableGroup)) + "."
     if kind == "parameters":
         return ":- parameters " + ", ".join(
-            f"{p.name} = {format_expression(p.value)}" for p in groups if isinstance(p, Parameter)) + "."
+            _parameter(p) for p in groups if isinstance(p, Parameter)) + "."
     if kind == "remove":
         return ":- remove " + ", ".join(format_term(t) for t in groups) + "."  # type: ignore[arg-type]
     raise ValueError(f"unknown declaration {kind}")
@@ -230,12 +230,18 @@ def _bound(expression: Expression) -> str:
     return f"({format_expression(expression)})"
 
 
-_EXPRESSION_LEVEL = {"+": 1, "-": 1, "*": 2, "/": 2}
+def _parameter(parameter: Parameter) -> str:
+    indices = f"({', '.join(format_expression(i) for i in parameter.indices)})" if parameter.indices else ""
+    return f"{parameter.name}{indices} = {format_expression(parameter.value)}"
+
+
+_EXPRESSION_LEVEL = {"+": 1, "-": 1, "*": 2, "/": 2, "**": 4}
 
 
 def format_expression(expression: Expression, level: int = 0) -> str:
     if isinstance(expression, Number):
-        return format_number(expression.value)
+        text = format_number(expression.value)
+        return f"({text})" if level > 3 and expression.value < 0 else text
     if isinstance(expression, Reference):
         return expression.name
     if isinstance(expression, Call):
@@ -244,5 +250,8 @@ def format_expression(expression: Expression, level: int = 0) -> str:
         text = "-" + format_expression(expression.operand, 3)
         return f"({text})" if level > 3 else text
     own = _EXPRESSION_LEVEL[expression.operator]
+    if expression.operator == "**":  # right-associative; its exponent may be a unary minus
+        text = f"{format_expression(expression.left, own + 1)} ** {format_expression(expression.right, 3)}"
+        return f"({text})" if own < level else text
     text = f"{format_expression(expression.left, own)} {expression.operator} {format_expression(expression.right, own + 1)}"
     return f"({text})" if own < level else text

@@ -288,9 +288,12 @@ class VariableGroup:
 
 @dataclass(frozen=True)
 class Parameter:
+    """`name = value`, or the entry `name(i, ...) = value` of a table of numbers."""
+
     name: str
     value: Expression
     span: Span = field(default=NO_SPAN, compare=False, repr=False)
+    indices: tuple[Expression, ...] = ()
 
 
 Statement = Declaration | Law

@@ -37,6 +37,7 @@ probability in (0, 1) with probabilities summing to one (exact fractions).
 from __future__ import annotations
 
 import itertools
+import math
 import re
 import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -45,7 +46,7 @@ from fractions import Fraction
 
 from ...errors import AssumptionViolation, InputError, PbcpWarning, UsageError
 from ..hints import did_you_mean
-from .printer import format_expression
+from .printer import format_condition, format_expression
 from .syntax import (
     And,
     Arithmetic,
@@ -81,6 +82,11 @@ from .syntax import (
 
 BOOLEAN = "boolean"
 DECLARATION_PREDICATE = "pbcp_applies"
+WHERE_PREDICATE = "pbcp_where_"
+"""`pbcp_where_ID(X, ...)`: the bindings of a `where` condition that clingo cannot compute
+(functions, tables, powers), tabulated by the translator."""
+_WHERE_LIMIT = 1_000_000
+"""The most bindings the translator evaluates for one such condition."""
 """pbcp_applies(id, pf predicate, (instance arguments), (other variables), step): pf declaration
 `id` applies to that instance (its condition holds, it is not defeated)."""
 SOME_ACTION_PREDICATE = "pbcp_some_action"
@@ -143,6 +149,7 @@ Value = str | Fraction
 @dataclass
 class Symbols:
     parameters: dict[str, Fraction] = field(default_factory=dict)
+    tables: dict[str, dict[tuple[Fraction, ...], Fraction]] = field(default_factory=dict)  # name -> indices -> value
     sorts: dict[str, list[Value]] = field(default_factory=dict)
     sort_spans: dict[str, Span] = field(default_factory=dict)
     constants: dict[str, ConstantInfo] = field(default_factory=dict)
@@ -173,8 +180,31 @@ def _clingo_name(name: str) -> str:
     return name[0].lower() + name[1:] if name[0].isupper() else name
 
 
+Numeric = Fraction | float
+"""The value of an arithmetic expression: exact, or a float once `sqrt` or a fractional power
+made it irrational (`round(x, d)` makes it exact again; a probability must be exact)."""
+
+_FUNCTIONS = ("abs", "max", "min", "pow", "round", "size", "sqrt")
+"""The functions of arithmetic expressions (besides the tables of `:- parameters`)."""
+
+_POWER_LIMIT = 10_000
+"""The largest integer exponent evaluated exactly (a bigger one is almost surely a typo)."""
+
+
 def _evaluate(expression: Expression, symbols: Symbols, variables: Mapping[str, Value] | None = None) -> Fraction:
-    """The value of a constant expression (parameters, numbers, size(sort), bound variables)."""
+    """The exact value of a constant expression (parameters, numbers, size(sort), bound
+    variables, functions and tables); an irrational one is an error that says to round it."""
+    value = _evaluate_numeric(expression, symbols, variables)
+    if isinstance(value, float):
+        raise _error(f"this expression is not exact (it is {value!r}: sqrt or a fractional power)",
+                     getattr(expression, "span", None),
+                     "round it to a decimal, e.g. round(EXPRESSION, 6): probabilities, object intervals and "
+                     "the values clingo sees are exact numbers")
+    return value
+
+
+def _evaluate_numeric(expression: Expression, symbols: Symbols, variables: Mapping[str, Value] | None = None) -> Numeric:
+    """The value of a constant expression, exact where the arithmetic is (see `Numeric`)."""
     if isinstance(expression, Number):
         return expression.value
     if isinstance(expression, Reference):
@@ -185,33 +215,102 @@ def _evaluate(expression: Expression, symbols: Symbols, variables: Mapping[str, 
             raise _error(f"{expression.name} is {value}, not a number", expression.span)
         if expression.name in symbols.parameters:
             return symbols.parameters[expression.name]
+        if expression.name in symbols.tables:
+            raise _error(f"{expression.name} is a table of numbers, not a number", expression.span,
+                         f"write one of its entries, e.g. {expression.name}({', '.join(map(str, next(iter(symbols.tables[expression.name]))))})")
         if expression.name in symbols.variables:
             raise _error(f"the variable {expression.name} cannot occur in this expression", expression.span,
                          "probabilities and object conditions are built from numbers and parameters")
         raise _error(f"unknown parameter {expression.name!r}", expression.span,
-                     *did_you_mean(expression.name, symbols.parameters),
+                     *did_you_mean(expression.name, [*symbols.parameters, *symbols.tables]),
                      "declare it with `:- parameters NAME = VALUE.` or define it with -c NAME=VALUE")
     if isinstance(expression, Call):
-        if expression.name == "size" and len(expression.arguments) == 1 and isinstance(expression.arguments[0], Reference):
-            sort = expression.arguments[0].name
-            if sort not in symbols.sorts:
-                raise _error(f"size({sort}) needs a declared sort", expression.span)
-            return Fraction(len(symbols.sorts[sort]))
-        raise _error(f"unknown function {expression.name}", expression.span,
-                     *did_you_mean(expression.name, ["size"]), "expressions may use size(SORT)")
+        return _call(expression, symbols, variables)
     if isinstance(expression, Minus):
-        return -_evaluate(expression.operand, symbols, variables)
-    left = _evaluate(expression.left, symbols, variables)
-    right = _evaluate(expression.right, symbols, variables)
+        return -_evaluate_numeric(expression.operand, symbols, variables)
+    left = _evaluate_numeric(expression.left, symbols, variables)
+    right = _evaluate_numeric(expression.right, symbols, variables)
     if expression.operator == "+":
         return left + right
     if expression.operator == "-":
         return left - right
     if expression.operator == "*":
         return left * right
+    if expression.operator == "**":
+        return _power(left, right, expression)
     if right == 0:
         raise _error("division by zero", expression.span, *_division_notes(expression.right, symbols, variables))
     return left / right
+
+
+def _power(base: Numeric, exponent: Numeric, expression: Arithmetic | Call) -> Numeric:
+    """base ** exponent: exact for an integer exponent, a float for a fractional one."""
+    if base == 0 and exponent < 0:
+        raise _error("0 to a negative power (a division by zero)", expression.span)
+    if isinstance(exponent, Fraction) and exponent.denominator == 1 and isinstance(base, Fraction):
+        if abs(exponent) > _POWER_LIMIT:
+            raise _error(f"the exponent {exponent} is larger than {_POWER_LIMIT:,}", expression.span,
+                         "exact powers are computed digit by digit; use a smaller exponent")
+        return base ** int(exponent)
+    if base < 0:
+        raise _error(f"a negative number ({float(base)}) to the fractional power {float(exponent)}", expression.span,
+                     "fractional powers are defined for non-negative bases only")
+    return float(base) ** float(exponent)
+
+
+def _call(expression: Call, symbols: Symbols, variables: Mapping[str, Value] | None) -> Numeric:
+    """A function (`_FUNCTIONS`) or an entry of a table of numbers."""
+    name, arguments = expression.name, expression.arguments
+    if name == "size" and len(arguments) == 1 and isinstance(arguments[0], Reference):
+        sort = arguments[0].name
+        if sort not in symbols.sorts:
+            raise _error(f"size({sort}) needs a declared sort", expression.span)
+        return Fraction(len(symbols.sorts[sort]))
+    if name in symbols.tables:
+        key = tuple(_evaluate(a, symbols, variables) for a in arguments)
+        table = symbols.tables[name]
+        if key not in table:
+            defined = ", ".join(f"{name}({', '.join(_format_number(i).strip(chr(34)) for i in k)})" for k in list(table)[:6])
+            raise _error(f"{name}({', '.join(_format_number(i).strip(chr(34)) for i in key)}) is not defined",
+                         expression.span, f"the table {name} has {len(table)} entries: {defined}"
+                         + (", ..." if len(table) > 6 else ""),
+                         f"define it with `:- parameters {name}(...) = VALUE.`")
+        return table[key]
+    arity = {"abs": (1, 1), "sqrt": (1, 1), "pow": (2, 2), "round": (2, 2), "min": (1, None), "max": (1, None)}
+    if name not in arity or name == "size":
+        raise _error(f"unknown function {name}", expression.span,
+                     *did_you_mean(name, [*_FUNCTIONS, *symbols.tables]),
+                     "expressions may use " + ", ".join(f"{f}(...)" for f in _FUNCTIONS) + ", x ** y"
+                     + (" and the tables " + ", ".join(symbols.tables) if symbols.tables else ""))
+    low, high = arity[name]
+    if len(arguments) < low or (high is not None and len(arguments) > high):
+        wanted = f"{low}" if low == high else f"at least {low}"
+        raise _error(f"{name} takes {wanted} argument{'s' if low != 1 or high is None else ''}, not {len(arguments)}",
+                     expression.span)
+    values = [_evaluate_numeric(a, symbols, variables) for a in arguments]
+    if name == "abs":
+        return abs(values[0])
+    if name == "min":
+        return min(values)
+    if name == "max":
+        return max(values)
+    if name == "pow":
+        return _power(values[0], values[1], expression)
+    if name == "sqrt":
+        value = values[0]
+        if value < 0:
+            raise _error(f"the square root of a negative number ({float(value)})", expression.span)
+        if isinstance(value, Fraction):
+            root = (math.isqrt(value.numerator), math.isqrt(value.denominator))
+            if root[0] ** 2 == value.numerator and root[1] ** 2 == value.denominator:
+                return Fraction(root[0], root[1])
+        return math.sqrt(value)
+    digits = values[1]
+    if not (isinstance(digits, Fraction) and digits.denominator == 1 and 0 <= digits <= 30):
+        raise _error(f"round(x, d) rounds to d decimals, a whole number from 0 to 30, not {digits}",
+                     arguments[1].span if hasattr(arguments[1], "span") else expression.span)
+    # the exact binary value of a float is rounded (half to even), as Python and printf do
+    return round(Fraction(values[0]), int(digits))
 
 
 def _division_notes(divisor: Expression, symbols: Symbols, variables: Mapping[str, Value] | None) -> list[str]:
@@ -305,15 +404,21 @@ def collect_symbols(programs: Sequence[Program], constants: Mapping[str, str]) -
             first_declared.setdefault(parameter.name, parameter.span)
     for declaration in declarations:
         if declaration.kind == "parameters":
-            statement = [p for p in declaration.groups if isinstance(p, Parameter)]
+            statement = [p for p in declaration.groups if isinstance(p, Parameter) and not p.indices]
+            entries = [p for p in declaration.groups if isinstance(p, Parameter) and p.indices]
             for parameter in statement:
                 previous = declared_in.get(parameter.name)
                 if previous is not None and previous.path == parameter.span.path:
                     raise _error(f"the parameter {parameter.name} is declared twice", parameter.span,
                                  f"first declared at {previous.location()}; a later file (an elaboration) "
                                  "may change it")
+                if parameter.name in symbols.tables:
+                    raise _error(f"{parameter.name} is a table of numbers and cannot also be a parameter",
+                                 parameter.span, "give the parameter another name")
                 declared_in[parameter.name] = parameter.span
             _define_parameters(statement, symbols, overrides, first_declared)
+            for entry in entries:
+                _define_table_entry(entry, symbols, declared_in)
     unknown = sorted(set(overrides) - set(symbols.parameters))
     if unknown:
         raise UsageError(f"-c {unknown[0]}=...: the description has no parameter {unknown[0]}",
@@ -418,6 +523,27 @@ def _define_parameters(group: Sequence[Parameter], symbols: Symbols, overrides: 
                                  "this one (the parameters of one statement may use each other in any order)")
             symbols.parameters[parameter.name] = _evaluate(parameter.value, symbols)
             del pending[parameter.name]
+
+
+def _define_table_entry(entry: Parameter, symbols: Symbols, declared_in: dict[str, Span]) -> None:
+    """One entry `name(i, ...) = value` of a table of numbers (after the statement's parameters)."""
+    if entry.name in symbols.parameters:
+        raise _error(f"{entry.name} is a parameter and cannot also be a table", entry.span,
+                     "give the table another name")
+    if entry.name in _FUNCTIONS:
+        raise _error(f"{entry.name} is a function of arithmetic expressions and cannot be a table", entry.span)
+    key = tuple(_evaluate(i, symbols) for i in entry.indices)
+    table = symbols.tables.setdefault(entry.name, {})
+    if table and len(next(iter(table))) != len(key):
+        raise _error(f"the table {entry.name} has entries with {len(next(iter(table)))} and with {len(key)} indices",
+                     entry.span, "give every entry of a table the same number of indices")
+    written = f"{entry.name}({', '.join(_format_number(i).strip(chr(34)) for i in key)})"
+    previous = declared_in.get(written)
+    if previous is not None and previous.path == entry.span.path:
+        raise _error(f"{written} is defined twice", entry.span,
+                     f"first defined at {previous.location()}; a later file (an elaboration) may change it")
+    declared_in[written] = entry.span
+    table[key] = _evaluate(entry.value, symbols)
 
 
 def _parameter_cycle(group: Sequence[Parameter], pending: Mapping[str, Parameter],
@@ -622,6 +748,8 @@ class Translator:
         self.pf_unless: list[tuple[str, Span]] = []
         self.caused: set[str] = set()
         self.declarations: list[tuple[Span, str]] = []
+        self.where_facts: list[tuple[str, Span | None]] = []
+        self.where_tables: dict[tuple[str, tuple[str, ...]], str] = {}  # (condition, variables) -> predicate
         for program in programs:
             for statement in program.statements:
                 if isinstance(statement, Law):
@@ -860,6 +988,8 @@ class Translator:
         rewritten exactly (n > 3/2 is n > 1), since clingo compares integers only."""
         operator = "=" if condition.operator == "==" else condition.operator
         left, right = condition.left, condition.right
+        if _computed_here(condition, self.symbols):
+            return self._tabulated(condition, context)
         sides = [(left, _mentions_variables(left, self.symbols)), (right, _mentions_variables(right, self.symbols))]
         constant_side = 1 if sides[0][1] else 0
         constant = (left, right)[constant_side]
@@ -878,6 +1008,33 @@ class Translator:
                     return f"{variable_text} <= {floor}"
                 return "0 = 0" if operator == "!=" else "0 != 0"
         return f"{self._expression(left, context)} {operator} {self._expression(right, context)}"
+
+    def _tabulated(self, condition: Condition, context: _Context) -> str:
+        """A condition with variables that clingo cannot compute (a function, a table, a
+        power): the translator evaluates it for every binding of its variables and gives
+        clingo the bindings where it holds, as facts."""
+        symbols = self.symbols
+        names = _referenced(condition, symbols)
+        for name in names:
+            context.variables.setdefault(name, symbols.variables[name])
+        domains = [["t", "f"] if symbols.variables[n] == BOOLEAN else symbols.sorts.get(symbols.variables[n], [])
+                   for n in names]
+        size = math.prod(len(d) for d in domains)
+        if size > _WHERE_LIMIT:
+            raise _error(f"this condition would be evaluated for {size:,} bindings of {', '.join(names)}, more than "
+                         f"{_WHERE_LIMIT:,}", condition.span,
+                         "conditions with functions or tables are evaluated by the translator for every binding "
+                         "of their variables; split the condition, or give clingo the integer arithmetic")
+        key = (format_condition(condition), tuple(names))
+        predicate = self.where_tables.get(key)
+        if predicate is None:
+            predicate = f"{WHERE_PREDICATE}{len(self.where_tables)}"
+            self.where_tables[key] = predicate
+            self.where_facts.append((f"#defined {predicate}/{len(names)}.", None))
+            for values in itertools.product(*domains):
+                if _holds(condition, symbols, dict(zip(names, values, strict=True))):
+                    self.where_facts.append((f"{predicate}({','.join(_value_text(v) for v in values)}).", condition.span))
+        return f"{predicate}({','.join(f'{_USER}{n}' for n in names)})"
 
     def _expression(self, expression: Expression, context: _Context) -> str:
         """Clingo text of an arithmetic expression (exact value if it has no variables)."""
@@ -925,6 +1082,9 @@ class Translator:
         paths = ", ".join(p.path for p in self.programs)
         lines: list[tuple[str, Span | None]] = [(f"% generated by pbcp-dd from {paths}", None), ("", None)]
         lines += preamble
+        if self.where_facts:
+            lines += [("", None), ("% --- the bindings of where conditions with functions or tables", None)]
+            lines += self.where_facts
         lines += [("", None), ("% --- the causal laws", None)]
         lines += self.base
         if self.init or init_preamble:
@@ -1283,7 +1443,7 @@ class Translator:
         unless = [f"not {self._unless(t, context, step)}" for t in law.unless]
         self.pf_unless += [(t.name, law.span) for t in law.unless if isinstance(t, Name)]
         where = self._where(law.where, context)
-        self._check_distribution(constant, term, distribution, law)
+        by_binding = self._check_distribution(constant, term, distribution, law)
         # one atom says that the declaration applies to an instance: a disjunctive condition
         # or several bindings of its variables must not repeat the weights
         identifier = len(self.declarations)
@@ -1293,24 +1453,33 @@ class Translator:
                    f"{_tuple(others)}, {step})")
         guards = ([] if init else ["pbcp_astep(X_I)"]) + self._sort_atoms(context)
         rules = [_Rule(applies, [*guards, *body, *unless, *where], None, init) for body in condition_bodies]
-        for entry in distribution.entries:
+        for index, entry in enumerate(distribution.entries):
             entry_context = _Context("pf", law.span, dict(context.variables))
             value = self._term(entry.value, entry_context, constant.sort, constant.name)
-            if _mentions_variables(entry.probability, self.symbols):
-                raise _error("a probability cannot depend on variables", entry.span,
-                             "use numbers, parameters and size(SORT)")
-            probability = _evaluate(entry.probability, self.symbols)
             atom = self._format(predicate, arguments, value, step)
             entry_where = self._where(entry.where, entry_context)
             new_sorts = [a for a in self._sort_atoms(entry_context) if a not in self._sort_atoms(context)]
-            rules.append(_Rule(atom, [applies, *new_sorts, *entry_where],
-                               f"@log({probability.numerator}/{probability.denominator})", init))
+            names = _unique(_variables_in(entry.probability, self.symbols))
+            if not names:
+                probability = _evaluate(entry.probability, self.symbols)
+                rules.append(_Rule(atom, [applies, *new_sorts, *entry_where],
+                                   f"@log({probability.numerator}/{probability.denominator})", init))
+                continue
+            # a probability that depends on variables: one weighted rule per binding of them
+            for values, probability in by_binding[index].items():
+                equalities = [f"{_USER}{n} = {_value_text(v)}" for n, v in zip(names, values, strict=True)]
+                rules.append(_Rule(atom, [applies, *new_sorts, *entry_where, *equalities],
+                                   f"@log({probability.numerator}/{probability.denominator})", init))
         return rules
 
-    def _check_distribution(self, constant: ConstantInfo, term: Name, distribution: Distribution, law: Law) -> None:
-        """Ground the declaration over the sorts: each instance a distribution on the domain."""
+    def _check_distribution(self, constant: ConstantInfo, term: Name, distribution: Distribution,
+                            law: Law) -> list[dict[tuple[Value, ...], Fraction]]:
+        """Ground the declaration over the sorts: each instance a distribution on the domain.
+        Returns, for each entry, its probability for each binding of the variables it mentions."""
         symbols = self.symbols
-        law_variables = [a.name for a in term.arguments if isinstance(a, Name) and a.name in symbols.variables]
+        by_binding: list[dict[tuple[Value, ...], Fraction]] = [{} for _ in distribution.entries]
+        probability_variables = [_unique(_variables_in(e.probability, symbols)) for e in distribution.entries]
+        law_variables = _unique(_term_variables(term, symbols))
         for condition in law.where:
             law_variables += [n for n in _referenced(condition, symbols) if n not in law_variables]
         domains = [symbols.sorts.get(symbols.variables[v], ["t", "f"]) if symbols.variables[v] != BOOLEAN else ["t", "f"]
@@ -1320,8 +1489,12 @@ class Translator:
             binding: dict[str, Value] = dict(zip(law_variables, combination, strict=True))
             if not all(_holds(c, symbols, binding) for c in law.where):
                 continue
+            if not all(_ground_value(a, symbols, binding) in symbols.sorts.get(sort, ())
+                       for a, sort in zip(term.arguments, constant.argument_sorts, strict=False)
+                       if isinstance(a, Name) and a.arguments):
+                continue  # c(f(x)) with f(x) no object of c's argument sort: no instance
             mass: dict[Value, Fraction] = {}
-            for entry in distribution.entries:
+            for index, entry in enumerate(distribution.entries):
                 free = [n for n in _term_variables(entry.value, symbols) if n not in binding]
                 for condition in entry.where:
                     free += [n for n in _referenced(condition, symbols) if n not in binding and n not in free]
@@ -1332,7 +1505,14 @@ class Translator:
                     if not all(_holds(c, symbols, local) for c in entry.where):
                         continue
                     value = _ground_value(entry.value, symbols, local)
+                    unbound = [n for n in probability_variables[index] if n not in local]
+                    if unbound:
+                        raise _error(f"the probability depends on the variable {unbound[0]}, which neither the "
+                                     "constant's arguments nor a where condition bind",
+                                     _reference_span(entry.probability, unbound[0]) or entry.span,
+                                     f"use {unbound[0]} in the arguments of {constant.name} or in a where condition")
                     probability = _evaluate(entry.probability, symbols, local)
+                    by_binding[index][tuple(local[n] for n in probability_variables[index])] = probability
                     instance = _instance(constant, term, binding, symbols)
                     if value not in domain:
                         raise _error(f"{_shown(value, symbols)} is not a value of {instance}", entry.span, self._objects_note(constant.sort))
@@ -1359,6 +1539,7 @@ class Translator:
                     f"{where}the probabilities of {instance} sum to {float(total):.12g}, not exactly 1 (within "
                     "1e-9, taken as rounding); LPMLN normalizes them; write fractions such as 1/3 to be exact"),
                     stacklevel=2)
+        return by_binding
 
     # --- implicit rules ----------------------------------------------------------------
 
@@ -1450,7 +1631,7 @@ def _constant_names(formula: Formula) -> Iterator[str]:
             yield from _constant_names(operand)
 
 
-_RIGID_PART = ("rigid_", "pbcp_ab_", DECLARATION_PREDICATE, "pbcp_sort_", "pbcp_step", "pbcp_astep")
+_RIGID_PART = ("rigid_", "pbcp_ab_", DECLARATION_PREDICATE, WHERE_PREDICATE, "pbcp_sort_", "pbcp_step", "pbcp_astep")
 _PREDICATE = re.compile(r"(?<![\w'])([a-z_][A-Za-z0-9_']*)\s*\(")
 
 
@@ -1513,6 +1694,35 @@ def _mentions_variables(expression: Expression, symbols: Symbols) -> bool:
     return False
 
 
+def _reference_span(expression: Expression, name: str) -> Span | None:
+    """Where an expression first mentions a name."""
+    if isinstance(expression, Reference):
+        return expression.span if expression.name == name else None
+    parts: Sequence[Expression] = (expression.operand,) if isinstance(expression, Minus) else \
+        (expression.left, expression.right) if isinstance(expression, Arithmetic) else \
+        expression.arguments if isinstance(expression, Call) else ()
+    return next((s for s in (_reference_span(p, name) for p in parts) if s is not None), None)
+
+
+def _unique(names: Sequence[str]) -> list[str]:
+    return list(dict.fromkeys(names))
+
+
+def _computed_here(condition: Condition, symbols: Symbols) -> bool:
+    """Whether a condition with variables needs the translator: clingo's integer arithmetic
+    has no functions, tables or powers."""
+    def needs(expression: Expression) -> bool:
+        if isinstance(expression, Call):
+            return expression.name != "size" or any(needs(a) for a in expression.arguments)
+        if isinstance(expression, Minus):
+            return needs(expression.operand)
+        if isinstance(expression, Arithmetic):
+            return expression.operator == "**" or needs(expression.left) or needs(expression.right)
+        return False
+
+    return bool(_referenced(condition, symbols)) and (needs(condition.left) or needs(condition.right))
+
+
 def _referenced(condition: Condition, symbols: Symbols) -> list[str]:
     names: list[str] = []
 
@@ -1524,6 +1734,9 @@ def _referenced(condition: Condition, symbols: Symbols) -> list[str]:
         elif isinstance(expression, Arithmetic):
             visit(expression.left)
             visit(expression.right)
+        elif isinstance(expression, Call) and expression.name != "size":
+            for argument in expression.arguments:
+                visit(argument)
 
     visit(condition.left)
     visit(condition.right)
