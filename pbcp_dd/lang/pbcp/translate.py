@@ -289,7 +289,7 @@ def _call(expression: Call, symbols: Symbols, variables: Mapping[str, Value] | N
                      expression.span)
     values = [_evaluate_numeric(a, symbols, variables) for a in arguments]
     if name == "abs":
-        return abs(values[0])
+        return -values[0] if values[0] < 0 else values[0]
     if name == "min":
         return min(values)
     if name == "max":
