@@ -137,8 +137,9 @@ expressions = st.recursive(
     st.one_of(st.builds(Number, NUMBERS), st.builds(Reference, NAMES),
               st.builds(Call, st.just("size"), st.tuples(st.builds(Reference, SORT_NAMES)))),
     lambda inner: st.one_of(
-        st.builds(Arithmetic, st.sampled_from(["+", "-", "*", "/"]), inner, inner),
+        st.builds(Arithmetic, st.sampled_from(["+", "-", "*", "/", "**"]), inner, inner),
         st.builds(Minus, inner),
+        st.builds(Call, st.sampled_from(["sqrt", "round", "rock_x"]), st.lists(inner, min_size=1, max_size=2).map(tuple)),
     ),
     max_leaves=6,
 )
@@ -198,7 +199,8 @@ declarations = st.one_of(
                        min_size=1, max_size=2)),
     st.builds(lambda groups: Declaration("variables", tuple(groups)),
               st.lists(st.builds(VariableGroup, st.lists(NAMES, min_size=1, max_size=2).map(tuple), SORT_NAMES), min_size=1, max_size=2)),
-    st.builds(lambda ps: Declaration("parameters", tuple(ps)), st.lists(st.builds(Parameter, NAMES, expressions), min_size=1, max_size=2)),
+    st.builds(lambda ps: Declaration("parameters", tuple(ps)), st.lists(st.builds(
+        Parameter, NAMES, expressions, indices=st.lists(expressions, max_size=2).map(tuple)), min_size=1, max_size=2)),
     st.builds(lambda ts: Declaration("remove", tuple(ts)), st.lists(terms, min_size=1, max_size=2)),
 )
 programs = st.lists(st.one_of(declarations, laws), max_size=6).map(lambda statements: Program(tuple(statements)))

@@ -401,7 +401,8 @@ def collect_symbols(programs: Sequence[Program], constants: Mapping[str, str]) -
     for declaration in declarations:
         for parameter in declaration.groups if declaration.kind == "parameters" else ():
             assert isinstance(parameter, Parameter)
-            first_declared.setdefault(parameter.name, parameter.span)
+            if not parameter.indices:
+                first_declared.setdefault(parameter.name, parameter.span)
     for declaration in declarations:
         if declaration.kind == "parameters":
             statement = [p for p in declaration.groups if isinstance(p, Parameter) and not p.indices]
@@ -981,15 +982,16 @@ class Translator:
         return [[("not " if depth == 1 else "not not " if depth == 2 else "") + atom]]
 
     def _where(self, conditions: Sequence[Condition], context: _Context) -> list[str]:
-        return [self._comparison(c, context) for c in conditions]
+        """The conditions as clingo comparisons; one that clingo cannot compute is evaluated
+        here, where the conditions before it hold (as Python's `and`: `i < k, x == pos(i)`)."""
+        return [self._tabulated(conditions[:j + 1], context) if _computed_here(c, self.symbols)
+                else self._comparison(c, context) for j, c in enumerate(conditions)]
 
     def _comparison(self, condition: Condition, context: _Context) -> str:
         """A `where` comparison; a non-integer constant against an integer expression is
         rewritten exactly (n > 3/2 is n > 1), since clingo compares integers only."""
         operator = "=" if condition.operator == "==" else condition.operator
         left, right = condition.left, condition.right
-        if _computed_here(condition, self.symbols):
-            return self._tabulated(condition, context)
         sides = [(left, _mentions_variables(left, self.symbols)), (right, _mentions_variables(right, self.symbols))]
         constant_side = 1 if sides[0][1] else 0
         constant = (left, right)[constant_side]
@@ -1009,12 +1011,14 @@ class Translator:
                 return "0 = 0" if operator == "!=" else "0 != 0"
         return f"{self._expression(left, context)} {operator} {self._expression(right, context)}"
 
-    def _tabulated(self, condition: Condition, context: _Context) -> str:
-        """A condition with variables that clingo cannot compute (a function, a table, a
-        power): the translator evaluates it for every binding of its variables and gives
-        clingo the bindings where it holds, as facts."""
+    def _tabulated(self, conditions: Sequence[Condition], context: _Context) -> str:
+        """The last condition, with variables that clingo cannot compute (a function, a
+        table, a power): the translator evaluates it for every binding of the variables of
+        the conditions up to it where the earlier ones hold, and gives clingo the bindings
+        where it holds too, as facts."""
         symbols = self.symbols
-        names = _referenced(condition, symbols)
+        condition = conditions[-1]
+        names = _unique([n for c in conditions for n in _referenced(c, symbols)])
         for name in names:
             context.variables.setdefault(name, symbols.variables[name])
         domains = [["t", "f"] if symbols.variables[n] == BOOLEAN else symbols.sorts.get(symbols.variables[n], [])
@@ -1025,14 +1029,15 @@ class Translator:
                          f"{_WHERE_LIMIT:,}", condition.span,
                          "conditions with functions or tables are evaluated by the translator for every binding "
                          "of their variables; split the condition, or give clingo the integer arithmetic")
-        key = (format_condition(condition), tuple(names))
+        key = (", ".join(format_condition(c) for c in conditions), tuple(names))
         predicate = self.where_tables.get(key)
         if predicate is None:
             predicate = f"{WHERE_PREDICATE}{len(self.where_tables)}"
             self.where_tables[key] = predicate
             self.where_facts.append((f"#defined {predicate}/{len(names)}.", None))
             for values in itertools.product(*domains):
-                if _holds(condition, symbols, dict(zip(names, values, strict=True))):
+                binding = dict(zip(names, values, strict=True))
+                if all(_holds(c, symbols, binding) for c in conditions):
                     self.where_facts.append((f"{predicate}({','.join(_value_text(v) for v in values)}).", condition.span))
         return f"{predicate}({','.join(f'{_USER}{n}' for n in names)})"
 
