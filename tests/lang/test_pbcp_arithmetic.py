@@ -3,6 +3,7 @@ conditions and probabilities that use them with variables (what RockSample needs
 
 from __future__ import annotations
 
+import gc
 from fractions import Fraction
 from pathlib import Path
 
@@ -128,6 +129,9 @@ def test_variables_in_probabilities_and_tabulated_conditions(tmp_path: Path) -> 
     enumerated = compile_flat(program, 0.9, "enumerate")
     assert enumerated.trans_a_s_s2.max_abs_difference(flat.trans_a_s_s2) <= 1e-12
     assert enumerated.obs_a_s2_o.max_abs_difference(flat.obs_a_s2_o) <= 1e-12
+    # free the compiler's BDD managers here: collected later, in the middle of a test that
+    # reads stderr, CUDD's "Still N nodes referenced upon shutdown" would land in its output
+    gc.collect()
 
 
 def test_an_inexact_probability_is_an_error_located_at_it(tmp_path: Path) -> None:
