@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -19,8 +20,9 @@ import pytest
 
 from pbcp_dd.compile import compile_factored, compile_flat
 from pbcp_dd.frontend import load_program
-from pbcp_dd.io.pomdpx import load_pomdpx
+from pbcp_dd.io.pomdpx import load_pomdpx, save_pomdpx
 from pbcp_dd.model.factored import FactoredPomdp, Parent, Slice, Table
+from pbcp_dd.solve import solve
 from tests.compile.rocksample_reference import MAP_3_2, MAP_7_8, accuracy, rocksample
 from tests.compile.test_encodings import _assert_same
 from tests.conftest import ENCODINGS
@@ -190,3 +192,20 @@ def test_rocksample_7_8_is_sarsops_file() -> None:
     """RockSample(7, 8) compiled from pBC+ is SARSOP's file, entry by entry, within its rounding."""
     assert SARSOP_7_8 is not None
     _compare(_compiled(ROCKSAMPLE), load_pomdpx(SARSOP_7_8), 5e-7)
+
+
+@pytest.mark.skipif(shutil.which("pomdpsol") is None, reason="SARSOP's pomdpsol is not on PATH")
+def test_sarsop_solves_our_rocksample_3_2_to_the_value_of_the_definition(tmp_path: Path) -> None:
+    """Item 5 at a size SARSOP solves in a second: our POMDPX file and the one written from
+    the definition have the same value (bounds within SARSOP's precision of each other)."""
+    from tests.solve.test_sarsop import sarsop
+
+    ours, reference = tmp_path / "ours.pomdpx", tmp_path / "reference.pomdpx"
+    save_pomdpx(_compiled(ROCKSAMPLE, MAP_3_2_FILE), ours)
+    save_pomdpx(rocksample(3, *MAP_3_2), reference)
+    (low, high, _), (low_ref, high_ref, _) = (sarsop(p, tmp_path, precision=1e-3, timeout=60) for p in (ours, reference))
+    assert high.value - low.value <= 1e-3 + low.rounding + high.rounding
+    assert abs(low.value - low_ref.value) <= 1e-3 and abs(high.value - high_ref.value) <= 1e-3
+    # and pbcp-dd's solver agrees
+    solution = solve(load_pomdpx(ours), precision=1e-3)
+    assert solution.lower - 1e-3 <= high_ref.value + high_ref.rounding and low_ref.value - low_ref.rounding <= solution.upper + 1e-3
