@@ -18,7 +18,8 @@ TWO_TIGERS_PBCP = ENCODINGS / "two_tigers" / "two_tigers.pbcp"
 DIALOG_PBCP = ENCODINGS / "dialog" / "dialog.pbcp"
 ELABORATIONS = {name: ENCODINGS / "dialog" / f"{name}.pbcp" for name in ("unavailable", "interchangeable", "noise", "busy")}
 BUSY_LPMLN = ENCODINGS / "dialog" / "busy.lpmln"
-PBCP_FILES = [TIGER_PBCP, TWO_TIGERS_PBCP, DIALOG_PBCP, *ELABORATIONS.values()]
+ROCKSAMPLE_FILES = sorted((ENCODINGS / "rocksample").glob("*.pbcp"))
+PBCP_FILES = [TIGER_PBCP, TWO_TIGERS_PBCP, DIALOG_PBCP, *ELABORATIONS.values(), *ROCKSAMPLE_FILES]
 
 
 @pytest.fixture

@@ -1457,6 +1457,10 @@ class Translator:
         applies = (f"{DECLARATION_PREDICATE}({identifier}, {predicate}, {_tuple(arguments)}, "
                    f"{_tuple(others)}, {step})")
         guards = ([] if init else ["pbcp_astep(X_I)"]) + self._sort_atoms(context)
+        # an argument built from variables, P(o(dx, dy)), applies only where it is an object
+        guards += [f"pbcp_sort_{sort}({text})" for a, sort, text in zip(term.arguments, constant.argument_sorts, arguments,
+                                                                          strict=True)
+                   if isinstance(a, Name) and a.arguments and _term_variables(a, self.symbols)]
         rules = [_Rule(applies, [*guards, *body, *unless, *where], None, init) for body in condition_bodies]
         for index, entry in enumerate(distribution.entries):
             entry_context = _Context("pf", law.span, dict(context.variables))
