@@ -19,6 +19,7 @@ import numpy.typing as npt
 import pytest
 
 from pbcp_dd.compile import compile_factored, compile_flat
+from pbcp_dd.errors import PbcpError
 from pbcp_dd.frontend import load_program
 from pbcp_dd.io.pomdpx import load_pomdpx, save_pomdpx
 from pbcp_dd.model.factored import FactoredPomdp, Parent, Slice, Table
@@ -209,3 +210,12 @@ def test_sarsop_solves_our_rocksample_3_2_to_the_value_of_the_definition(tmp_pat
     # and pbcp-dd's solver agrees
     solution = solve(load_pomdpx(ours), precision=1e-3)
     assert solution.lower - 1e-3 <= high_ref.value + high_ref.rounding and low_ref.value - low_ref.rounding <= solution.upper + 1e-3
+
+
+def test_a_rock_off_the_grid_is_an_error_that_names_the_law() -> None:
+    """RockSample(5, 8) with the rocks of the 7 x 7 map: rock 3 at (6, 3) is off the grid."""
+    line = next(i for i, text in enumerate(ROCKSAMPLE.read_text(encoding="utf-8").splitlines(), start=1)
+                if text.startswith("caused false where max("))
+    with pytest.raises(PbcpError) as caught:
+        compile_flat(load_program([ROCKSAMPLE], {"n": "5"}), 0.95)
+    assert f"{ROCKSAMPLE}:{line}:1: caused false where max(rock_x(r), rock_y(r)) >= n." in caught.value.render()
