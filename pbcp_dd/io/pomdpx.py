@@ -173,16 +173,33 @@ def _write_cpt(write: Callable[[str], object], model: FactoredPomdp, names: _Nam
         keys = [b.tobytes() for b in blocks]
         common_key, _ = Counter(keys).most_common(1)[0]
         common = blocks[keys.index(common_key)]
-        dashes = " ".join(["-"] * k)
-        out(f"<Entry><Instance>* {dashes}</Instance><ProbTable>{_numbers(common)}</ProbTable></Entry>\n")
+        pattern, reduced = _free_parents(common)
+        out(f"<Entry><Instance>* {pattern}</Instance><ProbTable>{_numbers(reduced)}</ProbTable></Entry>\n")
         for a, (block, key) in enumerate(zip(blocks, keys, strict=True)):
             if key != common_key:
-                out(f"<Entry><Instance>{names.actions[a]} {dashes}</Instance>"
-                    f"<ProbTable>{_numbers(block)}</ProbTable></Entry>\n")
+                pattern, reduced = _free_parents(block)
+                out(f"<Entry><Instance>{names.actions[a]} {pattern}</Instance>"
+                    f"<ProbTable>{_numbers(reduced)}</ProbTable></Entry>\n")
     else:
         dashes = " ".join(["-"] * (k + 1))
         out(f"<Entry><Instance>{dashes}</Instance><ProbTable>{_numbers(values)}</ProbTable></Entry>\n")
     out("</Parameter></CondProb>\n")
+
+
+def _free_parents(block: npt.NDArray[np.float64]) -> tuple[str, npt.NDArray[np.float64]]:
+    """The instance of one action's rows (`*` for a parent they do not depend on, `-` for one
+    they do, `-` for the child) and the rows left to write: a check of one rock is written
+    over the position and that rock, as one would write it by hand, not over all rocks."""
+    pattern: list[str] = []
+    for _ in range(block.ndim - 1):
+        kept = pattern.count("-")  # the axis of this parent in what is left of the block
+        first = np.take(block, [0], axis=kept)
+        if (block == first).all():
+            block = np.take(block, 0, axis=kept)
+            pattern.append("*")
+        else:
+            pattern.append("-")
+    return " ".join([*pattern, "-"]), block
 
 
 def _write_reward(write: Callable[[str], object], model: FactoredPomdp, names: _Names, table: Table, var: str) -> None:

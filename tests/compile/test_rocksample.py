@@ -187,12 +187,32 @@ def test_reference_is_sarsops_file() -> None:
             assert np.max(np.abs(mine.values - theirs.values)) <= 5e-7, (kind, mine.child)
 
 
+@pytest.fixture(scope="module")
+def rocksample_7_8() -> FactoredPomdp:
+    return _compiled(ROCKSAMPLE)
+
+
 @pytest.mark.skipif(SARSOP_7_8 is None or not SARSOP_7_8.exists(),
                     reason="needs $SARSOP_DIR with examples/POMDPX/RockSample_7_8.pomdpx (a SARSOP checkout)")
-def test_rocksample_7_8_is_sarsops_file() -> None:
+def test_rocksample_7_8_is_sarsops_file(rocksample_7_8: FactoredPomdp) -> None:
     """RockSample(7, 8) compiled from pBC+ is SARSOP's file, entry by entry, within its rounding."""
     assert SARSOP_7_8 is not None
-    _compare(_compiled(ROCKSAMPLE), load_pomdpx(SARSOP_7_8), 5e-7)
+    _compare(rocksample_7_8, load_pomdpx(SARSOP_7_8), 5e-7)
+
+
+def test_rocksample_7_8_is_written_compactly_and_reads_back(rocksample_7_8: FactoredPomdp, tmp_path: Path) -> None:
+    """Each action's rows are written over the parents they depend on (`*` for the others):
+    a check of rock i over the position and rock i, a move over nothing but the position."""
+    path = tmp_path / "rocksample_7_8.pomdpx"
+    save_pomdpx(rocksample_7_8, path)
+    text = path.read_text(encoding="ISO-8859-1")
+    assert "<Instance>Check_3 - * * * - * * * * -</Instance>" in text
+    assert len(text) < 300_000  # 3.9 MB when every action's rows were written over every rock
+    back = load_pomdpx(path)
+    for kind in ("initial", "transitions", "observations", "rewards"):
+        for mine, read in zip(getattr(rocksample_7_8, kind), getattr(back, kind), strict=True):
+            assert [str(p) for p in read.parents] == [str(p).replace("(", "_").replace(")", "") for p in mine.parents]
+            assert np.array_equal(mine.values, read.values), (kind, mine.child)
 
 
 @pytest.mark.skipif(shutil.which("pomdpsol") is None, reason="SARSOP's pomdpsol is not on PATH")

@@ -56,8 +56,11 @@ def test_large_action_sets_use_defaults_and_overrides() -> None:
     out = io.StringIO()
     write_pomdpx(factored, out)
     text = out.getvalue()
-    assert "<Instance>* - - -</Instance>" in text  # one default row block for every action ...
-    assert "<Instance>WhichItem - - -</Instance>" in text  # ... and the action that differs
+    # one default row block for every action (depending on no parent) ...
+    assert "<Instance>* * * -</Instance>" in text
+    # ... and the action that differs, over the parents it depends on (* for the others)
+    assert "<Instance>WhichItem - - -</Instance>" in text
+    assert "<Instance>WhichPerson * - -</Instance>" in text
     back = flatten(read_pomdpx(text))
     reference = flatten(factored)
     assert len(back.states) == len(reference.states)  # value names are POMDPX tokens: r(4) is r_4
