@@ -28,6 +28,12 @@ per instance, ``pbcp_applies(id, c, args, vars, i) ← i:F ∧ ¬ab``, so that a
 condition does not repeat the weights; :mod:`.declarations` checks that exactly one
 declaration applies to every instance.
 
+Arithmetic is exact (fractions) with `**`, `abs`, `min`, `max`, `pow`, `sqrt`, `round` and
+the tables of `:- parameters`; what clingo's integer arithmetic cannot compute in a `where`
+condition is evaluated here and given to clingo as `pbcp_where_ID` facts, and a pf
+declaration whose probabilities depend on its variables becomes one weighted rule per
+binding.
+
 Every law is checked first: names are declared, values lie in the constant's domain,
 constants of each kind occur only where the paper allows them, pf conditions mention only
 rigid constants (Assumption 4), and each ground pf declaration gives every value a
