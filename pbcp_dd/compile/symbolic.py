@@ -37,7 +37,14 @@ from ..diagrams.answer_sets import (
     threshold,
     variable_name,
 )
-from ..diagrams.counting import BlockWalker, FlatBdd, KeptBlock, add_to_bdd, weighted_count
+from ..diagrams.counting import (
+    BlockWalker,
+    FlatBdd,
+    KeptBlock,
+    add_to_bdd,
+    two_assignments,
+    weighted_count,
+)
 from ..diagrams.order import VariableOrder, choose_order
 from ..errors import InputError, ModelError
 from ..ground.grounder import Grounding
@@ -459,8 +466,9 @@ class SymbolicCompilation:
                weights: Mapping[int, tuple[float, float]], utilities: Mapping[int, float] | None = None) -> tuple[Node, Node]:
         manager = self.manager
         kept = sorted((b for b, _, _ in blocks if b is not None), key=lambda b: b.levels[0])
-        w, v = weighted_count(compiled.flat(), manager, kept, weights, utilities,
-                              level_count=len(compiled.answer_sets.level_of))
+        counted = weighted_count(compiled.flat(), manager, kept, weights, utilities,
+                                 level_count=len(compiled.answer_sets.level_of))
+        w, v = counted.weight, counted.value  # up to 2**counted.exponent, which every ratio cancels
         for block, allowed, variable in blocks:
             if block is None or not all(allowed):
                 mask = manager.projection(variable, [1.0 if a else 0.0 for a in allowed])
@@ -944,15 +952,8 @@ def _project(compiled: CompiledProgram, keep: set[Atom]) -> Function:
 
 def _branching(compiled: CompiledProgram, relation: Function, successor_atoms: set[Atom]) -> Function:
     """The assignments of the other atoms of `relation` that have two successors."""
-    bdd = compiled.bdd
-    names = _names(compiled, successor_atoms)
-    result = bdd.false
-    for atom in successor_atoms:
-        if atom not in compiled.answer_sets.level_of:
-            continue
-        x = compiled.answer_sets.var(atom)
-        result |= bdd.exist(names, relation & x) & bdd.exist(names, relation & ~x)
-    return result
+    levels = [compiled.answer_sets.level_of[a] for a in successor_atoms if a in compiled.answer_sets.level_of]
+    return two_assignments(compiled.bdd, relation, levels)
 
 
 def _exactly_one_each(compiled: CompiledProgram, cubes: Sequence[Sequence[Sequence[int]]]) -> Function:

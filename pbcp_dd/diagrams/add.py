@@ -69,6 +69,7 @@ class AddManager:
         self._terminals: dict[float, Node] = {}
         self._cache: dict[tuple[int, Node, Node], Node] = {}
         self._unary: dict[tuple[str, Node, object], Node] = {}
+        self._magnitude: dict[Node, tuple[float, float]] = {}
         self.zero = self.constant(0.0)
         self.one = self.constant(1.0)
 
@@ -297,6 +298,21 @@ class AddManager:
 
     def absolute(self, f: Node) -> Node:
         return self.map_terminals(f, abs, "abs")
+
+    def magnitude(self, f: Node) -> tuple[float, float]:
+        """(max |v|, min |v| over the v != 0) of the terminals of `f` ((0, inf) for 0), memoized
+        per node: weighted counting asks after every node it builds whether to rescale."""
+        cached = self._magnitude.get(f)
+        if cached is not None:
+            return cached
+        if self._var[f] == _TERMINAL:
+            a = abs(self._value[f])
+            result = (a, a) if a != 0.0 else (0.0, math.inf)
+        else:
+            parts = [self.magnitude(c) for c in self._children[f]]
+            result = (max(p[0] for p in parts), min(p[1] for p in parts))
+        self._magnitude[f] = result
+        return result
 
     def max_value(self, f: Node) -> float:
         return max(self.terminal_values(f))
@@ -565,6 +581,7 @@ class AddManager:
         """Forget memoized operations (nodes stay)."""
         self._cache.clear()
         self._unary.clear()
+        self._magnitude.clear()
 
 
 class Add:

@@ -15,12 +15,14 @@ result is, for each assignment of the kept variables,
 from __future__ import annotations
 
 import bisect
-from collections.abc import Mapping, Sequence
+import math
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 from dd import cudd
 from dd.cudd import Function
 
+from ..errors import ModelError, PbcpError
 from .add import AddManager, Node
 
 _TERMINAL_LEVEL = 1 << 30
@@ -125,6 +127,76 @@ class FlatBdd:
         return edge == 1
 
 
+@dataclass(frozen=True)
+class WeightedCount:
+    """The result of :func:`weighted_count`: the true weights are ``weight · 2**exponent``
+    and ``value · 2**exponent``.
+
+    The common power of two cancels in every ratio read off (T, O, R, normalized b0), so
+    the diagrams stay within a float's range however many answer sets there are."""
+
+    weight: Node
+    value: Node
+    exponent: int
+
+
+_HIGH = 2.0 ** 600
+"""Rescale a partial result whose largest terminal exceeds this (or lies below its inverse):
+far from both ends of a float's range, so that no product of two in-range factors leaves it,
+and never reached where today's counts stay within it (the results are then the same bits)."""
+_LOW = 1.0 / _HIGH
+
+
+def weights_out_of_range() -> PbcpError:
+    """Two parts of one weighted sum lie further apart than a float can hold."""
+    return ModelError(
+        "the weights of the answer sets span more than double precision can hold (the ratio of two "
+        "parts of one weighted count exceeds 2^1022), so some would be lost",
+        notes=["soft rules with very large weights, or very many auxiliary atoms whose weights differ, "
+               "cause this; write distributions as @log(p) probabilities, or make the weights smaller"])
+
+
+class _Scaled:
+    """Exact rescaling of (W, V) pairs by powers of two (see :class:`WeightedCount`)."""
+
+    def __init__(self, manager: AddManager) -> None:
+        self.manager = manager
+
+    def shift(self, f: Node, by: int) -> Node:
+        """f · 2**by, refused if a nonzero terminal would leave the normal floats (inexact)."""
+        if by == 0 or f == self.manager.zero:
+            return f
+        high, low = self.manager.magnitude(f)
+        if by < 0 and math.frexp(low)[1] + by < -1021:  # low · 2**by below 2**-1022
+            raise weights_out_of_range()
+        if by > 0 and math.frexp(high)[1] + by > 1023:
+            raise weights_out_of_range()
+        return self.manager.scale(f, math.ldexp(1.0, by))
+
+    def align(self, parts: Sequence[tuple[Node, Node, int]]) -> tuple[list[tuple[Node, Node]], int]:
+        """The pairs brought to one exponent (the largest among the nonzero ones)."""
+        zero = self.manager.zero
+        exponents = [e for w, v, e in parts if w != zero or v != zero]
+        if not exponents:
+            return [(w, v) for w, v, _ in parts], 0
+        top = max(exponents)
+        aligned = []
+        for w, v, e in parts:
+            if w == zero and v == zero:
+                aligned.append((w, v))
+            else:
+                aligned.append((self.shift(w, e - top), self.shift(v, e - top)))
+        return aligned, top
+
+    def normalize(self, w: Node, v: Node, e: int) -> tuple[Node, Node, int]:
+        """(w, v, e) with the largest terminal brought back near 1 if it left [2^-600, 2^600]."""
+        high = max(self.manager.magnitude(w)[0], self.manager.magnitude(v)[0])
+        if high == 0.0 or _LOW <= high <= _HIGH:
+            return w, v, e
+        k = math.frexp(high)[1]
+        return self.shift(w, -k), self.shift(v, -k), e + k
+
+
 def weighted_count(
     flat: FlatBdd,
     manager: AddManager,
@@ -133,12 +205,16 @@ def weighted_count(
     utilities: Mapping[int, float] | None = None,
     *,
     level_count: int,
-) -> tuple[Node, Node]:
-    """(W, V) as ADDs over the kept variables (see the module docstring).
+) -> WeightedCount:
+    """(W, V) as ADDs over the kept variables (see the module docstring), up to a common
+    power of two (:class:`WeightedCount`).
 
     `weights` maps a level to its (false, true) weights (default (1, 1)); `utilities`
     maps a level to the utility of its atom being true.  `level_count` is the number of
-    BDD levels (levels from 0 to level_count - 1 are summed unless kept).
+    BDD levels (levels from 0 to level_count - 1 are summed unless kept).  Every partial
+    result carries its own exponent and is rescaled by a power of two when its terminals
+    leave [2^-600, 2^600], so no count overflows (10i10p10r's D1 has 2.7e38 answer sets,
+    larger dialogs more than 1e308) and the arithmetic is otherwise the plain one.
     """
     utilities = utilities or {}
     block_at: dict[int, KeptBlock] = {}
@@ -158,36 +234,40 @@ def weighted_count(
         w0, w1 = weights.get(level, (1.0, 1.0))
         step_w[level] = w0 + w1
         step_q[level] = utilities.get(level, 0.0) * w1
-    segments: dict[tuple[int, int], tuple[float, float]] = {}
+    segments: dict[tuple[int, int], tuple[float, float, int]] = {}
 
-    def segment(start: int, stop: int) -> tuple[float, float]:
-        """(P, Q) of the summed levels in [start, stop): (W, V) -> (P W, P V + Q W)."""
+    def segment(start: int, stop: int) -> tuple[float, float, int]:
+        """(P, Q, e) of the summed levels in [start, stop): (W, V) -> 2^e (P W, P V + Q W)."""
         key = (start, stop)
         cached = segments.get(key)
         if cached is not None:
             return cached
-        p, q = 1.0, 0.0
+        p, q, e = 1.0, 0.0, 0
         for level in range(min(stop, level_count) - 1, start - 1, -1):
             s = step_w[level]
             q = s * q + step_q[level] * p
             p = s * p
-        segments[key] = (p, q)
-        return p, q
+            if p > _HIGH:  # exact: a power of two
+                k = math.frexp(p)[1]
+                p, q, e = math.ldexp(p, -k), math.ldexp(q, -k), e + k
+        segments[key] = (p, q, e)
+        return p, q, e
 
     zero, one = manager.zero, manager.one
-    results: dict[int, tuple[Node, Node]] = {0: (one, zero), 1: (zero, zero)}
+    scaled = _Scaled(manager)
+    results: dict[int, tuple[Node, Node, int]] = {0: (one, zero, 0), 1: (zero, zero, 0)}
 
-    def lifted(edge: int, start: int) -> tuple[Node, Node]:
+    def lifted(edge: int, start: int) -> tuple[Node, Node, int]:
         """F(edge, start): the result for `edge` with the levels from `start` down."""
-        w, v = results[edge]
-        p, q = segment(start, flat.edge_level(edge))
+        w, v, e = results[edge]
+        p, q, k = segment(start, flat.edge_level(edge))
         if p == 1.0 and q == 0.0:
-            return w, v
+            return w, v, e + k
         scaled_w = manager.scale(w, p)
         scaled_v = manager.scale(v, p)
         if q != 0.0:
             scaled_v = manager.add(scaled_v, manager.scale(w, q))
-        return scaled_w, scaled_v
+        return scaled.normalize(scaled_w, scaled_v, e + k)
 
     walkers = {id(b): BlockWalker(flat, b) for b in kept}
     dependencies: dict[int, list[int]] = {}
@@ -220,20 +300,21 @@ def weighted_count(
         entered = block_at.get(level)
         if entered is not None:
             end = block_end[id(entered)]
-            parts = [lifted(d, end) for d in deps]
+            parts, e = scaled.align([lifted(d, end) for d in deps])
             w = manager.node(entered.variable, [p[0] for p in parts])
             v = manager.node(entered.variable, [p[1] for p in parts])
         else:
             w0, w1 = weights.get(level, (1.0, 1.0))
             u = utilities.get(level, 0.0)
-            (lw, lv), (hw, hv) = lifted(deps[0], level + 1), lifted(deps[1], level + 1)
+            ((lw, lv), (hw, hv)), e = scaled.align([lifted(deps[0], level + 1), lifted(deps[1], level + 1)])
             w = manager.add(manager.scale(lw, w0), manager.scale(hw, w1))
             v = manager.add(manager.scale(lv, w0), manager.scale(hv, w1))
             if u != 0.0:
                 v = manager.add(v, manager.scale(hw, u * w1))
-        results[edge] = (w, v)
+        results[edge] = scaled.normalize(w, v, e)
 
-    return lifted(flat.root, 0)
+    w, v, e = lifted(flat.root, 0)
+    return WeightedCount(w, v, e)
 
 
 class BlockWalker:
@@ -311,6 +392,59 @@ class BlockWalker:
             reached = self._follow(path[k], cube, first + flips[-1] + 1)
             result.append(self._base_end(reached))
         return result
+
+
+def two_assignments(bdd: cudd.BDD, relation: Function, quantified: Iterable[int]) -> Function:
+    """The assignments of the other variables under which `relation` has two or more
+    assignments of the variables at the levels `quantified` (two successors of one (s, a, pf)).
+
+    One bottom-up pass computes, per node, the pair (some assignment, two assignments),
+    ``∃Q f`` and ``∃≥2 Q f``: at a quantified level ``(l1 ∨ h1, l2 ∨ h2 ∨ (l1 ∧ h1))``, at
+    another an if-then-else; a quantified level that an edge skips lets both of its values
+    through, so it doubles ``∃Q``.  Linear in the BDD, where testing each quantified atom for
+    both values quantified twice per atom (quadratic in the values of a large fluent).
+    """
+    flat = FlatBdd(relation)
+    levels = sorted(set(quantified))
+    count = len(bdd.vars)
+    is_quantified = [False] * (count + 1)
+    for level in levels:
+        is_quantified[level] = True
+    below = [0] * (count + 2)  # below[l]: quantified levels < l
+    for level in range(count + 1):
+        below[level + 1] = below[level] + (1 if level < count and is_quantified[level] else 0)
+    true, false = bdd.true, bdd.false
+    memo: dict[int, tuple[Function, Function]] = {0: (true, false), 1: (false, false)}
+
+    def at(edge: int) -> int:
+        return min(flat.edge_level(edge), count)
+
+    def lift(edge: int, start: int) -> tuple[Function, Function]:
+        one, two = memo[edge]
+        if below[at(edge)] - below[start] > 0:
+            two = two | one
+        return one, two
+
+    stack = [flat.root]
+    while stack:
+        edge = stack[-1]
+        if edge in memo:
+            stack.pop()
+            continue
+        low, high = flat.child(edge, False), flat.child(edge, True)
+        missing = [e for e in (low, high) if e not in memo]
+        if missing:
+            stack.extend(missing)
+            continue
+        stack.pop()
+        level = flat.edge_level(edge)
+        (l1, l2), (h1, h2) = lift(low, level + 1), lift(high, level + 1)
+        if is_quantified[level]:
+            memo[edge] = (l1 | h1, l2 | h2 | (l1 & h1))
+        else:
+            x = bdd.var(bdd.var_at_level(level))
+            memo[edge] = (bdd.ite(x, h1, l1), bdd.ite(x, h2, l2))
+    return lift(flat.root, 0)[1]
 
 
 def add_to_bdd(
