@@ -20,7 +20,7 @@ report the same canonical counterexamples as the enumeration.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 
@@ -93,6 +93,30 @@ from .vocabulary import NA, Action, ValueTuple, Vocabulary, action_name, domains
 # ---------------------------------------------------------------------------------------
 
 
+class ActionCube(Sequence[int]):
+    """The program literals of one action assignment: the no-action literals `base` with a
+    few positions changed (one list per action was quadratic in the actions)."""
+
+    __slots__ = ("base", "changes")
+
+    def __init__(self, base: tuple[int, ...], changes: Mapping[int, int]) -> None:
+        self.base = base
+        self.changes = dict(changes)
+
+    def __len__(self) -> int:
+        return len(self.base)
+
+    def __getitem__(self, index: int) -> int:  # type: ignore[override]
+        if index < 0:
+            index += len(self.base)
+        return self.changes.get(index, self.base[index])
+
+    def __iter__(self) -> Iterator[int]:
+        changes = self.changes
+        for i, literal in enumerate(self.base):
+            yield changes.get(i, literal)
+
+
 @dataclass
 class CompiledProgram:
     """A grounding, its signature, variable order and answer-set BDD."""
@@ -154,6 +178,8 @@ class CompiledProgram:
         whether the atoms fixed by the grounding allow it.
         """
         fixed = self.answer_sets.fixed
+        if literal_cubes and not tuple(also) and all(isinstance(c, ActionCube) for c in literal_cubes):
+            return self._sparse_action_block(variable, literal_cubes)  # type: ignore[arg-type]
         mentioned: set[int] = set(also)
         for cube in literal_cubes:
             mentioned.update(map(abs, cube))
@@ -168,7 +194,36 @@ class CompiledProgram:
             cubes.append(tuple(truth.get(a, False) for a in atoms) if possible else None)
         if not levels:
             return None, allowed
-        return KeptBlock(variable, levels, tuple(cubes)), allowed
+        return KeptBlock.from_cubes(variable, levels, cubes), allowed
+
+    def _sparse_action_block(self, variable: int, cubes: Sequence[ActionCube]) -> tuple[KeptBlock | None, list[bool]]:
+        """`block` for action cubes, from their changes to the no-action cube they share: the
+        no-action cube is the base, so each action costs its one or two changed atoms."""
+        fixed = self.answer_sets.fixed
+        level_of = self.answer_sets.level_of
+        groups: dict[tuple[int, ...], list[int]] = {}
+        for i, cube in enumerate(cubes):
+            groups.setdefault(cube.base, []).append(i)
+        if len(groups) > 1:
+            raise ValueError("action cubes of one block share their no-action cube")
+        base_literals = cubes[0].base
+        truth = {abs(lit): lit > 0 for lit in base_literals}
+        atoms = sorted((a for a in truth if a not in fixed), key=level_of.__getitem__)
+        index = {a: i for i, a in enumerate(atoms)}
+        levels = tuple(level_of[a] for a in atoms)
+        base = tuple(truth[a] for a in atoms)
+        wrong = {a for a, v in truth.items() if a in fixed and fixed[a] != v}
+        allowed = []
+        flips: list[tuple[int, ...] | None] = []
+        for cube in cubes:
+            changed = {abs(lit): lit > 0 for lit in cube.changes.values()}
+            possible = all(fixed[a] == v for a, v in changed.items() if a in fixed) and wrong <= changed.keys()
+            allowed.append(possible)
+            flips.append(tuple(sorted(index[a] for a, v in changed.items() if a in index and v != truth[a]))
+                         if possible else None)
+        if not levels:
+            return None, allowed
+        return KeptBlock(variable, levels, base, tuple(flips)), allowed
 
 
 def determined_atoms(grounding: Grounding, values: Mapping[Symbol, bool]) -> dict[Atom, bool]:
@@ -499,25 +554,26 @@ class SymbolicCompilation:
 
     # --- actions ------------------------------------------------------------------------
 
-    def _action_cubes(self) -> list[tuple[Action, list[int]]]:
+    def _action_cubes(self) -> list[tuple[Action, ActionCube]]:
         """Program literals of every candidate action assignment (none, then each action)."""
         atoms = self._action_atom_triples()
         none: list[int] = []
+        positions: list[int] = []
         for _, true_atom, false_atom in atoms:
+            positions.append(len(none))
             if true_atom is not None:
                 none.append(-true_atom)
             if false_atom is not None:
                 none.append(false_atom)
-        candidates: list[tuple[Action, list[int]]] = [(None, none)]
-        for index, (constant, true_atom, false_atom) in enumerate(atoms):
+        base = tuple(none)
+        candidates: list[tuple[Action, ActionCube]] = [(None, ActionCube(base, {}))]
+        for (constant, true_atom, false_atom), position in zip(atoms, positions, strict=True):
             if true_atom is None:
                 continue
-            literals = list(none)
-            position = sum(1 for _, t, f in atoms[:index] for x in (t, f) if x is not None)
-            literals[position] = true_atom
+            changes = {position: true_atom}
             if false_atom is not None:
-                literals[position + 1] = -false_atom
-            candidates.append((constant, literals))
+                changes[position + 1] = -false_atom
+            candidates.append((constant, ActionCube(base, changes)))
         return candidates
 
     def _actions(self, decoder: Decoder) -> tuple[Action, ...]:
@@ -538,12 +594,6 @@ class SymbolicCompilation:
     def _action_block(self, variable: int) -> tuple[KeptBlock | None, list[bool], int]:
         by_action = dict(self._candidates)
         block, allowed = self.d1.block(variable, [by_action[a] for a in self.actions])
-        if block is not None:
-            none = by_action[None]
-            truth = {abs(lit): lit > 0 for lit in none}
-            levels_atoms = {self.d1.answer_sets.level_of[abs(lit)]: abs(lit) for lit in none if abs(lit) in self.d1.answer_sets.level_of}
-            base = tuple(truth[levels_atoms[level]] for level in block.levels)
-            block = KeptBlock(block.variable, block.levels, block.cubes, base)
         return block, allowed, variable
 
     def _check_concurrency(self, decoder: Decoder) -> None:
@@ -640,7 +690,7 @@ class SymbolicCompilation:
         action_cubes = [by_action[a] for a in self.actions]
         atoms_of = lambda cubes: {abs(lit) for block in cubes for cube in block for lit in cube}  # noqa: E731
         x0, x1, pf = atoms_of(state0), atoms_of(state1), atoms_of(pf_cubes)
-        act = {abs(lit) for cube in action_cubes for lit in cube}
+        act = {abs(lit) for lit in by_action[None]}  # every action cube has the same atoms
         relation = _project(d1, x0 | x1 | pf | act)
 
         # two successors (the first (s, a, pf) in canonical order)

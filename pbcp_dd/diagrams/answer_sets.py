@@ -276,17 +276,13 @@ def _care_closure(care: set[Atom], heads: Mapping[Atom, Sequence[Rule]], rule_at
                 if atom in closure:
                     continue
                 own = heads.get(atom)
-                if not own or atom not in _unfixed(own, rule_atoms):
+                if not own or not any(atom in rule_atoms[id(rule)] for rule in own):
                     continue
                 # defined from the group only: every rule mentions the group, and nothing else
                 if all(rule_atoms[id(rule)] - {atom} and rule_atoms[id(rule)] - {atom} <= closure for rule in own):
                     closure.add(atom)
                     frontier.append(atom)
     return closure
-
-
-def _unfixed(rules: Sequence[Rule], rule_atoms: Mapping[int, frozenset[Atom]]) -> frozenset[Atom]:
-    return frozenset().union(*(rule_atoms[id(rule)] for rule in rules))
 
 
 class _Builder:

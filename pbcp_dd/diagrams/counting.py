@@ -32,15 +32,28 @@ _TERMINAL_LEVEL = 1 << 30
 class KeptBlock:
     """BDD levels that become one ADD variable.
 
-    `cubes[v][i]` is the truth of `levels[i]` for value v; a value whose cube is None is
-    impossible (an atom fixed by the grounding contradicts it) and gets weight 0.
+    Value v's cube (the truth of each of `levels`) is `base` with the positions `flips[v]`
+    negated; a value whose flips are None is impossible (an atom fixed by the grounding
+    contradicts it) and gets weight 0.  Sparse, because an action's cube differs from the
+    no-action cube in one or two of thousands of atoms (dense cubes made the action block
+    quadratic in the actions).
     """
 
     variable: int
     levels: tuple[int, ...]
-    cubes: tuple[tuple[bool, ...] | None, ...]
-    base: tuple[bool, ...] | None = None
-    """The cube most values agree with (computed if not given), see `BlockWalker`."""
+    base: tuple[bool, ...]
+    flips: tuple[tuple[int, ...] | None, ...]
+
+    @staticmethod
+    def from_cubes(variable: int, levels: Sequence[int], cubes: Sequence[Sequence[bool] | None],
+                   base: Sequence[bool] | None = None) -> KeptBlock:
+        """The block of dense cubes; `base` defaults to each level's most common value."""
+        possible = [c for c in cubes if c is not None]
+        width = len(levels)
+        if base is None:
+            base = [sum(c[i] for c in possible) * 2 > len(possible) for i in range(width)] if possible else [False] * width
+        flips = tuple(None if c is None else tuple(i for i in range(width) if c[i] != base[i]) for c in cubes)
+        return KeptBlock(variable, tuple(levels), tuple(base), flips)
 
 
 class FlatBdd:
@@ -330,23 +343,17 @@ class BlockWalker:
         self.flat = flat
         self.first = block.levels[0]
         self.end = self.first + len(block.levels)
-        cubes = [c for c in block.cubes if c is not None]
-        width = len(block.levels)
-        if block.base is not None:
-            self.base = block.base
-        else:
-            self.base = tuple(sum(c[i] for c in cubes) * 2 > len(cubes) for i in range(width)) if cubes else ()
-        self.flips: list[tuple[int, ...] | None] = [
-            None if c is None else tuple(i for i in range(width) if c[i] != self.base[i]) for c in block.cubes
-        ]
-        self.cubes = block.cubes
+        self.base = block.base
+        self.flips = block.flips
         self.base_end: dict[int, int] = {}
 
-    def _follow(self, edge: int, cube: tuple[bool, ...], stop: int) -> int:
-        flat, first = self.flat, self.first
+    def _follow(self, edge: int, flips: tuple[int, ...], stop: int) -> int:
+        flat, first, base = self.flat, self.first, self.base
+        flipped = frozenset(flips)
         level = flat.edge_level(edge)
         while first <= level < stop:
-            edge = flat.child(edge, cube[level - first])
+            i = level - first
+            edge = flat.child(edge, base[i] != (i in flipped))
             level = flat.edge_level(edge)
         return edge
 
@@ -378,8 +385,8 @@ class BlockWalker:
             self.base_end[visited] = edge
         base_end = edge
         result = []
-        for cube, flips in zip(self.cubes, self.flips, strict=True):
-            if cube is None or flips is None:
+        for flips in self.flips:
+            if flips is None:
                 result.append(1)
                 continue
             if not flips:
@@ -389,7 +396,7 @@ class BlockWalker:
             if k == len(path):
                 result.append(base_end)
                 continue
-            reached = self._follow(path[k], cube, first + flips[-1] + 1)
+            reached = self._follow(path[k], flips, first + flips[-1] + 1)
             result.append(self._base_end(reached))
         return result
 

@@ -87,26 +87,26 @@ def test_the_issue_description_is_refused_before_it_grows(tmp_path: Path, small_
     assert time.monotonic() - started < 10
     assert crossing.at is None  # refused by the estimate, long before the limit
     message = error.value.render()
-    assert message.startswith(f"{path}:4:5: error: grounding D0 (m = 0) would need about 300.5 TiB of memory, "
+    # the uniqueness of Pos's value is one count per instance (linear in the values), so the
+    # largest rule is the choice of the initial value: 1,000 x 1,000 instances x 1,000 values
+    assert message.startswith(f"{path}:4:5: error: grounding D0 (m = 0) would need about 456.7 GiB of memory, "
                               "far more than the limit leaves (")
-    assert message.splitlines()[0].endswith("): an LPMLN rule generated here has about 1.0e+12 ground instances")
+    assert message.splitlines()[0].endswith("): an LPMLN rule generated here has about 1,000,000,000 ground instances")
     notes = message.splitlines()[1:]
-    assert notes[0] == ("  note: the rule: `#false :- pbcp_sort_cell(A0); pbcp_sort_cell(A1); fl_Pos(A0,A1,V1,I); "
-                        "fl_Pos(A0,A1,V2,I); V1 != V2.`")
-    assert notes[1] == ("  note: the fluent Pos has 1,000,000 instances (1,000 × 1,000 argument values) with 1,000 "
-                        "values each: 1,000,000,000 atoms (fl_Pos/4) at each of 1 time step")
-    assert f"  note: also large: {path}:4:5: about 1,000,000,000 instances of `{{ fl_Pos(A0,A1,V,0) }}" in notes[2]
+    assert notes[0] == "  note: the rule: `{ fl_Pos(A0,A1,V,0) } :- pbcp_sort_cell(A0); pbcp_sort_cell(A1); pbcp_sort_cell(V).`"
+    assert f"  note: also large: {path}:4:5: about 1,000,000 instances of `#false :- pbcp_sort_cell(A0); " in notes[1]
     assert notes[3] == "  note: it ranges over the sort cell (1,000 objects)"
     assert notes[4].startswith("  note: to make it smaller: fewer objects in the sorts it ranges over")
-    assert notes[5] == "  note: the estimate: about 1.0e+12 ground rules and 1,000,001,003 atoms, at about 250 bytes a rule"
+    assert notes[5] == "  note: the estimate: about 1,002,001,004 ground rules and 1,000,001,003 atoms, at about 250 bytes a rule"
     assert notes[6].endswith(f"raising the limit ({MEMORY_LIMIT_VARIABLE}, now "
                              f"{memory.gib(small_limit)}) would not help")
 
 
 def test_a_grounding_past_the_limit_stops_within_seconds(tmp_path: Path, small_limit: int) -> None:
-    # 40 cells: 2.6 million ground rules, about 0.9 GiB -- not certainly too large for the
-    # estimate, so the limit itself stops it
-    path = positions(tmp_path / "pos.pbcp", 40)
+    # 120 cells: 1.7 million choices of the initial value (the uniqueness of the value is one
+    # count per instance), about 0.6 GiB -- not certainly too large for the estimate, so the
+    # limit itself stops it
+    path = positions(tmp_path / "pos.pbcp", 120)
     program = load_program([path])
     with Crossing(small_limit) as crossing, pytest.raises(MemoryLimitError) as error:
         Grounding(program, 0)
@@ -117,10 +117,9 @@ def test_a_grounding_past_the_limit_stops_within_seconds(tmp_path: Path, small_l
     message = error.value.render()
     assert message.startswith(f"{path}:4:5: error: grounding D0 (m = 0) stopped at the memory limit (")
     assert message.splitlines()[0].endswith(f", limit {memory.gib(small_limit)}): an LPMLN rule generated here "
-                                            "has about 2,560,000 ground instances")
-    assert ("  note: the fluent Pos has 1,600 instances (40 × 40 argument values) with 40 values each: 64,000 "
-            "atoms (fl_Pos/4) at each of 1 time step") in message
-    assert "  note: it ranges over the sort cell (40 objects)" in message
+                                            "has about 1,728,000 ground instances")
+    assert "  note: the rule: `{ fl_Pos(A0,A1,V,0) } :- pbcp_sort_cell(A0); pbcp_sort_cell(A1); pbcp_sort_cell(V).`" in message
+    assert "  note: it ranges over the sort cell (120 objects)" in message
     assert f"  note: the limit is {MEMORY_LIMIT_VARIABLE} (now {memory.gib(small_limit)}); if the machine" in message
     del error
     gc.collect()
@@ -137,8 +136,8 @@ def test_the_command_line_says_it_without_a_traceback(tmp_path: Path, small_limi
     assert main(["compile", str(path), "-o", str(tmp_path / "pos.pomdp")]) == 1
     assert time.monotonic() - started < 20
     err = capsys.readouterr().err
-    assert err.startswith(f"{path}:4:5: error: grounding D0 (m = 0) would need about 2.4e+04 TiB of memory")
-    assert "an LPMLN rule generated here has about 8.1e+13 ground instances" in err
+    assert err.startswith(f"{path}:4:5: error: grounding D0 (m = 0) would need about 12.0 TiB of memory")
+    assert "an LPMLN rule generated here has about 27,000,000,000 ground instances" in err
     assert "Traceback" not in err
     assert not (tmp_path / "pos.pomdp").exists()
 
@@ -147,7 +146,7 @@ def test_clingo_bad_alloc_under_an_address_space_limit_is_the_same_error(tmp_pat
                                                                         monkeypatch: pytest.MonkeyPatch) -> None:
     # `ulimit -v`: clingo's allocation fails below the memory limit (which is left high)
     monkeypatch.setenv(MEMORY_LIMIT_VARIABLE, "64")
-    program = load_program([positions(tmp_path / "pos.pbcp", 40)])
+    program = load_program([positions(tmp_path / "pos.pbcp", 120)])
     statm = Path("/proc/self/statm").read_text().split()
     mapped = int(statm[0]) * resource.getpagesize()
     before = resource.getrlimit(resource.RLIMIT_AS)
@@ -161,7 +160,7 @@ def test_clingo_bad_alloc_under_an_address_space_limit_is_the_same_error(tmp_pat
     assert "error: grounding D0 (m = 0) ran out of memory at " in message
     assert ", below the limit of 64.0 GiB (an allocation failed: MemoryError" in message
     assert "; the address space is bounded, `ulimit -v`, or the machine is out of memory)" in message
-    assert "an LPMLN rule generated here has about 2,560,000 ground instances" in message
+    assert "an LPMLN rule generated here has about 1,728,000 ground instances" in message
 
 
 def test_python_growth_stops_at_the_limit_and_the_address_space_comes_back(small_limit: int) -> None:

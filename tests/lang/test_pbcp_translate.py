@@ -107,7 +107,7 @@ def test_implicit_rules_of_each_kind() -> None:
     for rule in [
         "{fl_Pos(V,0)} :- pbcp_sort_door(V).",                       # regular fluents start anywhere
         "{fl_Pos(V,I+1)} :- fl_Pos(V,I), pbcp_astep(I).",            # inertialFluent
-        ":- fl_Pos(V1,I), fl_Pos(V2,I), V1 != V2.",                   # uniqueness
+        ":- pbcp_step(I), #count { V : fl_Pos(V,I) } >= 2.",          # uniqueness (linear when grounded)
         ":- pbcp_step(I), not fl_Pos(V,I) : pbcp_sort_door(V).",      # existence
         "{act_Listen(t,I); act_Listen(f,I)} :- pbcp_astep(I).",       # actions are exogenous
         "{obs_Heard(na,I)} :- pbcp_step(I).",                        # NA by default

@@ -1580,6 +1580,11 @@ class Translator:
             def atom(value: str, step: str | None, predicate: str = predicate, arguments: list[str] = arguments) -> str:
                 return self._format(predicate, arguments, value, step)
 
+            def at_most_one(step: str | None) -> str:
+                """Two values at once, as one count: linear in the values when grounded, where
+                ``c(V1), c(V2), V1 != V2`` gave a rule per pair (quadratic in a 1,000-cell fluent)."""
+                return f"#count {{ V : {atom('V', step)} }} >= 2"
+
             def rule(head: str | None, body: list[str], guards: list[str] = guards) -> str:
                 body = [*guards, *body]
                 if head is None:
@@ -1593,7 +1598,7 @@ class Translator:
                 if constant.inertial:
                     emitted.append(rule("{" + atom("V", "I+1") + "}", [atom("V", "I"), "pbcp_astep(I)"]))
             if kind in ("regular", "sd", "observation"):
-                emitted.append(rule(None, [atom("V1", "I"), atom("V2", "I"), "V1 != V2"]))
+                emitted.append(rule(None, ["pbcp_step(I)", at_most_one("I")]))
                 values = f"{atom('V', 'I')} : pbcp_sort_{sort}(V)"
                 if kind == "observation":
                     values = f"{atom('na', 'I')}; not {atom('V', 'I')} : pbcp_sort_{sort}(V)"
@@ -1607,16 +1612,16 @@ class Translator:
                 emitted.append(rule(None, [atom("t", "I"), atom("f", "I")]))
                 emitted.append(rule(None, ["pbcp_astep(I)", "not " + atom("t", "I"), "not " + atom("f", "I")]))
             if kind == "pf":
-                emitted.append(rule(None, [atom("V1", "I"), atom("V2", "I"), "V1 != V2"]))
+                emitted.append(rule(None, ["pbcp_astep(I)", at_most_one("I")]))
                 emitted.append(rule(None, ["pbcp_astep(I)", f"not {atom('V', 'I')} : pbcp_sort_{sort}(V)"]))
             if kind == "rigid":
-                emitted.append(rule(None, [atom("V1", None), atom("V2", None), "V1 != V2"]))
+                emitted.append(rule(None, [at_most_one(None)]))
                 emitted.append(rule(None, [f"not {atom('V', None)} : pbcp_sort_{sort}(V)"]))
                 if constant.boolean:
                     emitted.append(rule(atom("f", None), [f"not {atom('t', None)}"]))
             if kind == "initpf":
                 init_emitted.append(f"% {constant.describe()}")
-                init_emitted.append(rule(None, [atom("V1", "0"), atom("V2", "0"), "V1 != V2"]))
+                init_emitted.append(rule(None, [at_most_one("0")]))
                 init_emitted.append(rule(None, [f"not {atom('V', '0')} : pbcp_sort_{sort}(V)"]))
             if len(emitted) > 1:
                 lines += [(line, None if line.startswith("%") else constant.span) for line in emitted]
