@@ -107,7 +107,7 @@ def test_implicit_rules_of_each_kind() -> None:
     for rule in [
         "{fl_Pos(V,0)} :- pbcp_sort_door(V).",                       # regular fluents start anywhere
         "{fl_Pos(V,I+1)} :- fl_Pos(V,I), pbcp_astep(I).",            # inertialFluent
-        ":- pbcp_step(I), #count { V : fl_Pos(V,I) } >= 2.",          # uniqueness (linear when grounded)
+        ":- fl_Pos(V1,I), fl_Pos(V2,I), V1 != V2.",                   # uniqueness
         ":- pbcp_step(I), not fl_Pos(V,I) : pbcp_sort_door(V).",      # existence
         "{act_Listen(t,I); act_Listen(f,I)} :- pbcp_astep(I).",       # actions are exogenous
         "{obs_Heard(na,I)} :- pbcp_step(I).",                        # NA by default
@@ -164,3 +164,15 @@ def test_exactly_one_action_is_schematic_over_every_argument_sort() -> None:
     assert ("pbcp_some_action(X_I) :- pbcp_astep(X_I), pbcp_sort_item(Y0), pbcp_sort_room(Y1), "
             "act_Deliver(Y0,Y1,t,X_I).") in text
     assert "pbcp_some_action(X_I) :- pbcp_astep(X_I), act_Wait(t,X_I)." in text
+
+
+def test_uniqueness_of_a_large_domain_is_one_count() -> None:
+    """Past 32 values, "one value at a time" is one #count (linear when grounded), not a rule
+    per pair of values; up to 32 the pairwise rule stays (the explanations read it)."""
+    def uniqueness(cells: int) -> list[str]:
+        text = translate_programs([parse_pbcp(f":- sorts cell.\n:- objects 1..{cells} :: cell.\n"
+                                              ":- constants Pos :: inertialFluent(cell); Go :: exogenousAction.\n",
+                                              "t.pbcp")], {}).text
+        return [line for line in text.splitlines() if "V1 != V2" in line or "#count" in line]
+    assert uniqueness(32) == [":- fl_Pos(V1,I), fl_Pos(V2,I), V1 != V2."]
+    assert uniqueness(33) == [":- pbcp_step(I), #count { V : fl_Pos(V,I) } >= 2."]

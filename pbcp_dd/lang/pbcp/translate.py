@@ -90,6 +90,8 @@ _WHERE_LIMIT = 1_000_000
 """pbcp_applies(id, pf predicate, (instance arguments), (other variables), step): pf declaration
 `id` applies to that instance (its condition holds, it is not defeated)."""
 SOME_ACTION_PREDICATE = "pbcp_some_action"
+PAIRWISE_UP_TO = 32
+"""A constant with more values says "one value at a time" with one #count, not a rule per pair."""
 """pbcp_some_action(step): some action is true at that step (`exactly one action`, `at least one action`)."""
 
 # kind name -> (pBC+ kind, LPMLN prefix)
@@ -1580,10 +1582,14 @@ class Translator:
             def atom(value: str, step: str | None, predicate: str = predicate, arguments: list[str] = arguments) -> str:
                 return self._format(predicate, arguments, value, step)
 
-            def at_most_one(step: str | None) -> str:
-                """Two values at once, as one count: linear in the values when grounded, where
-                ``c(V1), c(V2), V1 != V2`` gave a rule per pair (quadratic in a 1,000-cell fluent)."""
-                return f"#count {{ V : {atom('V', step)} }} >= 2"
+            def unique(step: str | None, steps: str | None, values: int = len(symbols.sorts.get(sort, ()))) -> list[str]:
+                """The body of "two values at once": a rule per pair of values, ``c(V1), c(V2),
+                V1 != V2`` (the shape the explanations of a violation read), or, past
+                PAIRWISE_UP_TO values, one count, linear in the values when grounded where the
+                pairs are quadratic (half a million rules for a 1,000-cell fluent)."""
+                if values <= PAIRWISE_UP_TO:
+                    return [atom("V1", step), atom("V2", step), "V1 != V2"]
+                return [*([steps] if steps else []), f"#count {{ V : {atom('V', step)} }} >= 2"]
 
             def rule(head: str | None, body: list[str], guards: list[str] = guards) -> str:
                 body = [*guards, *body]
@@ -1598,7 +1604,7 @@ class Translator:
                 if constant.inertial:
                     emitted.append(rule("{" + atom("V", "I+1") + "}", [atom("V", "I"), "pbcp_astep(I)"]))
             if kind in ("regular", "sd", "observation"):
-                emitted.append(rule(None, ["pbcp_step(I)", at_most_one("I")]))
+                emitted.append(rule(None, unique("I", "pbcp_step(I)")))
                 values = f"{atom('V', 'I')} : pbcp_sort_{sort}(V)"
                 if kind == "observation":
                     values = f"{atom('na', 'I')}; not {atom('V', 'I')} : pbcp_sort_{sort}(V)"
@@ -1612,16 +1618,16 @@ class Translator:
                 emitted.append(rule(None, [atom("t", "I"), atom("f", "I")]))
                 emitted.append(rule(None, ["pbcp_astep(I)", "not " + atom("t", "I"), "not " + atom("f", "I")]))
             if kind == "pf":
-                emitted.append(rule(None, ["pbcp_astep(I)", at_most_one("I")]))
+                emitted.append(rule(None, unique("I", "pbcp_astep(I)")))
                 emitted.append(rule(None, ["pbcp_astep(I)", f"not {atom('V', 'I')} : pbcp_sort_{sort}(V)"]))
             if kind == "rigid":
-                emitted.append(rule(None, [at_most_one(None)]))
+                emitted.append(rule(None, unique(None, None)))
                 emitted.append(rule(None, [f"not {atom('V', None)} : pbcp_sort_{sort}(V)"]))
                 if constant.boolean:
                     emitted.append(rule(atom("f", None), [f"not {atom('t', None)}"]))
             if kind == "initpf":
                 init_emitted.append(f"% {constant.describe()}")
-                init_emitted.append(rule(None, [at_most_one("0")]))
+                init_emitted.append(rule(None, unique("0", None)))
                 init_emitted.append(rule(None, [f"not {atom('V', '0')} : pbcp_sort_{sort}(V)"]))
             if len(emitted) > 1:
                 lines += [(line, None if line.startswith("%") else constant.span) for line in emitted]
