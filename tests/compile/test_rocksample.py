@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -18,9 +19,11 @@ import numpy.typing as npt
 import pytest
 
 from pbcp_dd.compile import compile_factored, compile_flat
+from pbcp_dd.errors import PbcpError
 from pbcp_dd.frontend import load_program
-from pbcp_dd.io.pomdpx import load_pomdpx
+from pbcp_dd.io.pomdpx import load_pomdpx, save_pomdpx
 from pbcp_dd.model.factored import FactoredPomdp, Parent, Slice, Table
+from pbcp_dd.solve import solve
 from tests.compile.rocksample_reference import MAP_3_2, MAP_7_8, accuracy, rocksample
 from tests.compile.test_encodings import _assert_same
 from tests.conftest import ENCODINGS
@@ -184,9 +187,55 @@ def test_reference_is_sarsops_file() -> None:
             assert np.max(np.abs(mine.values - theirs.values)) <= 5e-7, (kind, mine.child)
 
 
+@pytest.fixture(scope="module")
+def rocksample_7_8() -> FactoredPomdp:
+    return _compiled(ROCKSAMPLE)
+
+
 @pytest.mark.skipif(SARSOP_7_8 is None or not SARSOP_7_8.exists(),
                     reason="needs $SARSOP_DIR with examples/POMDPX/RockSample_7_8.pomdpx (a SARSOP checkout)")
-def test_rocksample_7_8_is_sarsops_file() -> None:
+def test_rocksample_7_8_is_sarsops_file(rocksample_7_8: FactoredPomdp) -> None:
     """RockSample(7, 8) compiled from pBC+ is SARSOP's file, entry by entry, within its rounding."""
     assert SARSOP_7_8 is not None
-    _compare(_compiled(ROCKSAMPLE), load_pomdpx(SARSOP_7_8), 5e-7)
+    _compare(rocksample_7_8, load_pomdpx(SARSOP_7_8), 5e-7)
+
+
+def test_rocksample_7_8_is_written_compactly_and_reads_back(rocksample_7_8: FactoredPomdp, tmp_path: Path) -> None:
+    """Each action's rows are written over the parents they depend on (`*` for the others):
+    a check of rock i over the position and rock i, a move over nothing but the position."""
+    path = tmp_path / "rocksample_7_8.pomdpx"
+    save_pomdpx(rocksample_7_8, path)
+    text = path.read_text(encoding="ISO-8859-1")
+    assert "<Instance>Check_3 - * * * - * * * * -</Instance>" in text
+    assert len(text) < 300_000  # 3.9 MB when every action's rows were written over every rock
+    back = load_pomdpx(path)
+    for kind in ("initial", "transitions", "observations", "rewards"):
+        for mine, read in zip(getattr(rocksample_7_8, kind), getattr(back, kind), strict=True):
+            assert [str(p) for p in read.parents] == [str(p).replace("(", "_").replace(")", "") for p in mine.parents]
+            assert np.array_equal(mine.values, read.values), (kind, mine.child)
+
+
+@pytest.mark.skipif(shutil.which("pomdpsol") is None, reason="SARSOP's pomdpsol is not on PATH")
+def test_sarsop_solves_our_rocksample_3_2_to_the_value_of_the_definition(tmp_path: Path) -> None:
+    """Item 5 at a size SARSOP solves in a second: our POMDPX file and the one written from
+    the definition have the same value (bounds within SARSOP's precision of each other)."""
+    from tests.solve.test_sarsop import sarsop
+
+    ours, reference = tmp_path / "ours.pomdpx", tmp_path / "reference.pomdpx"
+    save_pomdpx(_compiled(ROCKSAMPLE, MAP_3_2_FILE), ours)
+    save_pomdpx(rocksample(3, *MAP_3_2), reference)
+    (low, high, _), (low_ref, high_ref, _) = (sarsop(p, tmp_path, precision=1e-3, timeout=60) for p in (ours, reference))
+    assert high.value - low.value <= 1e-3 + low.rounding + high.rounding
+    assert abs(low.value - low_ref.value) <= 1e-3 and abs(high.value - high_ref.value) <= 1e-3
+    # and pbcp-dd's solver agrees
+    solution = solve(load_pomdpx(ours), precision=1e-3)
+    assert solution.lower - 1e-3 <= high_ref.value + high_ref.rounding and low_ref.value - low_ref.rounding <= solution.upper + 1e-3
+
+
+def test_a_rock_off_the_grid_is_an_error_that_names_the_law() -> None:
+    """RockSample(5, 8) with the rocks of the 7 x 7 map: rock 3 at (6, 3) is off the grid."""
+    line = next(i for i, text in enumerate(ROCKSAMPLE.read_text(encoding="utf-8").splitlines(), start=1)
+                if text.startswith("caused false where max("))
+    with pytest.raises(PbcpError) as caught:
+        compile_flat(load_program([ROCKSAMPLE], {"n": "5"}), 0.95)
+    assert f"{ROCKSAMPLE}:{line}:1: caused false where max(rock_x(r), rock_y(r)) >= n." in caught.value.render()

@@ -28,6 +28,12 @@ per instance, ``pbcp_applies(id, c, args, vars, i) ← i:F ∧ ¬ab``, so that a
 condition does not repeat the weights; :mod:`.declarations` checks that exactly one
 declaration applies to every instance.
 
+Arithmetic is exact (fractions) with `**`, `abs`, `min`, `max`, `pow`, `sqrt`, `round` and
+the tables of `:- parameters`; what clingo's integer arithmetic cannot compute in a `where`
+condition is evaluated here and given to clingo as `pbcp_where_ID` facts, and a pf
+declaration whose probabilities depend on its variables becomes one weighted rule per
+binding.
+
 Every law is checked first: names are declared, values lie in the constant's domain,
 constants of each kind occur only where the paper allows them, pf conditions mention only
 rigid constants (Assumption 4), and each ground pf declaration gives every value a
@@ -1459,6 +1465,10 @@ class Translator:
         applies = (f"{DECLARATION_PREDICATE}({identifier}, {predicate}, {_tuple(arguments)}, "
                    f"{_tuple(others)}, {step})")
         guards = ([] if init else ["pbcp_astep(X_I)"]) + self._sort_atoms(context)
+        # an argument built from variables, P(o(dx, dy)), applies only where it is an object
+        guards += [f"pbcp_sort_{sort}({text})" for a, sort, text in zip(term.arguments, constant.argument_sorts, arguments,
+                                                                          strict=True)
+                   if isinstance(a, Name) and a.arguments and _term_variables(a, self.symbols)]
         rules = [_Rule(applies, [*guards, *body, *unless, *where], None, init) for body in condition_bodies]
         for index, entry in enumerate(distribution.entries):
             entry_context = _Context("pf", law.span, dict(context.variables))
