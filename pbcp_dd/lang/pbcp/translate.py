@@ -96,6 +96,8 @@ _WHERE_LIMIT = 1_000_000
 """pbcp_applies(id, pf predicate, (instance arguments), (other variables), step): pf declaration
 `id` applies to that instance (its condition holds, it is not defeated)."""
 SOME_ACTION_PREDICATE = "pbcp_some_action"
+PAIRWISE_UP_TO = 32
+"""A constant with more values says "one value at a time" with one #count, not a rule per pair."""
 """pbcp_some_action(step): some action is true at that step (`exactly one action`, `at least one action`)."""
 
 # kind name -> (pBC+ kind, LPMLN prefix)
@@ -1590,6 +1592,15 @@ class Translator:
             def atom(value: str, step: str | None, predicate: str = predicate, arguments: list[str] = arguments) -> str:
                 return self._format(predicate, arguments, value, step)
 
+            def unique(step: str | None, steps: str | None, values: int = len(symbols.sorts.get(sort, ()))) -> list[str]:
+                """The body of "two values at once": a rule per pair of values, ``c(V1), c(V2),
+                V1 != V2`` (the shape the explanations of a violation read), or, past
+                PAIRWISE_UP_TO values, one count, linear in the values when grounded where the
+                pairs are quadratic (half a million rules for a 1,000-cell fluent)."""
+                if values <= PAIRWISE_UP_TO:
+                    return [atom("V1", step), atom("V2", step), "V1 != V2"]
+                return [*([steps] if steps else []), f"#count {{ V : {atom('V', step)} }} >= 2"]
+
             def rule(head: str | None, body: list[str], guards: list[str] = guards) -> str:
                 body = [*guards, *body]
                 if head is None:
@@ -1603,7 +1614,7 @@ class Translator:
                 if constant.inertial:
                     emitted.append(rule("{" + atom("V", "I+1") + "}", [atom("V", "I"), "pbcp_astep(I)"]))
             if kind in ("regular", "sd", "observation"):
-                emitted.append(rule(None, [atom("V1", "I"), atom("V2", "I"), "V1 != V2"]))
+                emitted.append(rule(None, unique("I", "pbcp_step(I)")))
                 values = f"{atom('V', 'I')} : pbcp_sort_{sort}(V)"
                 if kind == "observation":
                     values = f"{atom('na', 'I')}; not {atom('V', 'I')} : pbcp_sort_{sort}(V)"
@@ -1617,16 +1628,16 @@ class Translator:
                 emitted.append(rule(None, [atom("t", "I"), atom("f", "I")]))
                 emitted.append(rule(None, ["pbcp_astep(I)", "not " + atom("t", "I"), "not " + atom("f", "I")]))
             if kind == "pf":
-                emitted.append(rule(None, [atom("V1", "I"), atom("V2", "I"), "V1 != V2"]))
+                emitted.append(rule(None, unique("I", "pbcp_astep(I)")))
                 emitted.append(rule(None, ["pbcp_astep(I)", f"not {atom('V', 'I')} : pbcp_sort_{sort}(V)"]))
             if kind == "rigid":
-                emitted.append(rule(None, [atom("V1", None), atom("V2", None), "V1 != V2"]))
+                emitted.append(rule(None, unique(None, None)))
                 emitted.append(rule(None, [f"not {atom('V', None)} : pbcp_sort_{sort}(V)"]))
                 if constant.boolean:
                     emitted.append(rule(atom("f", None), [f"not {atom('t', None)}"]))
             if kind == "initpf":
                 init_emitted.append(f"% {constant.describe()}")
-                init_emitted.append(rule(None, [atom("V1", "0"), atom("V2", "0"), "V1 != V2"]))
+                init_emitted.append(rule(None, unique("0", None)))
                 init_emitted.append(rule(None, [f"not {atom('V', '0')} : pbcp_sort_{sort}(V)"]))
             if len(emitted) > 1:
                 lines += [(line, None if line.startswith("%") else constant.span) for line in emitted]
