@@ -91,4 +91,4 @@ def test_weights_that_underflow_are_an_error_or_scaled_not_a_broken_row() -> Non
     symbolic = compile_flat(program, 0.9, "symbolic")
     for model in (compositional, symbolic):
         assert model.trans_a_s_s2.as_dict()[(0, 0, 0)] == pytest.approx(1 / (1 + math.exp(-1)), abs=1e-12)
-    assert_agree(compositional, symbolic)
+    assert_same_model(compositional, symbolic)
