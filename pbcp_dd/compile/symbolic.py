@@ -32,6 +32,7 @@ from dd.cudd import Function
 from ..diagrams.add import AddManager, Node
 from ..diagrams.answer_sets import (
     AnswerSetBdd,
+    bdd_level,
     build_answer_sets,
     conjoin,
     threshold,
@@ -602,7 +603,7 @@ class SymbolicCompilation:
         if len(pairs) < 2:
             return
         at_least_two = threshold(bdd, [(self.d1.answer_sets.var(a), 1) for _, a in pairs], 2,
-                                 lambda f: f.level if f.var is not None else 1 << 30)
+                                 bdd_level)
         within = self.d1.answer_sets.root & at_least_two
         if within == bdd.false:
             return
@@ -757,7 +758,7 @@ class SymbolicCompilation:
         pairs = self._action_atom_triples()
         var = d1.answer_sets.var
         trues = [var(t) for _, t, _ in pairs if t is not None]
-        result = ~threshold(bdd, [(f, 1) for f in trues], 2, lambda f: f.level if f.var is not None else 1 << 30)
+        result = ~threshold(bdd, [(f, 1) for f in trues], 2, bdd_level)
         # the t and f atoms of an action disagree
         agree = [(var(t) & ~var(f)) | (~var(t) & var(f)) for _, t, f in pairs if t is not None and f is not None]
         result &= conjoin(bdd, agree)

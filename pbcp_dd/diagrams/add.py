@@ -26,7 +26,9 @@ import numpy.typing as npt
 Node = int
 Var = int
 
-_TERMINAL = 1 << 30
+TERMINAL_LEVEL = 1 << 30
+"""The level of a constant (a terminal): below every variable, in ADDs and BDDs alike."""
+_TERMINAL = TERMINAL_LEVEL
 """The level of terminal nodes: below every variable."""
 
 ADD, MUL, MAX, MIN, SUB, DIV = range(6)

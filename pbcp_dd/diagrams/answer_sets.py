@@ -32,9 +32,15 @@ from dd.cudd import Function
 from ..errors import UnsupportedError
 from ..ground.program import Atom, GroundProgram, GroundRule, GroundWeightRule
 from ..memory import Growth, bdd_memory_cap, guard, quiet_cudd, stack_room
+from .add import TERMINAL_LEVEL
 from .order import VariableOrder
 
 Rule = GroundRule | GroundWeightRule
+
+
+def bdd_level(function: Function) -> int:
+    """The level of a BDD's top variable; constants come last."""
+    return function.level if function.var is not None else TERMINAL_LEVEL
 
 
 def variable_name(atom: Atom) -> str:
@@ -345,7 +351,7 @@ class _Builder:
         return self.t.level_of.get(abs(literal), -1)
 
     def _level_key(self, function: Function) -> int:
-        return function.level if function.var is not None else 1 << 30
+        return bdd_level(function)
 
     def disjunction(self, atoms: Sequence[Atom]) -> Function:
         result = self.bdd.false
@@ -474,7 +480,7 @@ def conjoin(bdd: cudd.BDD, parts: Sequence[Function], deadline: Callable[[], Non
     carries all the others along (a sequential conjunction was 5 to 15 times slower on the
     dialog domains).
     """
-    items = sorted(parts, key=lambda f: -(f.level if f.var is not None else 1 << 30))
+    items = sorted(parts, key=lambda f: -bdd_level(f))
     if not items:
         return bdd.true
     while len(items) > 1:

@@ -23,9 +23,7 @@ from dd import cudd
 from dd.cudd import Function
 
 from ..errors import ModelError, PbcpError
-from .add import AddManager, Node
-
-_TERMINAL_LEVEL = 1 << 30
+from .add import TERMINAL_LEVEL, AddManager, Node
 
 
 @dataclass(frozen=True)
@@ -64,7 +62,7 @@ class FlatBdd:
     """
 
     def __init__(self, root: Function) -> None:
-        self.level: list[int] = [_TERMINAL_LEVEL]
+        self.level: list[int] = [TERMINAL_LEVEL]
         self.low: list[int] = [0]
         self.high: list[int] = [0]
         index: dict[int, int] = {}
