@@ -96,9 +96,9 @@ _WHERE_LIMIT = 1_000_000
 """pbcp_applies(id, pf predicate, (instance arguments), (other variables), step): pf declaration
 `id` applies to that instance (its condition holds, it is not defeated)."""
 SOME_ACTION_PREDICATE = "pbcp_some_action"
+"""pbcp_some_action(step): some action is true at that step (`exactly one action`, `at least one action`)."""
 PAIRWISE_UP_TO = 32
 """A constant with more values says "one value at a time" with one #count, not a rule per pair."""
-"""pbcp_some_action(step): some action is true at that step (`exactly one action`, `at least one action`)."""
 
 # kind name -> (pBC+ kind, LPMLN prefix)
 KINDS = {
