@@ -69,6 +69,14 @@ def _parser() -> argparse.ArgumentParser:
                              help="symbolic (decision diagrams, the default), enumerate (the reference oracle) "
                              "or compositional (enumeration per group of actions)")
     compile_cmd.add_argument("--discount", type=float, default=0.95, metavar="G", help="discount factor (default 0.95)")
+    compile_cmd.add_argument("--init", default=None, metavar="INIT.lpmln",
+                             help="an LPMLN file holding D_init (as if it began with `#program init.`)")
+    compile_cmd.add_argument("--at-most-one-action", action="store_true",
+                             help="add the paper's C(m) to LPMLN input: at most one action is true at a time")
+    compile_cmd.add_argument("--action-dir", default=None, metavar="DIR",
+                             help="pbcplus2pomdp's grouped layout: INPUT is the program without actions (S, "
+                             "Omega), each .lpmln file of DIR a complete program for one group of actions, "
+                             "compiled on its own with --at-most-one-action; the POMDP joins the groups")
 
     translate_cmd = commands.add_parser("translate", help="print the LPMLN program of a pBC+ description")
     translate_cmd.add_argument("inputs", nargs="+", metavar="INPUT", help=".pbcp files (read together)")
@@ -297,7 +305,11 @@ def _compile(arguments: argparse.Namespace) -> int:
         raise UsageError(f"--discount {arguments.discount} is not in [0, 1]")
     progress = Progress(enabled=not arguments.quiet)
     started = time.perf_counter()
-    program = load_program(arguments.inputs, _constants(arguments))
+    if arguments.action_dir is not None:
+        return _compile_groups(arguments, output_format, factored, method, progress, started)
+    program = load_program(arguments.inputs, _constants(arguments),
+                           init=[arguments.init] if arguments.init else [],
+                           at_most_one_action=arguments.at_most_one_action)
     stages = [("front end", time.perf_counter() - started)]
     source = " ".join(arguments.inputs)
     target = "stdout" if arguments.output == "-" else arguments.output
@@ -344,6 +356,37 @@ def _compile(arguments: argparse.Namespace) -> int:
         print(f"wrote {target}: {summary} ({time.perf_counter() - started:.2f} s)", file=sys.stderr)
         if filled:
             print(f"note: {filled} observation row(s) left undefined by Definition 1 "
+                  "were given the all-NA observation", file=sys.stderr)
+    return 0
+
+
+def _compile_groups(arguments: argparse.Namespace, output_format: str, factored: bool, method: str,
+                    progress: Progress, started: float) -> int:
+    """`compile NOACTION --action-dir DIR [--init INIT]`: the prototype's grouped layout."""
+    from .compile.groups import compile_action_groups
+
+    if len(arguments.inputs) != 1:
+        raise UsageError("with --action-dir, INPUT is the one program without actions",
+                         notes=["pbcp-dd compile NOACTION.lpmln --action-dir DIR [--init INIT.lpmln]"])
+    if factored:
+        raise UsageError("the grouped layout (--action-dir) gives a flat model",
+                         notes=["write -o MODEL.pomdp or -o MODEL.json"])
+    model = compile_action_groups(arguments.inputs[0], arguments.action_dir, arguments.discount,
+                                  init=arguments.init, method=method, constants=_constants(arguments),
+                                  progress=progress)
+    source = f"{arguments.inputs[0]} --action-dir {arguments.action_dir}" + (
+        f" --init {arguments.init}" if arguments.init else "")
+    _write(model, output_format, arguments.output, source=source)
+    if arguments.verbose:
+        for note in model.notes:
+            print(f"note: {note}", file=sys.stderr)
+    if not arguments.quiet:
+        target = "stdout" if arguments.output == "-" else arguments.output
+        n_s, n_a, n_o = model.sizes
+        print(f"wrote {target}: {n_s} states, {n_a} actions, {n_o} observations "
+              f"({time.perf_counter() - started:.2f} s)", file=sys.stderr)
+        if model.filled_observation_rows:
+            print(f"note: {len(model.filled_observation_rows)} observation row(s) left undefined by Definition 1 "
                   "were given the all-NA observation", file=sys.stderr)
     return 0
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -18,11 +19,13 @@ _SMALLER = ("to make it smaller: fewer objects in the sorts, fewer arguments for
 
 
 @guarded("reading the input", advice=[_SMALLER])
-def load_program(paths: Sequence[str | Path], constants: Mapping[str, str] | None = None) -> LpmlnProgram:
+def load_program(paths: Sequence[str | Path], constants: Mapping[str, str] | None = None, *,
+                 init: Sequence[str | Path] = (), at_most_one_action: bool = False) -> LpmlnProgram:
     """Load the input files as one program: LPMLN (`.lpmln`, `.lp`) or pBC+ (`.pbcp`).
 
     The files of one program are in one language (a pBC+ elaboration is another `.pbcp`
-    file read with the description it elaborates).
+    file read with the description it elaborates).  `init` names LPMLN files that hold
+    D_init; `at_most_one_action` adds the paper's C(m) (pBC+ says `noconcurrency.`).
     """
     if not paths:
         raise UsageError("no input file given", notes=["name an .lpmln or .pbcp file"])
@@ -32,8 +35,17 @@ def load_program(paths: Sequence[str | Path], constants: Mapping[str, str] | Non
                          notes=["give the files of one language; `pbcp-dd translate F.pbcp` shows a "
                                 "description's LPMLN program, which can be saved and extended"])
     if kinds == {"pbcp"}:
-        return load_pbcp(paths, constants)
-    return load_lpmln(paths, constants)
+        if init:
+            raise UsageError("--init names an LPMLN file with D_init; pBC+ writes D_init as laws",
+                             notes=["write `initially F if G.` laws and initpf declarations in the .pbcp "
+                                    "description, or give LPMLN files"])
+        program = load_pbcp(paths, constants)
+        return dataclasses.replace(program, at_most_one_action=True) if at_most_one_action else program
+    for path in init:
+        if _kind(Path(path)) != "lpmln":
+            raise UsageError(f"the D_init file {path} is not an LPMLN file",
+                             notes=["--init takes an .lpmln (or .lp) file of LPMLN rules"])
+    return load_lpmln(paths, constants, init=init, at_most_one_action=at_most_one_action)
 
 
 def declared_parameters(paths: Sequence[str | Path]) -> frozenset[str] | None:

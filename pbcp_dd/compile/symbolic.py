@@ -517,7 +517,11 @@ class SymbolicCompilation:
         del decoder
         self._candidates = self._action_cubes()
         block, allowed = self.d1.block(0, [literals for _, literals in self._candidates])
-        if block is None:
+        if not any(allowed):
+            # atoms fixed by the grounding (two action facts) rule out every candidate: no
+            # assignment with at most one action has a model, and the walker has no base cube
+            found = []
+        elif block is None:
             found = [a for (a, _), ok in zip(self._candidates, allowed, strict=True) if ok and self.d1.satisfiable([])]
         elif block.levels[0] == 0:
             flat = self.d1.flat()

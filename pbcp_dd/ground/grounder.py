@@ -20,7 +20,7 @@ from ..lang.hints import undefined_atom_note
 from ..lang.lpmln import clingo_constant_arguments
 from ..lang.program import BASE_PART, INIT_PART, LpmlnProgram
 from ..memory import MEMORY_LIMIT_VARIABLE, Guard, guard, memory_limit, resident_bytes
-from .program import GroundProgram, GroundRule, GroundWeightRule
+from .program import GroundProgram, GroundRule, GroundWeightRule, read_atoms
 from .size import GroundSize
 from .termination import suspect_rules
 
@@ -143,6 +143,8 @@ class Grounding:
                        precheck=lambda allowance: size.refusal(stage, allowance, limit)) as current:
                 observer.guard = current
                 self._ground(program, with_init)
+                if program.at_most_one_action:
+                    _add_at_most_one_action(self.control, observer, horizon)
                 self.program = self._read(program, observer)
         except MemoryLimitError:
             observer.rules, observer.weight_rules = [], []
@@ -235,6 +237,40 @@ class Grounding:
                 return GroundingError(" ".join(text.split()), location, notes)
         detail = "; ".join(self.messages) or fallback
         return GroundingError(f"clingo could not ground the program: {detail}")
+
+
+def _add_at_most_one_action(control: clingo.Control, observer: _Observer, horizon: int) -> None:
+    """C(m) of the paper's Section 5: ``:- 2 {a_1; ...; a_n}.`` over the true values of the
+    actions at each step 0..m-1 (`act_Name(..., t, I)` and `act_Name(I)`).
+
+    An action without a value argument that no rule reads stands for doing nothing (see
+    :mod:`pbcp_dd.ground.signature`) and is left out, so that it stays unread.
+    """
+    read = read_atoms(observer.rules, observer.weight_rules)
+    by_step: dict[int, list[int]] = {}
+    for symbolic_atom in control.symbolic_atoms:
+        symbol, literal = symbolic_atom.symbol, symbolic_atom.literal
+        if (literal <= 0 or symbol.type != clingo.SymbolType.Function or not symbol.name.startswith("act_")
+                or len(symbol.name) <= 4 or not symbol.arguments):
+            continue
+        arguments = symbol.arguments
+        step = arguments[-1]
+        if step.type != clingo.SymbolType.Number or not 0 <= step.number < horizon:
+            continue
+        if len(arguments) == 1:
+            if literal not in read:
+                continue
+        elif arguments[-2] != clingo.Function("t"):
+            continue
+        by_step.setdefault(step.number, []).append(literal)
+    with control.backend() as backend:
+        for at in sorted(by_step):
+            literals = sorted(by_step[at])
+            if len(literals) < 2:
+                continue
+            two = backend.add_atom()
+            backend.add_weight_rule([two], 2, [(literal, 1) for literal in literals])
+            backend.add_rule([], [two])
 
 
 def ground(program: LpmlnProgram, horizon: int, *, with_init: bool = False) -> GroundProgram:

@@ -7,7 +7,7 @@ for aggregates and conditional literals).
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 
 from clingo.symbol import Symbol
@@ -69,3 +69,17 @@ class GroundProgram:
         """Every rule, normal and weight rules."""
         yield from self.rules
         yield from self.weight_rules
+
+
+def read_atoms(rules: Iterable[GroundRule], weight_rules: Iterable[GroundWeightRule]) -> set[Atom]:
+    """The atoms some rule reads: those in a body (positive or negative) of any rule.
+
+    An atom in no body is at the top of the program (a splitting set of everything else):
+    its truth follows from the other atoms and changes none of them.
+    """
+    read: set[Atom] = set()
+    for rule in rules:
+        read.update(abs(lit) for lit in rule.body)
+    for weight_rule in weight_rules:
+        read.update(abs(lit) for lit, _ in weight_rule.body)
+    return read

@@ -18,6 +18,7 @@ rewritten as described in :mod:`pbcp_dd.lang.program`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from collections.abc import Mapping, Sequence
@@ -49,14 +50,32 @@ _CLINGO_MESSAGE = re.compile(r"^<string>:(\d+):(\d+)(?:-(?:\d+:)?\d+)?: (\w+): (
 
 
 def load_lpmln(
-    paths: Sequence[str | Path], constants: Mapping[str, str] | None = None
+    paths: Sequence[str | Path],
+    constants: Mapping[str, str] | None = None,
+    *,
+    init: Sequence[str | Path] = (),
+    at_most_one_action: bool = False,
 ) -> LpmlnProgram:
-    """Read and parse LPMLN files (together one program), with `-c` style constants."""
+    """Read and parse LPMLN files (together one program), with `-c` style constants.
+
+    `init` files hold D_init, as if they began with `#program init.` (the prototype's
+    fourth argument); `at_most_one_action` adds the paper's C(m) to every grounding.
+    """
     sources: list[tuple[str, str]] = []
     seen: set[Path] = set()
     for path in paths:
         _read_with_includes(Path(path), sources, seen, including=None)
-    return _build(sources, dict(constants or {}))
+    init_sources: list[tuple[str, str]] = []
+    for path in init:
+        if Path(path).resolve() in seen:
+            raise UsageError(f"{path} is given both as a program file and as the D_init file",
+                             notes=["give the D_init file once, after --init"])
+        _read_with_includes(Path(path), init_sources, seen, including=None)
+    program = _build([*sources, *init_sources], dict(constants or {}),
+                     init_paths=frozenset(path for path, _ in init_sources))
+    if at_most_one_action:
+        program = dataclasses.replace(program, at_most_one_action=True)
+    return program
 
 
 def parse_lpmln(
@@ -510,13 +529,17 @@ def _weight_value(weight: _Weight, constants: Mapping[str, Fraction]) -> tuple[f
 # ---------------------------------------------------------------------------------------
 
 
-def _build(sources: Sequence[tuple[str, str]], constants: dict[str, str]) -> LpmlnProgram:
+def _build(sources: Sequence[tuple[str, str]], constants: dict[str, str],
+           init_paths: frozenset[str] = frozenset()) -> LpmlnProgram:
     for name in constants:
         parse_constant_assignment(f"{name}={constants[name]}")
     scanned: list[tuple[str, _Scan, list[ast.AST]]] = []
     for path, text in sources:
         scan = _scan(text, path)
         statements = _clingo_parse(scan.text, path)
+        if path in init_paths:  # a D_init file: its statements belong to the init part
+            start = Position(path, 1, 1)
+            statements.insert(1 if statements else 0, ast.Program(Location(start, start), INIT_PART, []))
         scanned.append((path, scan, statements))
 
     all_statements = [s for _, _, stmts in scanned for s in stmts]

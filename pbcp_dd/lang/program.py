@@ -83,6 +83,8 @@ class LpmlnProgram:
     constants: Mapping[str, str] = field(default_factory=dict)
     head_locations: Mapping[tuple[str, int], SourceLocation] = field(default_factory=dict)
     parts: frozenset[str] = frozenset({BASE_PART})
+    at_most_one_action: bool = False
+    """Add the paper's C(m) to every grounding: at most one action is true at each step."""
 
     @property
     def has_init(self) -> bool:
