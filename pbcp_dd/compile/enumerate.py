@@ -153,6 +153,11 @@ def compile_enumerate(
     signature = classify(grounding.program, program)
     decoder = Decoder.build("D1", signature, program, d0.fluents, d0.observations,
                             required={S0, S1, O1, PF}, utility_step=1)
+    # Assumption 1 first, by one solver call: a program whose every model has two actions
+    # (the prototype's group files read as one program) would otherwise be listed in full
+    from .compositional import action_atoms, check_no_concurrency
+
+    check_no_concurrency(grounding, action_atoms(signature), d0.fluents, decoder, sorted(d0.states))
     accumulator = D1Accumulator(program, d0.states, d0.fluents, d0.observations, decoder.pfs)
     feed(accumulator, decoder, grounding.control, solve_models(grounding.control, progress, "D1", deadline))
     if statistics is not None:

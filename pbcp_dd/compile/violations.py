@@ -23,6 +23,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING
 
 import networkx as nx
+from clingo import ast
 from clingo.symbol import Symbol
 
 from ..errors import AssumptionViolation, InputError, PbcpError
@@ -84,10 +85,48 @@ def concurrency(program: LpmlnProgram, first: Constant, second: Constant, state:
     if is_pbcp(program):
         notes.append("at most one action may be true at a time: write `noconcurrency.` (or `exactly one action.`)")
     else:
+        notes.extend(_partial_constraints(program, first, second))
         notes.append("at most one action may be true at a time: add a constraint such as "
-                     f"`:- {lpmln_atom(first)}, {lpmln_atom(second)}.`")
+                     f"`:- {lpmln_atom(first)}, {lpmln_atom(second)}.` (or compile with --at-most-one-action, "
+                     "the paper's C(m))")
     return AssumptionViolation(
         1, f"actions {first} and {second} are executed together in a stable model of D1{where}", notes=notes)
+
+
+def _partial_constraints(program: LpmlnProgram, first: Constant, second: Constant) -> list[str]:
+    """Notes on the constraints over both actions' predicates that miss this pair: their
+    atoms share a variable besides the time step, so they forbid only equal instances."""
+    names = {(c.kind.prefix + c.name, len(c.arguments) + (1 if c.by_presence else 2)) for c in (first, second)}
+    notes = []
+    for statement in program.statements:
+        if statement.ast_type != ast.ASTType.Rule or not _is_false_head(statement.head):
+            continue
+        atoms: dict[tuple[str, int], list[set[str]]] = {}
+        for literal in statement.body:
+            if literal.ast_type != ast.ASTType.Literal or literal.sign != ast.Sign.NoSign:
+                continue
+            atom = literal.atom
+            if atom.ast_type != ast.ASTType.SymbolicAtom or atom.symbol.ast_type != ast.ASTType.Function:
+                continue
+            key = (atom.symbol.name, len(atom.symbol.arguments))
+            if key in names:
+                arguments = atom.symbol.arguments[:-1]  # the time step is shared on purpose
+                atoms.setdefault(key, []).append({str(a) for a in arguments if a.ast_type == ast.ASTType.Variable})
+        if len(atoms) != len(names) or len(names) < 2:
+            continue
+        left, right = (atoms[k] for k in sorted(names))
+        shared = sorted(set().union(*left) & set().union(*right))
+        if shared:
+            begin = statement.location.begin
+            notes.append(f"{begin.filename}:{begin.line}:{begin.column}: `{statement}` does not forbid {first} "
+                         f"and {second} together: its atoms share the variable{'s' if len(shared) > 1 else ''} "
+                         f"{', '.join(shared)}, so it forbids only the instances where they agree")
+    return notes
+
+
+def _is_false_head(head: ast.AST) -> bool:
+    return (head.ast_type == ast.ASTType.Literal and head.atom.ast_type == ast.ASTType.BooleanConstant
+            and not head.atom.value)
 
 
 def two_successors(program: LpmlnProgram, state: ValueTuple, action: Action, pf: ValueTuple,

@@ -10,9 +10,11 @@ The prototype's naming convention (the paper's appendix):
 * a predicate with the time argument only is a Boolean constant, true when the atom holds
   (``act_Listen(0)``);
 * ``utility(V, T, ...)`` atoms carry the reward ``V`` of the transition into step ``T``;
-* an action without a value argument that no rule reads (``act_noact(I) :- astep(I).``, the
-  prototype's "doing nothing") cannot change a state, an observation, a probability or a
-  reward: it is an auxiliary atom, so the assignment where it is the only action is ``none``;
+* an action without a value argument that only normal rules derive and no rule reads
+  (``act_noact(I) :- astep(I).``, the prototype's "doing nothing") is chosen by no one and
+  cannot change a state, an observation, a probability or a reward: it is an auxiliary
+  atom, so the assignment where it is the only action is ``none`` (a chosen action without
+  effect, ``{act_Stay(I)} :- astep(I).``, stays an action);
 * ``rigid_`` atoms (``rigid_Noise(t)``, the value last, no time step) are rigid
   constants: not part of the state, the same in every stable model (Assumption 4,
   :mod:`pbcp_dd.compile.rigid`), so the compilers treat them as auxiliary atoms.
@@ -33,7 +35,7 @@ from clingo.symbol import Function, Symbol, SymbolType
 
 from ..errors import InputError, PbcpWarning, SourceLocation
 from ..lang.program import UNSAT_PREDICATE, LpmlnProgram
-from .program import Atom, GroundProgram, read_atoms
+from .program import Atom, GroundProgram, idle_atoms
 
 
 class Kind(enum.Enum):
@@ -171,7 +173,7 @@ def classify(program: GroundProgram, source: LpmlnProgram) -> Signature:
     values: dict[Constant, set[Symbol]] = defaultdict(set)
     shapes: dict[tuple[Kind, str, tuple[Symbol, ...]], tuple[bool, Symbol]] = {}
     outside: dict[str, int] = defaultdict(int)
-    read = read_atoms(program.rules, program.weight_rules)
+    idle = idle_atoms(program.rules, program.weight_rules)
     unread: set[str] = set()
 
     for atom, symbol in sorted(program.symbols.items()):
@@ -226,9 +228,9 @@ def classify(program: GroundProgram, source: LpmlnProgram) -> Signature:
         if kind in (Kind.ACTION, Kind.PF) and step >= horizon:
             outside[kind.description] += 1
             continue  # outside D_m's signature: an auxiliary atom
-        if kind == Kind.ACTION and by_presence and atom not in read:
+        if kind == Kind.ACTION and by_presence and atom in idle:
             unread.add(constant_name)
-            continue  # doing nothing: no rule reads it (see the module docstring)
+            continue  # doing nothing: derived, and read by no rule (see the module docstring)
         roles[atom] = ConstantAtom(constant, value, step)
         atoms[(constant, step)][value] = atom
         values[constant].add(value)
@@ -251,8 +253,8 @@ def classify(program: GroundProgram, source: LpmlnProgram) -> Signature:
         for what, count in sorted(outside.items())
     )
     remarks += tuple(
-        f"action {name} is read by no rule (no effect, no cost, no observation): it stands for doing "
-        f"nothing, so the assignment in which it is the only action is none"
+        f"action {name} is derived by rules, never chosen, and read by no rule (no effect, no cost, no "
+        f"observation): it stands for doing nothing, so the assignment in which it is the only action is none"
         for name in sorted(unread)
     )
     return Signature(program, constants, domains, roles, {k: dict(v) for k, v in atoms.items()}, remarks)

@@ -432,7 +432,7 @@ LIGHT_LPMLN_MESSAGE = (
     "  note: {path}:10:1: {act_TurnOn(I)} :- astep(I).\n"
     "  note: {path}:11:1: {act_TurnOff(I)} :- astep(I).\n"
     "  note: at most one action may be true at a time: add a constraint such as `:- "
-    "act_TurnOff(I), act_TurnOn(I).`")
+    "act_TurnOff(I), act_TurnOn(I).` (or compile with --at-most-one-action, the paper's C(m))")
 
 SHAKE_PBCP_MESSAGE = (
     "error: Assumption 2 violated: state {Light=f}, action Shake have two successor "
