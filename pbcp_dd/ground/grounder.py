@@ -20,7 +20,7 @@ from ..lang.hints import undefined_atom_note
 from ..lang.lpmln import clingo_constant_arguments
 from ..lang.program import BASE_PART, INIT_PART, LpmlnProgram
 from ..memory import MEMORY_LIMIT_VARIABLE, Guard, guard, memory_limit, resident_bytes
-from .program import GroundProgram, GroundRule, GroundWeightRule, idle_atoms
+from .program import GroundProgram, GroundRule, GroundWeightRule
 from .size import GroundSize
 from .termination import suspect_rules
 
@@ -144,7 +144,7 @@ class Grounding:
                 observer.guard = current
                 self._ground(program, with_init)
                 if program.at_most_one_action:
-                    _add_at_most_one_action(self.control, observer, horizon)
+                    _add_at_most_one_action(self.control, program, horizon)
                 self.program = self._read(program, observer)
         except MemoryLimitError:
             observer.rules, observer.weight_rules = [], []
@@ -239,14 +239,14 @@ class Grounding:
         return GroundingError(f"clingo could not ground the program: {detail}")
 
 
-def _add_at_most_one_action(control: clingo.Control, observer: _Observer, horizon: int) -> None:
+def _add_at_most_one_action(control: clingo.Control, program: LpmlnProgram, horizon: int) -> None:
     """C(m) of the paper's Section 5: ``:- 2 {a_1; ...; a_n}.`` over the true values of the
     actions at each step 0..m-1 (`act_Name(..., t, I)` and `act_Name(I)`).
 
     An action without a value argument that is derived and read by no rule stands for doing
     nothing (see :mod:`pbcp_dd.ground.signature`) and is left out, so that it stays unread.
     """
-    idle = idle_atoms(observer.rules, observer.weight_rules)
+    idle = program.idle_predicates
     by_step: dict[int, list[int]] = {}
     for symbolic_atom in control.symbolic_atoms:
         symbol, literal = symbolic_atom.symbol, symbolic_atom.literal
@@ -258,7 +258,7 @@ def _add_at_most_one_action(control: clingo.Control, observer: _Observer, horizo
         if step.type != clingo.SymbolType.Number or not 0 <= step.number < horizon:
             continue
         if len(arguments) == 1:
-            if literal in idle:
+            if (symbol.name, 1) in idle:
                 continue
         elif arguments[-2] != clingo.Function("t"):
             continue

@@ -7,7 +7,7 @@ for aggregates and conditional literals).
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 
 from clingo.symbol import Symbol
@@ -71,21 +71,3 @@ class GroundProgram:
         yield from self.weight_rules
 
 
-
-def idle_atoms(rules: Iterable[GroundRule], weight_rules: Iterable[GroundWeightRule]) -> set[Atom]:
-    """Atoms that no rule reads and no choice can make true: only normal rules derive them.
-
-    Such an atom is in no body, so it is at the top of the program (the other atoms are a
-    splitting set): its truth follows from the other atoms and changes none of them, and no
-    stable model chooses it.
-    """
-    read: set[Atom] = set()
-    chosen: set[Atom] = set()
-    derived: set[Atom] = set()
-    for rule in rules:
-        read.update(abs(lit) for lit in rule.body)
-        (chosen if rule.choice or len(rule.head) > 1 else derived).update(rule.head)
-    for weight_rule in weight_rules:
-        read.update(abs(lit) for lit, _ in weight_rule.body)
-        chosen.update(weight_rule.head)
-    return derived - read - chosen

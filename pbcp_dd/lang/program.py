@@ -16,12 +16,14 @@ ground instance whose ``__pbcp_unsat`` atom is false.  The weights live in
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 
 from clingo import ast
+from clingo.symbol import SymbolType
 
 from ..errors import SourceLocation
 
@@ -86,6 +88,28 @@ class LpmlnProgram:
     at_most_one_action: bool = False
     """Add the paper's C(m) to every grounding: at most one action is true at each step."""
 
+    @functools.cached_property
+    def idle_predicates(self) -> frozenset[tuple[str, int]]:
+        """Predicates that only normal rules derive and no rule reads (in no body, no choice,
+        no disjunction, no `#external`): the rest of the program is a splitting set below
+        them, so their atoms follow from the other atoms and change none of them."""
+        read: set[tuple[str, int]] = set()
+        chosen: set[tuple[str, int]] = set()
+        derived: set[tuple[str, int]] = set()
+        for statement in self.statements:
+            if statement.ast_type == ast.ASTType.Rule:
+                head = statement.head
+                if head.ast_type == ast.ASTType.Literal and head.sign == ast.Sign.NoSign:
+                    derived.update(_predicates(head))
+                else:
+                    chosen.update(_predicates(head))
+                for literal in statement.body:
+                    read.update(_predicates(literal))
+            elif statement.ast_type == ast.ASTType.External:
+                chosen.update(_predicates(statement.atom))
+                read.update(p for b in statement.body for p in _predicates(b))
+        return frozenset(derived - read - chosen)
+
     @property
     def has_init(self) -> bool:
         """Whether the program has a `#program init.` part (D_init)."""
@@ -94,3 +118,27 @@ class LpmlnProgram:
     def location_of(self, predicate: str, arity: int) -> SourceLocation | None:
         """Return where a rule with head predicate `predicate/arity` is first written."""
         return self.head_locations.get((predicate, arity))
+
+
+def _predicates(node: ast.AST) -> list[tuple[str, int]]:
+    """The predicates of the atoms anywhere inside an AST node."""
+    found: list[tuple[str, int]] = []
+    stack = [node]
+    while stack:
+        current = stack.pop()
+        if current.ast_type == ast.ASTType.SymbolicAtom:
+            symbol = current.symbol
+            while symbol.ast_type == ast.ASTType.UnaryOperation:  # classical negation
+                symbol = symbol.argument
+            if symbol.ast_type == ast.ASTType.Function:
+                found.append((symbol.name, len(symbol.arguments)))
+            elif symbol.ast_type == ast.ASTType.SymbolicTerm and symbol.symbol.type == SymbolType.Function:
+                found.append((symbol.symbol.name, len(symbol.symbol.arguments)))
+            continue
+        for key in current.child_keys:
+            child = getattr(current, key)
+            if isinstance(child, ast.AST):
+                stack.append(child)
+            elif isinstance(child, Sequence) and not isinstance(child, str):
+                stack.extend(c for c in child if isinstance(c, ast.AST))
+    return found
