@@ -105,11 +105,11 @@ _GROUPED = {"c1": "4", "c2": "2", "item_odds": "7", "person_odds": "8", "room_od
 COMPARISONS: tuple[Comparison, ...] = (
     Comparison("dialog-2i2p2r.lpmln", _sizes(2, 2, 2)),
     Comparison("dialog-2i3p2r.lpmln", _sizes(2, 3, 2), {"person_odds": "8"}),
-    Comparison("dialog-3i3p2r.lpmln", _sizes(3, 3, 2), {"item_odds": "8", "person_odds": "8"}),
+    Comparison("dialog-3i3p2r.lpmln", _sizes(3, 3, 2), {"person_odds": "8"}),
     Comparison("dialog-4i3p2r.lpmln", _sizes(4, 3, 2), {"item_odds": "7", "person_odds": "8"}),
     Comparison("dialog-comp", _sizes(4, 3, 2), _GROUPED),
     *(Comparison(f"eb1-unavailable-item/dialog-comp-{size}-{p}", _sizes(int(size[0]), 3, 2),
-                 {**_GROUPED, "p1": str(p)})
+                 {**_GROUPED, "p1": str(p), **({"item_odds": "4"} if size[0] == "2" else {})})
       for size in ("2i3p2r", "4i3p2r") for p in (0, 20, 40, 60, 80)),
     *(Comparison(f"eb3-noise/{r}", _sizes(4, 3, 2), {**_GROUPED, "r": str(r)}) for r in (20, 40)),
     *(Comparison(f"eb3-noise/{r}-noise", _sizes(4, 3, 2),
