@@ -3,6 +3,9 @@
 * ``symbolic`` (the default): weighted counting on the BDDs of the answer sets;
 * ``enumerate``: every stable model of D0, D1 and D_init ∪ D0 (the reference oracle);
 * ``compositional``: enumeration per group of actions with only the pf constants that matter.
+
+:func:`compile_action_groups` reads pbcplus2pomdp's grouped layout (a program without
+actions, one program per group of actions, D_init in a file) by any of the three.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from ..model.flat import FlatPomdp
 from ..progress import QUIET, Progress
 
 METHODS = ("symbolic", "enumerate", "compositional")
+__all__ = ["DEFAULT_METHOD", "METHODS", "compile_action_groups", "compile_factored", "compile_flat"]
 DEFAULT_METHOD = "symbolic"
 
 
@@ -69,3 +73,7 @@ def compile_factored(
     model = factored_model(SymbolicCompilation(program, progress=progress, statistics=statistics), discount)
     check_factored(model)
     return model
+
+
+
+from .groups import compile_action_groups  # noqa: E402  (the grouped layout; uses compile_flat)
