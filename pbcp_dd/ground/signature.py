@@ -173,7 +173,6 @@ def classify(program: GroundProgram, source: LpmlnProgram) -> Signature:
     values: dict[Constant, set[Symbol]] = defaultdict(set)
     shapes: dict[tuple[Kind, str, tuple[Symbol, ...]], tuple[bool, Symbol]] = {}
     outside: dict[str, int] = defaultdict(int)
-    idle = source.idle_predicates
     unread: set[str] = set()
 
     for atom, symbol in sorted(program.symbols.items()):
@@ -228,7 +227,7 @@ def classify(program: GroundProgram, source: LpmlnProgram) -> Signature:
         if kind in (Kind.ACTION, Kind.PF) and step >= horizon:
             outside[kind.description] += 1
             continue  # outside D_m's signature: an auxiliary atom
-        if kind == Kind.ACTION and by_presence and (name, 1) in idle:
+        if kind == Kind.ACTION and by_presence and (name, 1) in source.idle_predicates:
             unread.add(constant_name)
             continue  # doing nothing: derived, and read by no rule (see the module docstring)
         roles[atom] = ConstantAtom(constant, value, step)
