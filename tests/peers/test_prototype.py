@@ -167,3 +167,19 @@ def test_the_noisy_eb3_folders_hear_r1_in_either_room() -> None:
         assert change.function == "O" and change.key.startswith("a=WhichRoom, s2=") and "RoomReq=r2" in change.key
         assert sorted((name.split("RoomObs=")[1], a, b) for name, a, b in change.entries) == [
             ("r1", 0.7, 0.3), ("r2", 0.3, 0.7)]
+
+
+def test_a_grouped_folder_read_as_one_program_violates_assumption_1_in_every_method() -> None:
+    """Issue 12's crash: `pbcp-dd compile dialog_noaction.lpmln actions/*.lpmln` ended in an
+    IndexError in the symbolic compiler; every method now reports the same violation."""
+    folder = DIALOG / "dialog-comp"
+    files = [folder / "dialog_noaction.lpmln", *sorted((folder / "actions").glob("*.lpmln"))]
+    messages = set()
+    for method in ("symbolic", "enumerate", "compositional"):
+        with pytest.raises(AssumptionViolation) as caught, warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            compile_flat(load_program(files), 0.95, method)
+        messages.add(caught.value.render())
+    assert len(messages) == 1
+    assert messages.pop().startswith("error: Assumption 1 violated: actions Ask2ConfirmItem(burger) and "
+                                     "Ask2ConfirmPerson(alice) are executed together")
