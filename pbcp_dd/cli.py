@@ -107,6 +107,9 @@ def _parser() -> argparse.ArgumentParser:
         sub.add_argument("--discount", type=float, default=None, metavar="G",
                          help="discount factor (descriptions: default 0.95; model files: replaces the file's own)")
         sub.add_argument("-q", "--quiet", action="store_true", help="no progress output, no warnings")
+        sub.add_argument("--init", default=None, metavar="INIT.lpmln", help="an LPMLN file holding D_init")
+        sub.add_argument("--at-most-one-action", action="store_true",
+                         help="add the paper's C(m) to LPMLN input: at most one action is true at a time")
 
     solve_cmd = commands.add_parser(
         "solve", help="compute a policy with certified bounds on its value (point-based, anytime)",
@@ -563,8 +566,8 @@ def _load_model(arguments: argparse.Namespace) -> tuple[Any, str]:
         if len(inputs) != 1:
             raise UsageError("give one model file (.pomdpx or .pomdp), or the files of a description",
                              notes=[f"got {len(inputs)} inputs: {' '.join(inputs)}"])
-        if arguments.const:
-            raise UsageError("-c sets constants of descriptions, not of model files")
+        if arguments.const or arguments.init or arguments.at_most_one_action:
+            raise UsageError("-c, --init and --at-most-one-action apply to descriptions, not to model files")
         path = inputs[0]
         if Path(path).suffix.lower() == ".pomdpx":
             from .io.pomdpx import load_pomdpx
@@ -583,7 +586,8 @@ def _load_model(arguments: argparse.Namespace) -> tuple[Any, str]:
     from .compile import compile_factored
     from .frontend import load_program
 
-    program = load_program(inputs, _constants(arguments))
+    program = load_program(inputs, _constants(arguments), init=[arguments.init] if arguments.init else [],
+                           at_most_one_action=arguments.at_most_one_action)
     started = time.perf_counter()
     model = compile_factored(program, 0.95 if discount is None else discount, progress=Progress(not arguments.quiet))
     if not arguments.quiet:
