@@ -198,7 +198,11 @@ def no_initial_states(program: LpmlnProgram) -> AssumptionViolation:
 def without_models(message: str, hint: str, program: LpmlnProgram, horizon: int, *,
                    with_init: bool = False) -> InputError:
     """The error for a program without stable models, naming the laws that cannot hold together."""
-    return InputError(message, notes=[*conflict_notes(program, horizon, with_init=with_init), hint])
+    notes = conflict_notes(program, horizon, with_init=with_init)
+    if program.at_most_one_action and horizon >= 1:
+        notes.append("--at-most-one-action is in effect (the paper's C(m)), and it is no law of the file: a "
+                     "program that makes two actions true in every model (two action facts) has no model with it")
+    return InputError(message, notes=[*notes, hint])
 
 
 def conflict_notes(program: LpmlnProgram, horizon: int, *, with_init: bool = False) -> list[str]:

@@ -286,3 +286,12 @@ def test_init_file_needs_lpmln_input(tmp_path: Path) -> None:
     pbcp.write_text(":- constants F :: inertialFluent.\n")
     with pytest.raises(UsageError, match="--init names an LPMLN file with D_init"):
         load_program([pbcp], init=[tmp_path / "init.lpmln"])
+
+
+def test_at_most_one_action_with_two_action_facts_says_so(tmp_path: Path) -> None:
+    path = tmp_path / "all.lpmln"
+    path.write_text(BASE + PUSH + LOOK + NOACT)
+    with pytest.raises(InputError) as caught:
+        compile_flat(load_lpmln([path], at_most_one_action=True), 0.95)
+    assert caught.value.message.startswith("D1 has no stable model")
+    assert any(n.startswith("--at-most-one-action is in effect") for n in caught.value.notes)
