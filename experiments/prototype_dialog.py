@@ -145,6 +145,15 @@ def compare(root: Path, comparison: Comparison, *, reproduce: bool) -> ModelDiff
     return diff_models(authors, project)
 
 
+def summary(diff: ModelDiff) -> str:
+    """Differing rows counted by function and action name (the arguments dropped)."""
+    counts: dict[tuple[str, str], int] = {}
+    for change in diff.changes:
+        action = change.key.split(",")[0].removeprefix("a=").split("(")[0] if change.key.startswith("a=") else "-"
+        counts[change.function, action] = counts.get((change.function, action), 0) + 1
+    return "; ".join(f"{f} {a}: {n}" for (f, a), n in sorted(counts.items())) or "none"
+
+
 def command(comparison: Comparison, reproduce: bool) -> str:
     files = " ".join(str(p.relative_to(ROOT)) for p in comparison.project_files(reproduce))
     constants = " ".join(f"-c {k}={v}" for k, v in comparison.project_constants(reproduce).items())
@@ -169,7 +178,8 @@ def main(argv: list[str] | None = None) -> int:
         for reproduce in (False, True):
             diff = compare(root, comparison, reproduce=reproduce)
             title = "reproduced by" if reproduce else "against the paper's text,"
-            lines += [f"## {comparison.authors} {title} `{command(comparison, reproduce)}`", "", "```",
+            lines += [f"## {comparison.authors} {title} `{command(comparison, reproduce)}`", "",
+                      f"Differing rows by function and action: {summary(diff)}.", "", "```",
                       format_diff(diff, comparison.authors, "project", limit=arguments.limit), "```", ""]
             print(f"{comparison.authors} {'reproduced' if reproduce else 'text'}: "
                   f"{'identical' if diff.identical else 'differs'}", file=sys.stderr)
