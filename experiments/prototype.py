@@ -150,8 +150,8 @@ def main(argv: list[str] | None = None) -> int:
     text = "\n".join([
         "# The prototype's input sets in pbcp-dd",
         "",
-        f"`python experiments/prototype.py --cap {arguments.cap:g}` on a pbcplus2pomdp checkout (commit of "
-        "github:ywang485/pbcplus2pomdp as fetched beside the project).  Cells: |S|/|A|/|Ω| and CPU "
+        f"`python experiments/prototype.py --cap {arguments.cap:g}` on a checkout of github:ywang485/pbcplus2pomdp "
+        "(read where it lies; nothing of it is copied here).  Cells: |S|/|A|/|Ω| and CPU "
         "seconds, or the first line of the error.  C(m): `--at-most-one-action` (implied by the "
         "grouped layout).  \"models agree\": every method that finished gave the same model, entry by "
         "entry (1e-9).",
