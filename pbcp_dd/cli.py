@@ -286,7 +286,7 @@ def _run(arguments: argparse.Namespace) -> int:
 
 
 def _constants(arguments: argparse.Namespace) -> dict[str, str]:
-    from .lang.lpmln import parse_constant_assignment
+    from .lang.constants import parse_constant_assignment
 
     constants: dict[str, str] = {}
     for text in arguments.const:

@@ -16,8 +16,8 @@ import clingo
 from clingo.symbol import Symbol
 
 from ..errors import GroundingError, MemoryLimitError, PbcpWarning, SourceLocation, UnsupportedError
+from ..lang.constants import clingo_constant_arguments
 from ..lang.hints import undefined_atom_note
-from ..lang.lpmln import clingo_constant_arguments
 from ..lang.program import BASE_PART, INIT_PART, LpmlnProgram
 from ..memory import MEMORY_LIMIT_VARIABLE, Guard, guard, memory_limit, resident_bytes
 from .program import GroundProgram, GroundRule, GroundWeightRule

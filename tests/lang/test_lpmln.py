@@ -8,12 +8,8 @@ from fractions import Fraction
 import pytest
 
 from pbcp_dd.errors import InputError, UnsupportedError, UsageError
-from pbcp_dd.lang.lpmln import (
-    clingo_constant_arguments,
-    load_lpmln,
-    parse_constant_assignment,
-    parse_lpmln,
-)
+from pbcp_dd.lang.constants import clingo_constant_arguments, parse_constant_assignment
+from pbcp_dd.lang.lpmln import load_lpmln, parse_lpmln
 
 
 def rules(text: str, **constants: str) -> list[str]:
