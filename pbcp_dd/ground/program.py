@@ -69,3 +69,5 @@ class GroundProgram:
         """Every rule, normal and weight rules."""
         yield from self.rules
         yield from self.weight_rules
+
+
