@@ -111,6 +111,10 @@ COMPARISONS: tuple[Comparison, ...] = (
     *(Comparison(f"eb1-unavailable-item/dialog-comp-{size}-{p}", _sizes(int(size[0]), 3, 2),
                  {**_GROUPED, "p1": str(p)})
       for size in ("2i3p2r", "4i3p2r") for p in (0, 20, 40, 60, 80)),
+    *(Comparison(f"eb2-preference/{folder}", _sizes(4, 3, 2),
+                 {**_GROUPED, "c1": "6", "c2": "4", "r": "5", "p1": "5", "preferences": preferences},
+                 ("authors.pbcp", "interchangeable.pbcp"), {"pepsi": "cookies"})
+      for folder, preferences in (("no-preference", "0"), ("with-preference", "2"))),
     *(Comparison(f"eb3-noise/{r}", _sizes(4, 3, 2), {**_GROUPED, "r": str(r)}) for r in (20, 40)),
     *(Comparison(f"eb3-noise/{r}-noise", _sizes(4, 3, 2),
                  {**_GROUPED, "r": str(r), "item_odds": "50/9", "person_odds": "14/3", "room_odds": "7/3",
