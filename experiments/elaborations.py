@@ -134,6 +134,9 @@ def sources(experiment: str, point: float | None, origin: str) -> tuple[Source, 
 
 
 DISCOUNT = {"E1": 0.95, "E2": 0.99}
+SETTINGS = {"E1": ("paper",), "E2": ("paper", "busy"), "E3": ("paper", "busy")}
+"""Where the paper's parameters make doing nothing optimal (E2's static model, E3: the policy idles at b0), the
+experiment runs in the busy setting too (the idle action taken out of both models)."""
 TRIALS = {"E1": 1000, "E2": 10_000, "E3": 1000}
 
 
@@ -151,6 +154,31 @@ def compile_source(source: Source, discount: float, root: Path | None, directory
             path.write_text(source.extra)
             files.append(path)
         return project_model(files, dict(source.constants), discount)
+
+
+def without_idle(model: Any) -> Any:
+    """The busy setting: the model without its idle action ``none`` (what busy.pbcp's
+    `exactly one action.` does to A; every other action keeps its T, O and R)."""
+    import dataclasses
+
+    from pbcp_dd.model.sparse import SparseTensor3
+
+    if "none" not in model.actions:
+        return model
+    idle = model.actions.index("none")
+
+    def drop(table: SparseTensor3) -> SparseTensor3:
+        keep = table.index[:, 0] != idle
+        index = table.index[keep].copy()
+        index[:, 0] -= index[:, 0] > idle
+        shape = (table.shape[0] - 1, table.shape[1], table.shape[2])
+        return SparseTensor3(shape, index, table.values[keep].copy())
+
+    return dataclasses.replace(model, actions=model.actions[:idle] + model.actions[idle + 1:],
+                               trans_a_s_s2=drop(model.trans_a_s_s2), obs_a_s2_o=drop(model.obs_a_s2_o),
+                               reward_a_s_s2=drop(model.reward_a_s_s2),
+                               filled_observation_rows=tuple((a - (a > idle), s) for a, s in model.filled_observation_rows
+                                                             if a != idle))
 
 
 # ---- simulation -----------------------------------------------------------------------------
@@ -271,6 +299,8 @@ def worker(cell: Cell) -> dict[str, Any]:
             started = time.process_time()
             agent = compile_source(unelaborated, discount, root, Path(scratch))
             compile_seconds = time.process_time() - started
+    if p["setting"] == "busy":
+        world, agent = without_idle(world), without_idle(agent)
     planning = planning_model(agent)
     solution = solve(planning, precision=0.01, timeout=p["timeout"], seed=0)
     simulated = run_trials(world, agent, solution.policy, planning, trials=p["trials"], seed=p["seed"],
@@ -288,16 +318,17 @@ def cells(experiments: Sequence[str], quick: bool, timeout: float, root: Path | 
         points: Sequence[float | None] = {"E1": E1_P1, "E2": (None,), "E3": E3_DISCOUNTS}[experiment]
         if quick:
             points = points[:1]
-        for origin in ("authors", "project"):
-            for point in points:
-                discount = DISCOUNT.get(experiment, point)
-                for policy in ("static", "adaptive"):
-                    trials = 50 if quick else TRIALS[experiment]
-                    label = "" if point is None else f"-{point:g}"
-                    out.append(Cell(STUDY, f"{experiment}-{origin}{label}-{policy}",
-                                    {"experiment": experiment, "origin": origin, "point": point, "policy": policy,
-                                     "discount": discount, "trials": trials, "seed": 1, "timeout": timeout,
-                                     "root": str(root) if root else None}))
+        for setting in SETTINGS[experiment]:
+            for origin in ("authors", "project"):
+                for point in points:
+                    discount = DISCOUNT.get(experiment, point)
+                    for policy in ("static", "adaptive"):
+                        trials = 50 if quick else TRIALS[experiment]
+                        label = ("" if point is None else f"-{point:g}") + ("-busy" if setting == "busy" else "")
+                        out.append(Cell(STUDY, f"{experiment}-{origin}{label}-{policy}",
+                                        {"experiment": experiment, "setting": setting, "origin": origin, "point": point,
+                                         "policy": policy, "discount": discount, "trials": trials, "seed": 1,
+                                         "timeout": timeout, "root": str(root) if root else None}))
     return out
 
 
@@ -306,7 +337,8 @@ def cells(experiments: Sequence[str], quick: bool, timeout: float, root: Path | 
 def rows_of(results: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     rows = []
     for r in results:
-        row = {k: r.get(k) for k in ("experiment", "origin", "point", "policy", "discount", "status", "trials")}
+        row = {k: r.get(k) for k in ("experiment", "setting", "origin", "point", "policy", "discount", "status",
+                                     "trials")}
         if r.get("status") == "ok":
             row.update(total_reward=r["total_reward"]["mean"], total_reward_ci95=r["total_reward"]["ci95"],
                        qa_cost=r["qa_cost"]["mean"], qa_cost_ci95=r["qa_cost"]["ci95"],
@@ -321,12 +353,13 @@ def rows_of(results: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def plot(rows: Sequence[dict[str, Any]], path: Path) -> None:
     plt = pyplot()
-    swept = [("E1", "p1 (wrong-item penalty)"), ("E3", "discount")]
+    swept = [("E1", "paper", "p1 (wrong-item penalty)"), ("E3", "paper", "discount"), ("E3", "busy", "discount")]
     figure, axes = plt.subplots(len(swept), 3, figsize=(14, 4 * len(swept)), squeeze=False)
-    for line, (experiment, xlabel) in enumerate(swept):
+    for line, (experiment, setting, xlabel) in enumerate(swept):
         for origin, style in (("authors", "-"), ("project", "--")):
             for policy, color in (("static", "tab:red"), ("adaptive", "tab:blue")):
-                chosen = sorted((r for r in rows if r["experiment"] == experiment and r["origin"] == origin
+                chosen = sorted((r for r in rows if r["experiment"] == experiment and r["setting"] == setting
+                                 and r["origin"] == origin
                                  and r["policy"] == policy and r["status"] == "ok"), key=lambda r: r["point"])
                 if not chosen:
                     continue
@@ -336,10 +369,10 @@ def plot(rows: Sequence[dict[str, Any]], path: Path) -> None:
                                                        ("qa_cost", "average QA cost"))):
                     axes[line][column].errorbar(xs, [r[key] for r in chosen], yerr=[r[f"{key}_ci95"] for r in chosen],
                                                 linestyle=style, color=color, marker="o", capsize=3, label=label)
-                    axes[line][column].set_title(f"{experiment}: {title} (95% CI)")
+                    axes[line][column].set_title(f"{experiment} ({setting}): {title} (95% CI)")
                 axes[line][2].plot(xs, [r["generation_seconds"] for r in chosen], linestyle=style, color=color,
                                    marker="o", label=label)
-                axes[line][2].set_title(f"{experiment}: policy generation (compile + solve, CPU s)")
+                axes[line][2].set_title(f"{experiment} ({setting}): generation (compile + solve, CPU s)")
         for axis in axes[line]:
             axis.set_xlabel(xlabel)
             axis.grid(True, alpha=0.3)
@@ -358,7 +391,7 @@ def summary(rows: Sequence[dict[str, Any]], command: str, timeout: float, quick:
         notes.append("QUICK variant: one point per experiment, 50 trials, short solver runs; not the study's figures")
     doc = __doc__ or ""
     static = doc[doc.index("How the static policy acts"):].strip()
-    columns = [("experiment", "exp."), ("origin", "models"), ("point", "p1 / γ"), ("policy", "policy"),
+    columns = [("experiment", "exp."), ("setting", "setting"), ("origin", "models"), ("point", "p1 / γ"), ("policy", "policy"),
                ("total_reward", "total reward"), ("total_reward_ci95", "± 95%"), ("qa_cost", "QA cost"),
                ("qa_cost_ci95", "± 95%"), ("correct", "correct"), ("undelivered", "no delivery"),
                ("deliveries", "deliveries per item"), ("generation_seconds", "generation s"), ("stop", "solver stop"),
