@@ -408,7 +408,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     options = arguments(__doc__.splitlines()[0], argv, extra)
     timeout = options.solve_timeout or (2.0 if options.quick else 30.0)
     todo = cells(options.experiments, options.quick, timeout, prototype_root())
-    results = run_cells(todo, worker, options.out, jobs=options.jobs, description=STUDY)
+    results = run_cells(todo, worker, options.out, jobs=options.jobs, description=STUDY,
+                        compute=not options.only_cached)
     rows = rows_of(results)
     plot(rows, options.out / "elaborations.png")
     text = summary(rows, command_line("elaborations.py", argv), timeout, options.quick)

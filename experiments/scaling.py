@@ -36,6 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from experiments.study import (
     ENCODINGS,
+    NOT_RUN,
     Cell,
     arguments,
     command_line,
@@ -49,10 +50,14 @@ from experiments.study import (
 )
 
 STUDY = "scaling"
+GENERATION = "generation"
+"""The cells' directory: compile cells are shared with table1.py (its rows of the project's
+dialog are cells of this study), so that no figure is computed twice."""
 METHODS = ("enumerate", "compositional", "symbolic")
 FAMILIES = ("dialog", "corridor", "rocksample")
 SIZES: dict[str, tuple[str, ...]] = {
     "dialog": ("2i2p2r", "3i3p3r", "4i4p4r", "5i5p5r", "6i6p6r", "8i8p8r", "10i10p10r", "14i14p14r", "20i20p20r"),
+    # (table1.py adds 2i3p2r, 3i3p2r and 4i3p2r to the same cells)
     "corridor": ("10", "20", "40", "80", "160", "320"),
     "rocksample": ("3x2", "4x3", "5x4", "6x6", "7x8", "9x10", "11x11"),
 }
@@ -103,6 +108,12 @@ def inputs(family: str, size: str, directory: Path) -> tuple[list[Path], dict[st
     raise ValueError(family)
 
 
+def generation_cell(family: str, size: str, method: str, cap: float, memory: float) -> Cell:
+    """The compile cell of (family, size, method), shared by scaling.py and table1.py."""
+    return Cell(GENERATION, f"{family}-{size}-{method}",
+                {"family": family, "size": size, "method": method, "cap": cap, "memory_gib": memory})
+
+
 def worker(cell: Cell) -> dict[str, Any]:
     p = cell.params
     with tempfile.TemporaryDirectory() as scratch:
@@ -112,19 +123,18 @@ def worker(cell: Cell) -> dict[str, Any]:
                                 memory_gib=p["memory_gib"], count=p["method"] == "symbolic")
 
 
-def run(families: Sequence[str], quick: bool, cap: float, memory: float, out: Path, jobs: int) -> list[dict[str, Any]]:
+def run(families: Sequence[str], quick: bool, cap: float, memory: float, out: Path, jobs: int,
+        compute: bool = True) -> list[dict[str, Any]]:
     """Wave by wave (the k-th size of every family): a (family, method) that failed stops."""
     sizes = {f: (QUICK_SIZES if quick else SIZES)[f] for f in families}
     stopped: set[tuple[str, str]] = set()
     results: list[dict[str, Any]] = []
     for wave in range(max(len(s) for s in sizes.values())):
-        todo = [Cell(STUDY, f"{family}-{sizes[family][wave]}-{method}",
-                     {"family": family, "size": sizes[family][wave], "method": method, "cap": cap, "memory_gib": memory})
-                for family in families if wave < len(sizes[family]) for method in METHODS
+        todo = [generation_cell(family, sizes[family][wave], method, cap, memory) for family in families if wave < len(sizes[family]) for method in METHODS
                 if (family, method) not in stopped]
-        done = run_cells(todo, worker, out, jobs=jobs, description=f"{STUDY} (size {wave + 1})")
+        done = run_cells(todo, worker, out, jobs=jobs, description=f"{STUDY} (size {wave + 1})", compute=compute)
         for result in done:
-            if result["status"] != "ok":
+            if result["status"] not in ("ok", NOT_RUN):
                 stopped.add((result["family"], result["method"]))
         results += done
     return results
@@ -204,7 +214,7 @@ def plot(rows: Sequence[dict[str, Any]], slopes: dict[str, dict[str, float | Non
 
 def summary(rows: Sequence[dict[str, Any]], slopes: dict[str, dict[str, float | None]], command: str, cap: float,
             memory: float, quick: bool) -> str:
-    notes = [f"each cell in a fresh process, stopped at {cap:g} s wall or {memory:g} GiB; a method that failed at one "
+    notes = [f"each cell in a fresh process, stopped at {cap:g} CPU seconds or {memory:g} GiB; a method that failed at one "
              "size is not run at larger ones of the family",
              "symbolic = factored compile end to end (read, ground, diagrams, factored model, POMDPX); enumerate and "
              "compositional = the flat model; peak = the process's maximum resident set",
@@ -229,13 +239,14 @@ def summary(rows: Sequence[dict[str, Any]], slopes: dict[str, dict[str, float | 
 
 def main(argv: Sequence[str] | None = None) -> int:
     def extra(parser: Any) -> None:
-        parser.add_argument("--cap", type=float, default=None, help="seconds per cell (default 600, quick 20)")
+        parser.add_argument("--cap", type=float, default=None, help="seconds per cell (default 600, quick 5)")
         parser.add_argument("--memory-gib", type=float, default=6.0, help="memory per cell (default 6 GiB)")
         parser.add_argument("--families", nargs="+", choices=FAMILIES, default=list(FAMILIES))
 
     options = arguments(__doc__.splitlines()[0], argv, extra)
-    cap = options.cap or (20.0 if options.quick else 600.0)
-    results = run(options.families, options.quick, cap, options.memory_gib, options.out, options.jobs)
+    cap = options.cap or (5.0 if options.quick else 600.0)
+    results = run(options.families, options.quick, cap, options.memory_gib, options.out, options.jobs,
+                  compute=not options.only_cached)
     rows = rows_of(results)
     slopes = exponents(rows)
     plot(rows, slopes, options.out / "scaling.png")

@@ -23,6 +23,7 @@ import math
 import os
 import platform
 import resource
+import signal
 import subprocess
 import sys
 import time
@@ -77,9 +78,14 @@ def _json_default(value: object) -> object:
     raise TypeError(f"cannot write {type(value).__name__} as JSON")
 
 
-def run_cells(cells: Sequence[Cell], worker: Worker, out: Path, *, jobs: int = 1,
-              description: str = "") -> list[dict[str, Any]]:
-    """The results of all cells, in the order of `cells`; only cells without a cached result run."""
+NOT_RUN = "not run"
+"""The status of a cell without a result when a study is rendered with --only-cached."""
+
+
+def run_cells(cells: Sequence[Cell], worker: Worker, out: Path, *, jobs: int = 1, description: str = "",
+              compute: bool = True) -> list[dict[str, Any]]:
+    """The results of all cells, in the order of `cells`; only cells without a cached result
+    run (none with `compute` False: they get the status "not run")."""
     keys = [c.key for c in cells]
     if len(set(keys)) != len(keys):
         raise ValueError("cell keys must be unique within a study")
@@ -94,6 +100,8 @@ def run_cells(cells: Sequence[Cell], worker: Worker, out: Path, *, jobs: int = 1
                 cached[cell.key] = result
     todo = [c for c in cells if c.key not in cached]
     fresh: dict[str, dict[str, Any]] = {}
+    if not compute:
+        return [cached.get(c.key) or {"key": c.key, **dict(c.params), "status": NOT_RUN} for c in cells]
     bar = tqdm(total=len(cells), initial=len(cached), desc=description or (cells[0].study if cells else ""),
                file=sys.stderr, disable=None)
     if jobs == 1 or len(todo) <= 1:
@@ -128,26 +136,33 @@ class ChildRun:
     timed_out: bool
 
 
-def _limit_memory(gib: float | None) -> Callable[[], None] | None:
-    if gib is None:
+def _limits(gib: float | None, cpu_seconds: float | None) -> Callable[[], None] | None:
+    if gib is None and cpu_seconds is None:
         return None
-    limit = int(gib * (1 << 30))
 
     def apply() -> None:
-        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+        if gib is not None:
+            limit = int(gib * (1 << 30))
+            resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+        if cpu_seconds is not None:
+            # SIGXCPU at the soft limit (the default action ends the process), SIGKILL at the hard one
+            soft = max(1, math.ceil(cpu_seconds))
+            resource.setrlimit(resource.RLIMIT_CPU, (soft, soft + 5))
 
     return apply
 
 
 def run_child(command: Sequence[str], *, timeout: float, memory_gib: float | None = None,
-              env: Mapping[str, str] | None = None, cwd: Path | None = None) -> ChildRun:
-    """Run `command` with a wall-clock timeout and an address-space limit; CPU seconds are
-    the child's (and its children's) user + system time."""
+              cpu_seconds: float | None = None, env: Mapping[str, str] | None = None,
+              cwd: Path | None = None) -> ChildRun:
+    """Run `command` with a wall-clock timeout, an address-space limit and a CPU-time limit
+    (on a shared machine a wall-clock cap measures the other jobs); the CPU seconds reported
+    are the child's (and its children's) user + system time."""
     environment = dict(os.environ, OPENBLAS_NUM_THREADS="1", **(env or {}))
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     started = time.perf_counter()
     process = subprocess.Popen(list(command), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                               env=environment, cwd=cwd, preexec_fn=_limit_memory(memory_gib))
+                               env=environment, cwd=cwd, preexec_fn=_limits(memory_gib, cpu_seconds))
     try:
         stdout, stderr = process.communicate(timeout=timeout)
         timed_out = False
@@ -278,6 +293,9 @@ def arguments(description: str, argv: Sequence[str] | None, extra: Callable[[arg
                         help="output directory (default experiments/results, or experiments/results/quick with --quick); "
                              "cells already there are not recomputed")
     parser.add_argument("--jobs", type=int, default=1, help="cells run in parallel through joblib (default 1)")
+    parser.add_argument("--only-cached", action="store_true",
+                        help="compute nothing: write the summary from the cells already in the output directory "
+                             "(the others are marked \"not run\")")
     if extra is not None:
         extra(parser)
     parsed = parser.parse_args(argv)
@@ -326,7 +344,7 @@ if spec["method"] == "symbolic":
         out["d1_answer_sets"] = str(compilation.d1.answer_sets.count())
 else:
     from pbcp_dd.compile import compile_flat
-    model = compile_flat(program, spec["discount"], spec["method"], deadline=time.monotonic() + spec["cap"])
+    model = compile_flat(program, spec["discount"], spec["method"])
     out.update(states=model.sizes[0], actions=model.sizes[1], observations=model.sizes[2])
     seconds = time.process_time() - started
 out.update(cpu_seconds=seconds, peak_mib=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
@@ -339,20 +357,21 @@ def compile_in_child(files: Sequence[str | Path], constants: Mapping[str, str], 
                      memory_gib: float = 6.0, count: bool = False) -> dict[str, Any]:
     """Compile in a fresh process by `method` ("symbolic": the factored model end to end, to
     POMDPX when `output` is given; "enumerate" / "compositional": the flat model), stopped
-    after `cap` seconds or past `memory_gib`.  The result: status, cpu_seconds (of the
+    after `cap` CPU seconds (or 4 `cap` + 120 wall seconds) or past `memory_gib`.  The result: status, cpu_seconds (of the
     compilation, reading the input included), peak_mib, sizes, and with `count` the number
     of D1 answer sets (as a decimal string: it exceeds 2^64)."""
     spec = {"files": [str(f) for f in files], "constants": dict(constants), "at_most_one_action": at_most_one_action,
             "method": method, "cap": cap, "discount": discount, "output": str(output) if output else None,
             "count": count}
-    run = run_child([sys.executable, "-c", _COMPILE, json.dumps(spec)], timeout=cap + 30,
+    run = run_child([sys.executable, "-c", _COMPILE, json.dumps(spec)], timeout=4 * cap + 120, cpu_seconds=cap,
                     memory_gib=memory_gib + 1, env={"PBCP_DD_GROUNDING_MEMORY_GIB": str(memory_gib)}, cwd=ROOT)
     if run.timed_out:
-        return {"status": f"> {cap:g} s", "cpu_seconds": run.cpu_seconds}
+        return {"status": f"stopped after {run.wall_seconds:.0f} s wall ({run.cpu_seconds:.0f} CPU s)",
+                "cpu_seconds": run.cpu_seconds}
+    if run.returncode in (-signal.SIGXCPU, -signal.SIGKILL) and run.cpu_seconds >= 0.9 * cap - 1:
+        return {"status": f"> {cap:g} CPU s", "cpu_seconds": run.cpu_seconds}
     if run.returncode != 0:
         message = last_line(run.stderr)
-        if "deadline" in message:
-            return {"status": f"> {cap:g} s", "cpu_seconds": run.cpu_seconds}
         if "memory" in message.lower() or "bad_alloc" in message:
             return {"status": f"> {memory_gib:g} GiB", "cpu_seconds": run.cpu_seconds, "message": message}
         return {"status": f"failed: {message}", "cpu_seconds": run.cpu_seconds}

@@ -26,7 +26,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from experiments import bench_solve
+from experiments import bench_solve, scaling
 from experiments.study import (
     ENCODINGS,
     SKIPPED,
@@ -118,6 +118,12 @@ def worker(cell: Cell) -> dict[str, Any]:
                 "upper": run.upper, "gap": run.gap, "stop": run.stop, "peak_mib": run.peak_mib}
 
 
+def generation_cells(quick: bool, cap: float) -> list[Cell]:
+    """The compile cells of the project's rows: those of scaling.py (one figure, one cell)."""
+    return [scaling.generation_cell("dialog", size, method, cap, 6.0)
+            for size in (("2i2p2r",) if quick else PROJECT_SIZES) for method in GENERATION]
+
+
 def cells(quick: bool, cap: float, timeout: float, root: Path | None, sarsop: bool, memory: float) -> list[Cell]:
     authors = AUTHORS_SIZES[:1] if quick else AUTHORS_SIZES
     project = ("2i2p2r",) if quick else PROJECT_SIZES
@@ -126,8 +132,10 @@ def cells(quick: bool, cap: float, timeout: float, root: Path | None, sarsop: bo
     out = []
     for model, size in rows:
         common = {"model": model, "size": size, "root": str(root) if root else None, "cap": cap}
-        for method in GENERATION:
-            out.append(Cell(STUDY, f"{model}-{size}-generate-{method}", {**common, "task": "generate", "method": method}))
+        if model == "authors":  # the project's rows are scaling.py's cells (generation_cells)
+            for method in GENERATION:
+                out.append(Cell(STUDY, f"{model}-{size}-generate-{method}",
+                                {**common, "task": "generate", "method": method}))
         for discount in discounts:
             for solver in SOLVERS:
                 out.append(Cell(STUDY, f"{model}-{size}-solve-{solver}-{discount}",
@@ -159,14 +167,16 @@ def _solve(result: dict[str, Any] | None) -> str:
         return status
     if result.get("stop") == "precision reached":
         return f"{result['cpu_seconds']:.2f}"
-    return f"gap {result['gap']:.3g} after {result['cpu_seconds']:.0f} ({result['stop']})"
+    return f"gap {result['gap']:.3g} after {result['cpu_seconds']:.1f} ({result['stop']})"
 
 
 def rows_of(results: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     """One row per (model, size) with the columns of the extended table."""
     by = {r["key"]: r for r in results}
     rows: list[dict[str, Any]] = []
-    for model, size in dict.fromkeys((r["model"], r["size"]) for r in results):
+    order = {size: i for i, size in enumerate(PROJECT_SIZES)}
+    for model, size in sorted(dict.fromkeys((r["model"], r["size"]) for r in results),
+                              key=lambda m: (m[0] != "authors", order.get(m[1], len(order)))):
         def get(suffix: str, model: str = model, size: str = size) -> dict[str, Any] | None:
             return by.get(f"{model}-{size}-{suffix}")
 
@@ -231,7 +241,7 @@ def plot(results: Sequence[dict[str, Any]], path: Path) -> None:
 
 
 def summary(rows: Sequence[dict[str, Any]], command: str, cap: float, timeout: float, quick: bool) -> str:
-    notes = [f"generation stopped at {cap:g} s per cell (enumeration and compositional), solving at {timeout:g} s wall "
+    notes = [f"generation stopped at {cap:g} CPU seconds per cell, solving at {timeout:g} s wall "
              "per run (pbcp-dd's --timeout is wall clock, SARSOP's CPU time)",
              "authors' rows: pbcplus2pomdp's naive files with --at-most-one-action (C(m)); project rows: dialog.pbcp "
              "for generation, dialog.pbcp + busy.pbcp for solving (no idle action; |A| one less)",
@@ -254,19 +264,24 @@ def summary(rows: Sequence[dict[str, Any]], command: str, cap: float, timeout: f
 
 def main(argv: Sequence[str] | None = None) -> int:
     def extra(parser: Any) -> None:
-        parser.add_argument("--cap", type=float, default=None, help="seconds per generation (default 600, quick 10)")
+        parser.add_argument("--cap", type=float, default=None, help="seconds per generation (default 600, quick 5)")
         parser.add_argument("--solve-timeout", type=float, default=None,
                             help="seconds per solver run (default 120, quick 5)")
         parser.add_argument("--sarsop-memory-gib", type=float, default=4.0)
 
     options = arguments(__doc__.splitlines()[0], argv, extra)
-    cap = options.cap or (10.0 if options.quick else 600.0)
+    cap = options.cap or (5.0 if options.quick else 600.0)
     timeout = options.solve_timeout or (5.0 if options.quick else 120.0)
     import shutil
 
     sarsop = shutil.which("pomdpsol") is not None
     todo = cells(options.quick, cap, timeout, prototype_root(), sarsop, options.sarsop_memory_gib)
-    results = run_cells(todo, worker, options.out, jobs=options.jobs, description=STUDY)
+    compiled = run_cells(generation_cells(options.quick, cap), scaling.worker, options.out, jobs=options.jobs,
+                         description=f"{STUDY} (generation)", compute=not options.only_cached)
+    results = [{**r, "key": f"project-{r['size']}-generate-{r['method']}", "model": "project", "task": "generate"}
+               for r in compiled]
+    results += run_cells(todo, worker, options.out, jobs=options.jobs, description=STUDY,
+                         compute=not options.only_cached)
     rows = rows_of(results)
     plot(results, options.out / "table1.png")
     text = summary(rows, command_line("table1.py", argv), cap, timeout, options.quick)
