@@ -1,7 +1,7 @@
 """The pBC+ front end against its LPMLN twin on the dialog family (issue: pBC+ language).
 
 For each domain: the end-to-end factored compile of encodings/dialog/dialog.pbcp and of
-dialog.lpmln (fresh processes, median of --repeat runs, as bench_compile.py measures it),
+dialog.lpmln (fresh processes, median of --repeat runs, as `pbcp-dd bench` measures it),
 their ratio, and the time of the pBC+ front end alone (parse, checks, translation, the
 pf-declaration check, the LPMLN parse of the translation; median in this process).
 Writes experiments/results/pbcp.{json,md}.

@@ -110,7 +110,7 @@ def worker(cell: Cell) -> dict[str, Any]:
         if p["solver"] == "pbcp-dd":
             run = bench_solve.run_pbcp(case, path, directory)
         else:
-            bench_solve.SARSOP_MEMORY_GIB = p["sarsop_memory_gib"]
+            bench_solve.SARSOP_MEMORY_GIB = int(p["sarsop_memory_gib"])
             run = bench_solve.run_sarsop(case, path, directory)
         if run.status != "ok":
             return {"status": run.status}

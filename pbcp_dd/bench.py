@@ -1,4 +1,4 @@
-"""Compile benchmarks on the dialog family: `pbcp-dd bench` and experiments/bench_compile.py.
+"""Compile benchmarks on the dialog family for `pbcp-dd bench` (the committed figures come from experiments/scaling.py).
 
 Every measurement runs in a fresh Python process (so that peak memory is its own) and is
 repeated; the table reports medians.  The symbolic compiler is measured end to end
@@ -163,7 +163,7 @@ def growth(rows: Sequence[Measurement]) -> str:
 
 
 def load_baseline(path: Path) -> dict[tuple[str, str], float]:
-    """Enumeration times measured by experiments/bench_baseline.py (they take minutes)."""
+    """Enumeration times from an earlier run (a JSON list of measurements; they take minutes)."""
     if not path.exists():
         return {}
     data = json.loads(path.read_text())
@@ -216,7 +216,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     if arguments[:1] == ["--worker"]:
         print(json.dumps(_worker(*arguments[1:4])))
         return
-    raise SystemExit("use `pbcp-dd bench` or experiments/bench_compile.py")
+    raise SystemExit("use `pbcp-dd bench` or experiments/scaling.py")
 
 
 if __name__ == "__main__":
