@@ -215,7 +215,8 @@ def plot(rows: Sequence[dict[str, Any]], slopes: dict[str, dict[str, float | Non
 def summary(rows: Sequence[dict[str, Any]], slopes: dict[str, dict[str, float | None]], command: str, cap: float,
             memory: float, quick: bool) -> str:
     notes = [f"each cell in a fresh process, stopped at {cap:g} CPU seconds or {memory:g} GiB; a method that failed at one "
-             "size is not run at larger ones of the family",
+             "size is not run at larger ones of the family; a cell computed by an earlier run keeps the cap it ran "
+             "under (the `cap` of its JSON; a stopped cell's status says which limit stopped it)",
              "symbolic = factored compile end to end (read, ground, diagrams, factored model, POMDPX); enumerate and "
              "compositional = the flat model; peak = the process's maximum resident set",
              "D1 answer sets: counted on the BDD of D1 (what `--method enumerate` lists one by one)",

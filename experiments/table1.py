@@ -241,8 +241,10 @@ def plot(results: Sequence[dict[str, Any]], path: Path) -> None:
 
 
 def summary(rows: Sequence[dict[str, Any]], command: str, cap: float, timeout: float, quick: bool) -> str:
-    notes = [f"generation stopped at {cap:g} CPU seconds per cell, solving at {timeout:g} s wall "
-             "per run (pbcp-dd's --timeout is wall clock, SARSOP's CPU time)",
+    notes = [f"generation stopped at {cap:g} CPU seconds per cell, solving at {timeout:g} s "
+             "per run (pbcp-dd's --timeout is wall clock, SARSOP's CPU time); a cell computed by an earlier run keeps "
+             "the limits it ran under (in its JSON; a stopped cell's status says which limit stopped it)",
+             "not run: the cell has no result yet (the study was stopped before it; rerun the command to compute it)",
              "authors' rows: pbcplus2pomdp's naive files with --at-most-one-action (C(m)); project rows: dialog.pbcp "
              "for generation, dialog.pbcp + busy.pbcp for solving (no idle action; |A| one less)",
              "|Ω| of the project's rows beyond what a flat compile checked: 3 + items + persons + rooms",
