@@ -143,7 +143,10 @@ def run(families: Sequence[str], quick: bool, cap: float, memory: float, out: Pa
 def rows_of(results: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     by = {r["key"]: r for r in results}
     rows = []
-    for family, size in dict.fromkeys((r["family"], r["size"]) for r in results):
+    every = {family: SIZES[family] + QUICK_SIZES[family] for family in FAMILIES}
+    pairs = sorted(dict.fromkeys((r["family"], r["size"]) for r in results),
+                   key=lambda fs: (FAMILIES.index(fs[0]), every[fs[0]].index(fs[1])))
+    for family, size in pairs:
         symbolic = by.get(f"{family}-{size}-symbolic", {})
         flat = next((by[f"{family}-{size}-{m}"] for m in ("enumerate", "compositional")
                      if by.get(f"{family}-{size}-{m}", {}).get("status") == "ok"), {})
