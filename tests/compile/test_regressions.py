@@ -67,7 +67,7 @@ def test_a_program_without_constants_is_compiled_with_a_warning() -> None:
     assert any("no atom names a constant" in str(w.message) for w in caught)
 
 
-def test_weights_that_underflow_are_an_error_not_a_broken_row() -> None:
+def test_weights_that_underflow_are_an_error_or_scaled_not_a_broken_row() -> None:
     """Eight pf constants with conflicting weights 100 and 99: every model weighs about e^-800."""
     text = """
     astep(0..m-1). step(0..m).
@@ -83,9 +83,12 @@ def test_weights_that_underflow_are_an_error_not_a_broken_row() -> None:
     99 pf_P(K,1,I) :- k(K), astep(I).
     """
     program = parse_lpmln(text, "heavy.lpmln")
-    for method in ("symbolic", "enumerate"):
-        with pytest.raises(InputError, match="underflow to 0 in double precision"):
-            compile_flat(program, 0.9, method)
-    # leaving out the pf constants that do not matter, the compositional method can divide
-    model = compile_flat(program, 0.9, "compositional")
-    assert model.trans_a_s_s2.as_dict()[(0, 0, 0)] == pytest.approx(1 / (1 + math.exp(-1)), abs=1e-12)
+    with pytest.raises(InputError, match="underflow to 0 in double precision"):
+        compile_flat(program, 0.9, "enumerate")
+    # leaving out the pf constants that do not matter, the compositional method can divide;
+    # the symbolic one keeps its counts scaled by powers of two (issue 11, item 4), so it can too
+    compositional = compile_flat(program, 0.9, "compositional")
+    symbolic = compile_flat(program, 0.9, "symbolic")
+    for model in (compositional, symbolic):
+        assert model.trans_a_s_s2.as_dict()[(0, 0, 0)] == pytest.approx(1 / (1 + math.exp(-1)), abs=1e-12)
+    assert_same_model(compositional, symbolic)
