@@ -146,25 +146,27 @@ def cells(quick: bool, cap: float, timeout: float, root: Path | None, sarsop: bo
 
 # ---- the table ------------------------------------------------------------------------------
 
-def _seconds(result: dict[str, Any] | None) -> str:
+def _not_ok(result: dict[str, Any] | None) -> str | None:
+    """What a cell that did not run to the end shows ("" for no cell), or None."""
     if result is None:
         return ""
     status = result.get("status", "")
     if status.startswith(SKIPPED):
         return "skipped"
-    if status != "ok":
-        return status
+    return None if status == "ok" else status
+
+
+def _seconds(result: dict[str, Any] | None) -> str:
+    shown = _not_ok(result)
+    if shown is not None or result is None:
+        return shown or ""
     return f"{result['cpu_seconds']:.2f}"
 
 
 def _solve(result: dict[str, Any] | None) -> str:
-    if result is None:
-        return ""
-    status = result.get("status", "")
-    if status.startswith(SKIPPED):
-        return "skipped"
-    if status != "ok":
-        return status
+    shown = _not_ok(result)
+    if shown is not None or result is None:
+        return shown or ""
     if result.get("stop") == "precision reached":
         return f"{result['cpu_seconds']:.2f}"
     return f"gap {result['gap']:.3g} after {result['cpu_seconds']:.1f} ({result['stop']})"

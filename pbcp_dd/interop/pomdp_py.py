@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import UsageError
-from ..model.factored import FactoredPomdp, Slice, Table, check_factored
+from ..model.factored import FactoredPomdp, Table, check_factored
 from ..model.flat import FlatPomdp, render_assignment
 
 Values = tuple[int, ...]
@@ -79,17 +79,8 @@ class Dynamics:
     # --- factored rows ---
 
     def _row(self, table: Table, a: int, s: Values | None, s2: Values | None) -> tuple[tuple[int, ...], Any]:
-        index = []
-        for parent in table.parents:
-            if parent.slice is Slice.ACTION:
-                index.append(a)
-            elif parent.slice is Slice.STATE:
-                assert s is not None
-                index.append(s[self.position[parent.variable]])
-            else:
-                assert s2 is not None
-                index.append(s2[self.position[parent.variable]])
-        return tuple(index), table.values[tuple(index)]
+        index = table.index(a, s, s2, self.position)
+        return index, table.values[index]
 
     # --- the interface ---
 

@@ -102,6 +102,23 @@ class Table:
         values.flags.writeable = False
         object.__setattr__(self, "values", values)
 
+    def index(self, action: int, now: Sequence[int] | None, nxt: Sequence[int] | None,
+              position: Mapping[str, int]) -> tuple[int, ...]:
+        """The index of the row for `action` and the state values `now` / next `nxt` (value
+        indices of the state variables, placed by `position`); each is needed only where a
+        parent is of its slice."""
+        index = []
+        for parent in self.parents:
+            if parent.slice is Slice.ACTION:
+                index.append(action)
+            elif parent.slice is Slice.STATE:
+                assert now is not None
+                index.append(now[position[parent.variable]])
+            else:
+                assert nxt is not None
+                index.append(nxt[position[parent.variable]])
+        return tuple(index)
+
 
 @dataclass(frozen=True, eq=False)
 class FactoredPomdp:
@@ -222,17 +239,7 @@ def flatten(
     n_s, n_a, n_o = len(states), len(model.actions), len(observations)
 
     def lookup(table: Table, action: int, now: Sequence[int] | None, nxt: Sequence[int] | None) -> npt.NDArray[np.float64]:
-        index = []
-        for parent in table.parents:
-            if parent.slice is Slice.ACTION:
-                index.append(action)
-            elif parent.slice is Slice.STATE:
-                assert now is not None
-                index.append(now[position[parent.variable]])
-            else:
-                assert nxt is not None
-                index.append(nxt[position[parent.variable]])
-        return table.values[tuple(index)]
+        return table.values[table.index(action, now, nxt, position)]
 
     by_child = {t.child: t for t in model.transitions}
     transition_tables = [by_child[name] for name in state_names]
