@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..ground.signature import Kind
+from ..lang.constants import SIGNATURE_KINDS
 from ..lang.program import LpmlnProgram
 from ..progress import QUIET, Progress
 from .symbolic import SymbolicCompilation
@@ -56,7 +56,7 @@ def describe(program: LpmlnProgram, *, progress: Progress = QUIET) -> ProgramInf
         ))
     signature = compilation.d1.signature
     constants = []
-    for kind in Kind:
+    for kind in SIGNATURE_KINDS:
         for constant in signature.of_kind(kind):
             constants.append((kind.description, str(constant), tuple(str(v) for v in signature.domains[constant])))
     return ProgramInfo(

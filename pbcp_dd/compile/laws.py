@@ -18,9 +18,10 @@ from clingo import ast
 from ..errors import PbcpError, SourceLocation
 from ..ground.explain import Explainer, source_span
 from ..ground.signature import Constant, Kind
+from ..lang.constants import CONSTANT_PREFIXES, SIGNATURE_KINDS
 from ..lang.program import LpmlnProgram
 
-_CONSTANT_PREFIXES = (*(kind.prefix for kind in Kind), "rigid_")
+_CONSTANT_PREFIXES = CONSTANT_PREFIXES
 _USER_VARIABLE = "X_u_"  # how the pBC+ translation names the variables of a law
 
 
@@ -270,7 +271,7 @@ def prefix_of(name: str | None) -> str | None:
 
 def kind_of(name: str | None) -> Kind | None:
     prefix = prefix_of(name)
-    return next((kind for kind in Kind if kind.prefix == prefix), None)
+    return next((kind for kind in SIGNATURE_KINDS if kind.prefix == prefix), None)
 
 
 def lpmln_atom(constant: Constant) -> str:

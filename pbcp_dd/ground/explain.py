@@ -29,6 +29,7 @@ from clingo import ast
 from clingo.symbol import Symbol
 
 from ..errors import PbcpWarning, SourceLocation
+from ..lang.constants import CONSTANT_PREFIXES
 from ..lang.program import LpmlnProgram
 from .grounder import Grounding
 from .program import Atom, GroundRule, GroundWeightRule
@@ -320,7 +321,7 @@ def describe_laws(locations: Sequence[SourceLocation], limit: int = 12) -> list[
     return notes
 
 
-_CONSTANT_PREFIXES = ("fl_", "act_", "obs_", "pf_", "initpf_", "rigid_", "utility")
+_CONSTANT_PREFIXES = (*CONSTANT_PREFIXES, "utility")
 
 
 def _domain_fact(statement: ast.AST) -> bool:

@@ -24,7 +24,6 @@ Everything else is an auxiliary atom.
 
 from __future__ import annotations
 
-import enum
 import warnings
 from collections import defaultdict
 from collections.abc import Iterable, Mapping
@@ -34,42 +33,17 @@ from fractions import Fraction
 from clingo.symbol import Function, Symbol, SymbolType
 
 from ..errors import InputError, PbcpWarning, SourceLocation
+from ..lang.constants import SIGNATURE_KINDS, Kind
 from ..lang.program import UNSAT_PREDICATE, LpmlnProgram
 from .program import Atom, GroundProgram
 
-
-class Kind(enum.Enum):
-    """The kinds of pBC+ constants, in the order they are listed."""
-
-    FLUENT = "fl"
-    ACTION = "act"
-    OBSERVATION = "obs"
-    PF = "pf"
-    INITPF = "initpf"
-
-    @property
-    def prefix(self) -> str:
-        return self.value + "_"
-
-    @property
-    def description(self) -> str:
-        return _DESCRIPTIONS[self]
-
-
-_DESCRIPTIONS = {
-    Kind.FLUENT: "fluent",
-    Kind.ACTION: "action",
-    Kind.OBSERVATION: "observation constant",
-    Kind.PF: "pf constant",
-    Kind.INITPF: "initpf constant",
-}
 _KIND_RANK = {kind: rank for rank, kind in enumerate(Kind)}
-_PREFIXES = sorted(((kind.prefix, kind) for kind in Kind), key=lambda item: -len(item[0]))
+_PREFIXES = sorted(((kind.prefix, kind) for kind in SIGNATURE_KINDS), key=lambda item: -len(item[0]))
 
 TRUE = Function("true")
 FALSE = Function("false")
 UTILITY_PREDICATE = "utility"
-RIGID_PREFIX = "rigid_"
+RIGID_PREFIX = Kind.RIGID.prefix
 
 
 @dataclass(frozen=True)

@@ -1,14 +1,54 @@
-"""Command-line constants (``-c NAME=VALUE``) shared by both front ends and the grounder:
-reading an assignment and passing it to clingo."""
+"""What both front ends and the grounder share about constants: the kinds of pBC+ constants
+as the LPMLN encodings name them (the prefixes of their predicates), and command-line
+constants (``-c NAME=VALUE``): reading an assignment and passing it to clingo."""
 
 from __future__ import annotations
 
+import enum
 import re
 from collections.abc import Mapping
 
 import clingo
 
 from ..errors import UsageError
+
+
+class Kind(enum.Enum):
+    """The kinds of constants, by the prefix of their predicates (``fl_``, ``act_``, ...), in
+    the order they are listed.  pBC+ tells regular and statically determined fluents apart;
+    both are FLUENT here."""
+
+    FLUENT = "fl"
+    ACTION = "act"
+    OBSERVATION = "obs"
+    PF = "pf"
+    INITPF = "initpf"
+    RIGID = "rigid"
+
+    @property
+    def prefix(self) -> str:
+        return self.value + "_"
+
+    @property
+    def description(self) -> str:
+        return _DESCRIPTIONS[self]
+
+
+_DESCRIPTIONS = {
+    Kind.FLUENT: "fluent",
+    Kind.ACTION: "action",
+    Kind.OBSERVATION: "observation constant",
+    Kind.PF: "pf constant",
+    Kind.INITPF: "initpf constant",
+    Kind.RIGID: "rigid constant",
+}
+
+SIGNATURE_KINDS = (Kind.FLUENT, Kind.ACTION, Kind.OBSERVATION, Kind.PF, Kind.INITPF)
+"""The kinds the signature of a ground program classifies atoms into: rigid constants are
+fixed by D0 and read separately (compile/rigid.py)."""
+
+CONSTANT_PREFIXES = tuple(kind.prefix for kind in Kind)
+"""The prefixes of every kind's predicates."""
 
 _INTEGER = re.compile(r"[+-]?\d+")
 _NUMERIC_CONSTANT = re.compile(r"^\s*[+-]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][+-]?\d+)?(?:\s*/\s*\d+)?\s*$")

@@ -51,6 +51,7 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 
 from ...errors import AssumptionViolation, InputError, PbcpWarning, UsageError
+from ..constants import Kind
 from ..hints import did_you_mean
 from .printer import format_condition, format_expression
 from .syntax import (
@@ -100,18 +101,19 @@ SOME_ACTION_PREDICATE = "pbcp_some_action"
 PAIRWISE_UP_TO = 32
 """A constant with more values says "one value at a time" with one #count, not a rule per pair."""
 
-# kind name -> (pBC+ kind, LPMLN prefix)
+# declared kind -> (pBC+ kind, the kind of its LPMLN predicate)
 KINDS = {
-    "inertialFluent": ("regular", "fl_"),
-    "simpleFluent": ("regular", "fl_"),
-    "sdFluent": ("sd", "fl_"),
-    "rigid": ("rigid", "rigid_"),
-    "action": ("action", "act_"),
-    "exogenousAction": ("action", "act_"),
-    "pf": ("pf", "pf_"),
-    "initpf": ("initpf", "initpf_"),
-    "observation": ("observation", "obs_"),
+    "inertialFluent": ("regular", Kind.FLUENT),
+    "simpleFluent": ("regular", Kind.FLUENT),
+    "sdFluent": ("sd", Kind.FLUENT),
+    "rigid": ("rigid", Kind.RIGID),
+    "action": ("action", Kind.ACTION),
+    "exogenousAction": ("action", Kind.ACTION),
+    "pf": ("pf", Kind.PF),
+    "initpf": ("initpf", Kind.INITPF),
+    "observation": ("observation", Kind.OBSERVATION),
 }
+_LPMLN_KIND = {pbcp_kind: kind for pbcp_kind, kind in KINDS.values()}
 _KIND_WORDS = {
     "regular": "regular fluent", "sd": "statically determined fluent", "rigid": "rigid constant",
     "action": "action", "pf": "pf constant", "initpf": "initpf constant", "observation": "observation constant",
@@ -139,8 +141,7 @@ class ConstantInfo:
 
     @property
     def prefix(self) -> str:
-        return {"regular": "fl_", "sd": "fl_", "rigid": "rigid_", "action": "act_", "pf": "pf_",
-                "initpf": "initpf_", "observation": "obs_"}[self.kind]
+        return _LPMLN_KIND[self.kind].prefix
 
     @property
     def boolean(self) -> bool:
