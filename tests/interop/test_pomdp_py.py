@@ -23,6 +23,7 @@ from pbcp_dd.compile import compile_factored, compile_flat
 from pbcp_dd.errors import UsageError
 from pbcp_dd.frontend import load_program
 from pbcp_dd.interop.pomdp_py import Dynamics, problem, run
+from pbcp_dd.model.access import planning_model
 from pbcp_dd.model.factored import FactoredPomdp, Slice, Table
 from pbcp_dd.solve import simulate, solve
 from tests.conftest import DIALOG_PBCP, ROOT, TIGER_PBCP
@@ -93,25 +94,41 @@ def _geometric_pomcp_returns(model: FactoredPomdp, *, trials: int, sims: int, de
     return np.array(returns), int(lengths.sum())
 
 
+def _discounted_pomcp_returns(model: FactoredPomdp, *, trials: int, steps: int, sims: int, depth: int,
+                              seed: int) -> np.ndarray:
+    """Discounted returns of `trials` runs of `steps` steps (the rest of the horizon is
+    bounded by the caller)."""
+    random.seed(seed)  # pomdp-py's POMCP draws from Python's random module
+    returns = []
+    for trial in range(trials):
+        pomdp = problem(model, seed=seed * 1000 + trial, particles=1000)
+        planner = pomdp_py.POMCP(max_depth=depth, discount_factor=model.discount, num_sims=sims,
+                                 exploration_const=50, rollout_policy=pomdp.agent.policy_model)
+        rewards = run(pomdp, planner, steps=steps)
+        returns.append(sum(r * model.discount ** t for t, r in enumerate(rewards)))
+    return np.array(returns)
+
+
 def test_pomcp_on_the_tiger_against_the_solvers_certified_bounds() -> None:
     """POMCP (pomdp-py, 300 simulations per step, depth 3, random rollouts) on the tiger at
-    discount 0.95, 80 trials: its value cannot exceed the solver's certified upper bound (no
-    information leaks from the true state), and it beats always listening (-1 / (1 - γ) = -20:
-    the observations it gets are informative and read right).  It does not reach the
-    solver's lower bound at this budget: experiments/interop.py measures 6.5 ± 6.1 over 300
-    trials, below 19.37 (see the README)."""
+    discount 0.95: the 95% confidence interval of its discounted return over 40 runs of 100
+    steps, widened by what the steps after 100 can add or take (γ^100 · 100 / (1 - γ)),
+    meets the solver's certified bounds.  (A wrong observation or reward in the adapter
+    drops POMCP far below: at 1000 simulations and depth 25 both this adapter and pomdp-py's
+    own tiger problem score about -40, see the README.)"""
     model = tiger()
     solution = solve(model, precision=0.01, timeout=60)
     assert solution.upper - solution.lower <= 0.01
-    returns, steps = _geometric_pomcp_returns(model, trials=80, sims=300, depth=3, seed=1)
+    steps = 100
+    returns = _discounted_pomcp_returns(model, trials=40, steps=steps, sims=300, depth=3, seed=1)
     mean = float(returns.mean())
     half = 1.96 * float(returns.std(ddof=1)) / math.sqrt(len(returns))
-    print(f"POMCP on the tiger: {mean:.3f} ± {half:.3f} over {len(returns)} trials ({steps} steps); "
-          f"solver: lower {solution.lower:.4f}, upper {solution.upper:.4f}")
-    assert half < 15
-    always_listen = -1 / (1 - model.discount)
-    assert mean - half <= solution.upper
-    assert mean - half > always_listen
+    low, high = planning_model(model).reward_bounds()
+    tail = model.discount ** steps * max(abs(low), abs(high)) / (1 - model.discount)
+    print(f"POMCP on the tiger: {mean:.3f} ± {half:.3f} (+- {tail:.3f} beyond step {steps}) over {len(returns)} "
+          f"runs; solver: lower {solution.lower:.4f}, upper {solution.upper:.4f}")
+    assert mean - half - tail <= solution.upper
+    assert mean + half + tail >= solution.lower
 
 
 def _tiger_with_listening_accuracy(accuracy: float) -> FactoredPomdp:
