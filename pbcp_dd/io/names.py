@@ -8,7 +8,7 @@ spaces.  Names are derived from the readable ones and made unique.
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
 CASSANDRA_KEYWORDS = frozenset({
     "discount", "values", "states", "actions", "observations", "T", "O", "R",
@@ -27,12 +27,14 @@ def identifier(text: str, prefix: str = "x") -> str:
     return name
 
 
-def unique_identifiers(texts: Iterable[str], prefix: str = "x", reserved: frozenset[str] = CASSANDRA_KEYWORDS) -> list[str]:
-    """Identifiers for `texts`, one each, distinct and not reserved."""
+def unique_identifiers(texts: Iterable[str], prefix: str = "x", reserved: frozenset[str] = CASSANDRA_KEYWORDS,
+                       *, make: Callable[[str, str], str] | None = None, used: set[str] | None = None) -> list[str]:
+    """Identifiers for `texts`, one each, distinct and not reserved (nor in `used`, which
+    the new names join); `make` turns a text into an identifier (Cassandra's by default)."""
     result: list[str] = []
-    used: set[str] = set()
+    used = set() if used is None else used
     for text in texts:
-        base = identifier(text, prefix)
+        base = (make or identifier)(text, prefix)
         name = base
         counter = 1
         while name in used or name in reserved:

@@ -42,6 +42,7 @@ import numpy.typing as npt
 from .. import __version__
 from ..errors import UsageError
 from ..model.factored import FactoredPomdp, Parent, Slice, Variable, check_factored
+from .names import unique_identifiers
 
 NO_ACTION = "none"
 _CERTAIN = 1e-12
@@ -79,16 +80,7 @@ def rddl_identifier(text: str, prefix: str = "x") -> str:
 
 
 def _unique(texts: Sequence[str], prefix: str, used: set[str]) -> list[str]:
-    out = []
-    for text in texts:
-        base = rddl_identifier(text, prefix)
-        name, counter = base, 1
-        while name in used or name in RESERVED:
-            counter += 1
-            name = f"{base}_{counter}"
-        used.add(name)
-        out.append(name)
-    return out
+    return unique_identifiers(texts, prefix, RESERVED, make=rddl_identifier, used=used)
 
 
 @dataclass(frozen=True)
