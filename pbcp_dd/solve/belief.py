@@ -225,6 +225,26 @@ def update(model: PlanningModel, belief: Belief, action: int, x: int, observatio
                      "at this belief")
 
 
+def state_value_mask(model: PlanningModel, constant: str, value: str) -> tuple[int, np.ndarray]:
+    """Where the state constant `constant` lives and which of its values are `value`: a
+    block index and a mask over that block's values, or -1 and a mask over the observed
+    index x (names exact; a KeyError when the model has no such constant)."""
+    for j, variable in enumerate(model.observed):
+        if constant in variable.constants:
+            position = variable.constants.index(constant)
+            allowed = [i for i, combo in enumerate(variable.assignments) if combo[position] == value]
+            digits = np.unravel_index(np.arange(model.n_observed), model.observed_sizes)[j]
+            return -1, np.isin(digits, allowed)
+    for b, block in enumerate(model.blocks):
+        for axis, v in enumerate(block.variables):
+            variable = model.hidden[v]
+            if constant in variable.constants:
+                position = variable.constants.index(constant)
+                allowed = [i for i, combo in enumerate(variable.assignments) if combo[position] == value]
+                return b, np.isin(np.unravel_index(np.arange(block.size), block.sizes)[axis], allowed)
+    raise KeyError(constant)
+
+
 def _strides(sizes: tuple[int, ...]) -> list[int]:
     strides = [1] * len(sizes)
     for k in range(len(sizes) - 2, -1, -1):

@@ -26,7 +26,7 @@ import numpy as np
 from ..errors import UsageError
 from ..model.access import PlanningModel
 from ..model.factored import Variable
-from .belief import Belief, initial_beliefs, successors
+from .belief import Belief, initial_beliefs, state_value_mask, successors
 
 MIXTURE_LIMIT = 100_000
 """Beliefs the mixture may hold (observed values x observations left open) before the query
@@ -320,23 +320,9 @@ def _resolve(model: PlanningModel, atom: Atom) -> tuple[int, np.ndarray]:
     truth mask over that block's values (over the observed index for -1)."""
     names = [c for v in (*model.observed, *model.hidden) for c in v.constants]
     constant = _match(atom.constant, names, "state constant")
-    for j, variable in enumerate(model.observed):
-        if constant in variable.constants:
-            position = variable.constants.index(constant)
-            value = _value_of(variable, position, atom.value, "state")
-            digits = np.unravel_index(np.arange(model.n_observed), model.observed_sizes)[j]
-            allowed = [i for i, combo in enumerate(variable.assignments) if combo[position] == value]
-            return -1, np.isin(digits, allowed)
-    for b, block in enumerate(model.blocks):
-        grids = np.unravel_index(np.arange(block.size), block.sizes)
-        for axis, v in enumerate(block.variables):
-            variable = model.hidden[v]
-            if constant in variable.constants:
-                position = variable.constants.index(constant)
-                value = _value_of(variable, position, atom.value, "state")
-                allowed = [i for i, combo in enumerate(variable.assignments) if combo[position] == value]
-                return b, np.isin(grids[axis], allowed)
-    raise AssertionError("unreachable")
+    variable = next(v for v in (*model.observed, *model.hidden) if constant in v.constants)
+    value = _value_of(variable, variable.constants.index(constant), atom.value, "state")
+    return state_value_mask(model, constant, value)
 
 
 def _atoms(formula: Formula) -> list[Atom]:

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import UsageError
 from ..model.access import PlanningModel
-from .belief import Belief, initial_beliefs, update
+from .belief import Belief, initial_beliefs, state_value_mask, update
 from .policy import AlphaVectorPolicy
 
 
@@ -71,38 +71,19 @@ def fixed_start(model: PlanningModel, assignments: Mapping[str, str]) -> dict[in
     """Masks over each block's values consistent with CONSTANT=VALUE assignments (for the
     true start state only); observed variables may be fixed too (key -1: a mask over x)."""
     masks: dict[int, np.ndarray] = {}
+    variables = (*model.observed, *model.hidden)
     for constant, value in assignments.items():
-        found = False
-        for b, block in enumerate(model.blocks):
-            grids = np.unravel_index(np.arange(block.size), block.sizes)
-            for axis, v in enumerate(block.variables):
-                variable = model.hidden[v]
-                if constant not in variable.constants:
-                    continue
-                found = True
-                position = variable.constants.index(constant)
-                allowed = [i for i, combo in enumerate(variable.assignments) if combo[position] == value]
-                if not allowed:
-                    values = sorted({combo[position] for combo in variable.assignments})
-                    raise UsageError(f"{value!r} is not a value of {constant}", notes=["values: " + ", ".join(values)])
-                mask = np.isin(grids[axis], allowed)
-                masks[b] = masks[b] & mask if b in masks else mask
-        for j, variable in enumerate(model.observed):
-            if constant in variable.constants:
-                found = True
-                position = variable.constants.index(constant)
-                allowed = [i for i, combo in enumerate(variable.assignments) if combo[position] == value]
-                if not allowed:
-                    values = sorted({combo[position] for combo in variable.assignments})
-                    raise UsageError(f"{value!r} is not a value of {constant}", notes=["values: " + ", ".join(values)])
-                xs = np.arange(model.n_observed)
-                digits = np.unravel_index(xs, model.observed_sizes)[j]
-                mask = np.isin(digits, allowed)
-                masks[-1] = masks[-1] & mask if -1 in masks else mask
-        if not found:
-            names = [c for v in (*model.observed, *model.hidden) for c in v.constants]
+        variable = next((v for v in variables if constant in v.constants), None)
+        if variable is None:
+            names = [c for v in variables for c in v.constants]
             raise UsageError(f"{constant!r} is not a state constant of the model",
                              notes=["state constants: " + ", ".join(names[:20]) + (" ..." if len(names) > 20 else "")])
+        position = variable.constants.index(constant)
+        if all(combo[position] != value for combo in variable.assignments):
+            values = sorted({combo[position] for combo in variable.assignments})
+            raise UsageError(f"{value!r} is not a value of {constant}", notes=["values: " + ", ".join(values)])
+        where, mask = state_value_mask(model, constant, value)
+        masks[where] = masks[where] & mask if where in masks else mask
     return masks
 
 
