@@ -58,7 +58,7 @@ FAMILIES = ("dialog", "corridor", "rocksample")
 SIZES: dict[str, tuple[str, ...]] = {
     "dialog": ("2i2p2r", "3i3p3r", "4i4p4r", "5i5p5r", "6i6p6r", "8i8p8r", "10i10p10r", "14i14p14r", "20i20p20r"),
     # (table1.py adds 2i3p2r, 3i3p2r and 4i3p2r to the same cells)
-    "corridor": ("10", "20", "40", "80", "160", "320"),
+    "corridor": ("10", "20", "40", "80", "160", "320", "640", "1000"),
     "rocksample": ("3x2", "4x3", "5x4", "6x6", "7x8", "9x10", "11x11"),
 }
 QUICK_SIZES: dict[str, tuple[str, ...]] = {"dialog": ("2i2p2r",), "corridor": ("10", "20"), "rocksample": ("3x2",)}

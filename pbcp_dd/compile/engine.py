@@ -162,6 +162,8 @@ class Decoder:
         decoder = Decoder(program_name, fluents, observations, pfs, initpfs, required_slots=frozenset(required))
         slots_of = {S0: fluents, S1: fluents, O0: observations, O1: observations, PF: pfs, INITPF: initpfs}
         positions = {slot: {c: i for i, c in enumerate(slots.constants)} for slot, slots in slots_of.items()}
+        value_index = {id(slots): [{v: i for i, v in enumerate(domain)} for domain in slots.domains]
+                       for slots in slots_of.values()}  # `domain.index` was quadratic in a large domain
         action_position: dict[Constant, int] = {}
         symbols = signature.program.symbols
         for atom, role in sorted(signature.roles.items()):
@@ -201,14 +203,13 @@ class Decoder:
                 decoder.unknown[rep] = (f"{kind.description} {constant} occurs in {program_name} but not in D0", atom)
                 decoder.rep_table[rep] = (UNKNOWN_VALUE, 0, 0)
                 continue
-            domain = slots_of[slot].domains[position]
-            if role.value not in domain:
+            value = value_index[id(slots_of[slot])][position].get(role.value)
+            if value is None:
                 decoder.unknown[rep] = (
                     f"{kind.description} {constant} has the value {role.value} at step {role.step} in "
                     f"{program_name}, which it never has in D0", atom)
                 decoder.rep_table[rep] = (UNKNOWN_VALUE, 0, 0)
                 continue
-            value = domain.index(role.value)
             decoder.rep_table[rep] = (slot, position, value)
             decoder.atoms[slot, position, value] = atom
         return decoder

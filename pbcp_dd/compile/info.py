@@ -51,7 +51,7 @@ def describe(program: LpmlnProgram, *, progress: Progress = QUIET) -> ProgramInf
         ground = compiled.program
         sizes.append(GroundSize(
             compiled.name, len(ground.symbols), len(ground.rules) + len(ground.weight_rules),
-            compiled.answer_sets.count(), len(compiled.answer_sets.level_of), compiled.answer_sets.node_count,
+            compiled.answer_sets.count(), compiled.answer_sets.variable_count, compiled.answer_sets.node_count,
             compiled.order.describe(),
         ))
     signature = compilation.d1.signature

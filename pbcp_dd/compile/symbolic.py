@@ -36,7 +36,6 @@ from ..diagrams.answer_sets import (
     build_answer_sets,
     conjoin,
     threshold,
-    variable_name,
 )
 from ..diagrams.counting import (
     BlockWalker,
@@ -179,11 +178,15 @@ class CompiledProgram:
         whether the atoms fixed by the grounding allow it.
         """
         fixed = self.answer_sets.fixed
-        if literal_cubes and not tuple(also) and all(isinstance(c, ActionCube) for c in literal_cubes):
+        also = tuple(also)
+        if literal_cubes and not also and all(isinstance(c, ActionCube) for c in literal_cubes):
             return self._sparse_action_block(variable, literal_cubes)  # type: ignore[arg-type]
         mentioned: set[int] = set(also)
         for cube in literal_cubes:
             mentioned.update(map(abs, cube))
+        encoded = self.answer_sets.encoded
+        if any(a in encoded for a in mentioned):
+            return self._encoded_block(variable, literal_cubes, mentioned)
         atoms = sorted((a for a in mentioned if a not in fixed), key=self.answer_sets.level_of.__getitem__)
         levels = tuple(self.answer_sets.level_of[a] for a in atoms)
         allowed = []
@@ -196,6 +199,26 @@ class CompiledProgram:
         if not levels:
             return None, allowed
         return KeptBlock.from_cubes(variable, levels, cubes), allowed
+
+    def _encoded_block(self, variable: int, literal_cubes: Sequence[Sequence[int]],
+                       mentioned: set[int]) -> tuple[KeptBlock | None, list[bool]]:
+        """`block` for the values of one encoded constant: value v is the code of its
+        (only) positive atom; a cube without one (every atom false) has no code and is
+        impossible, as the program's existence constraint makes it."""
+        answer_sets = self.answer_sets
+        fixed, encoded = answer_sets.fixed, answer_sets.encoded
+        widths = {encoded[a].levels for a in mentioned if a not in fixed}
+        if len(widths) != 1 or any(a not in encoded for a in mentioned if a not in fixed):
+            raise ValueError("the atoms of a kept block must be those of one encoded constant")
+        levels = widths.pop()
+        allowed: list[bool] = []
+        cubes: list[tuple[bool, ...] | None] = []
+        for cube in literal_cubes:
+            possible = all(fixed[abs(lit)] == (lit > 0) for lit in cube if abs(lit) in fixed)
+            allowed.append(possible)
+            positive = [lit for lit in cube if lit > 0 and lit not in fixed]
+            cubes.append(encoded[positive[0]].bits if possible and len(positive) == 1 else None)
+        return KeptBlock.from_cubes(variable, levels, cubes, encoded=True), allowed
 
     def _sparse_action_block(self, variable: int, cubes: Sequence[ActionCube]) -> tuple[KeptBlock | None, list[bool]]:
         """`block` for action cubes, from their changes to the no-action cube they share: the
@@ -235,7 +258,7 @@ def determined_atoms(grounding: Grounding, values: Mapping[Symbol, bool]) -> dic
 
 
 def _compile(name: str, grounding: Grounding, source: LpmlnProgram, excluded: frozenset[Atom] = frozenset(),
-             determined: Mapping[Atom, bool] | None = None) -> CompiledProgram:
+             determined: Mapping[Atom, bool] | None = None, *, encode_values: bool = True) -> CompiledProgram:
     signature = classify(grounding.program, source)
     variables = [a for a in grounding.program.atoms() if a not in excluded]
     order = choose_order(grounding.program, signature, variables)
@@ -244,7 +267,7 @@ def _compile(name: str, grounding: Grounding, source: LpmlnProgram, excluded: fr
     care = [actions, *(set(block.atoms) for block in order.blocks
                        if block.kind in (Kind.FLUENT.value, Kind.OBSERVATION.value) and len(block.atoms) > 1)]
     answer_sets = build_answer_sets(grounding.program, order, excluded=excluded, care=care,
-                                    determined=determined or {}, name=name)
+                                    determined=determined or {}, name=name, encode=encode_values)
     return CompiledProgram(name, grounding, signature, order, answer_sets, excluded)
 
 
@@ -342,7 +365,10 @@ class SymbolicCompilation:
     """One symbolic compilation of a program (the state of the diagrams between stages)."""
 
     def __init__(self, source: LpmlnProgram, *, progress: Progress = QUIET,
-                 statistics: Callable[[str, int], None] | Callable[[str, float], None] | None = None) -> None:
+                 statistics: Callable[[str, int], None] | Callable[[str, float], None] | None = None,
+                 encode_values: bool = True) -> None:
+        """`encode_values=False` keeps every value atom its own BDD variable (one-hot), for
+        comparing with the logarithmic encoding of :mod:`pbcp_dd.diagrams.encoding`."""
         self.source = source
         self._diagrams: Diagrams | None = None
         self.progress = progress
@@ -358,19 +384,20 @@ class SymbolicCompilation:
         self.statistics("ground_seconds", time.perf_counter() - started)
 
         started = time.perf_counter()
-        self.d0 = _compile("D0", g0, source, determined=rigid0)
+        self.d0 = _compile("D0", g0, source, determined=rigid0, encode_values=encode_values)
         signature0 = self.d0.signature
         self.fluents = ConstantSlots(*domains_of(signature0, Kind.FLUENT))
         self.observations_slots = ConstantSlots(*domains_of(signature0, Kind.OBSERVATION))
-        self.init = _compile("D_init ∪ D0", g_init, source) if g_init is not None else None
+        self.init = (_compile("D_init ∪ D0", g_init, source, encode_values=encode_values)
+                     if g_init is not None else None)
         signature1 = classify(g1.program, source)
         self.direct = direct_utilities(g1.program, signature1, rigid1)
-        self.d1 = _compile("D1", g1, source, frozenset(self.direct), rigid1)
+        self.d1 = _compile("D1", g1, source, frozenset(self.direct), rigid1, encode_values=encode_values)
         self.statistics("bdd_seconds", time.perf_counter() - started)
         for name, compiled in (("d0", self.d0), ("init", self.init), ("d1", self.d1)):
             if compiled is not None:
                 self.statistics(f"{name}_bdd_nodes", compiled.answer_sets.node_count)
-                self.statistics(f"{name}_bdd_variables", len(compiled.answer_sets.level_of))
+                self.statistics(f"{name}_bdd_variables", compiled.answer_sets.variable_count)
 
     # --- checks shared with enumeration --------------------------------------------------
 
@@ -523,7 +550,7 @@ class SymbolicCompilation:
         manager = self.manager
         kept = sorted((b for b, _, _ in blocks if b is not None), key=lambda b: b.levels[0])
         counted = weighted_count(compiled.flat(), manager, kept, weights, utilities,
-                                 level_count=len(compiled.answer_sets.level_of))
+                                 level_count=compiled.answer_sets.variable_count)
         w, v = counted.weight, counted.value  # up to 2**counted.exponent, which every ratio cancels
         for block, allowed, variable in blocks:
             if block is None or not all(allowed):
@@ -859,15 +886,23 @@ class SymbolicCompilation:
                 continue
             support = tuple(sorted({v for masks in masks_per_body for v in masks}))
             shape = tuple(sizes[v] for v in support)
-            indicator = np.zeros(shape, dtype=bool)
-            for masks in masks_per_body:
-                index = tuple(np.nonzero(masks[v])[0] if v in masks else np.arange(sizes[v]) for v in support)
-                indicator[np.ix_(*index)] = True
+            # the indicator of the bodies' union on the box of the values they mention, added
+            # there (each cell gets the same addition as with a full-size indicator; one full
+            # table per utility atom made 20,000 deliveries quadratic)
+            boxes = [tuple(np.nonzero(masks[v])[0] if v in masks else np.arange(sizes[v]) for v in support)
+                     for masks in masks_per_body]
+            box = tuple(np.unique(np.concatenate([b[i] for b in boxes])) for i in range(len(support)))
+            position_in_box = [np.full(size, -1) for size in shape]
+            for i, values in enumerate(box):
+                position_in_box[i][values] = np.arange(len(values))
+            indicator = np.zeros(tuple(len(values) for values in box), dtype=bool)
+            for index in boxes:
+                indicator[np.ix_(*(position_in_box[i][values] for i, values in enumerate(index)))] = True
             table = terms.get(support)
             if table is None:
                 table = np.zeros(shape, dtype=np.float64)
                 terms[support] = table
-            table += float(utility.value) * indicator
+            table[np.ix_(*box)] += float(utility.value) * indicator
         if constant_reward:
             terms.setdefault((), np.zeros((), dtype=np.float64))
             terms[()] += constant_reward
@@ -996,18 +1031,21 @@ def _add_name(constant: Constant, step: int) -> str:
 
 
 def _names(compiled: CompiledProgram, atoms: Iterable[Atom]) -> list[str]:
-    return [variable_name(a) for a in atoms if a in compiled.answer_sets.level_of]
+    """The BDD variables of `atoms` (an encoded block's bits once)."""
+    return list(dict.fromkeys(name for a in atoms for name in compiled.answer_sets.names(a)))
 
 
 def _project(compiled: CompiledProgram, keep: set[Atom]) -> Function:
-    """∃ (all other atoms) of the answer sets."""
-    others = [a for a in compiled.answer_sets.level_of if a not in keep]
-    return compiled.bdd.exist(_names(compiled, others), compiled.answer_sets.root)
+    """∃ (all other atoms) of the answer sets: every variable that no kept atom reads."""
+    answer_sets = compiled.answer_sets
+    kept = set(_names(compiled, keep))
+    others = [name for name in _names(compiled, [*answer_sets.level_of, *answer_sets.encoded]) if name not in kept]
+    return compiled.bdd.exist(others, answer_sets.root)
 
 
 def _branching(compiled: CompiledProgram, relation: Function, successor_atoms: set[Atom]) -> Function:
     """The assignments of the other atoms of `relation` that have two successors."""
-    levels = [compiled.answer_sets.level_of[a] for a in successor_atoms if a in compiled.answer_sets.level_of]
+    levels = sorted({level for a in successor_atoms for level in compiled.answer_sets.levels(a)})
     return two_assignments(compiled.bdd, relation, levels)
 
 

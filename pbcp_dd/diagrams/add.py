@@ -114,12 +114,12 @@ class AddManager:
         if len(kids) != self.sizes[var]:
             raise ValueError(f"variable {self.names[var]} has {self.sizes[var]} values, got {len(kids)} children")
         first = kids[0]
-        if all(k == first for k in kids):
+        if kids.count(first) == len(kids):
             return first
         key = (var, kids)
         node = self._unique.get(key)
         if node is None:
-            for k in kids:
+            for k in set(kids):
                 if self._var[k] <= var:
                     raise ValueError("children must lie below their parent's variable")
             node = len(self._var)
@@ -235,12 +235,14 @@ class AddManager:
             result = f
         else:
             v = vf if vf < vg else vg
-            kf = self._children[f] if vf == v else None
-            kg = self._children[g] if vg == v else None
-            result = self.node(v, [
-                self.apply(op, kf[i] if kf is not None else f, kg[i] if kg is not None else g)
-                for i in range(self.sizes[v])
-            ])
+            size = self.sizes[v]
+            kf = self._children[f] if vf == v else (f,) * size
+            kg = self._children[g] if vg == v else (g,) * size
+            # each distinct pair of children once: a wide variable (a cell of 1000) has a
+            # few distinct children and many zeros
+            pairs = list(zip(kf, kg, strict=True))
+            done = {pair: self.apply(op, pair[0], pair[1]) for pair in dict.fromkeys(pairs)}
+            result = self.node(v, list(map(done.__getitem__, pairs)))
         self._cache[key] = result
         return result
 
@@ -290,7 +292,9 @@ class AddManager:
         if self._var[f] == _TERMINAL:
             result = self.constant(function(self._value[f]))
         else:
-            result = self.node(self._var[f], [self.map_terminals(c, function, tag) for c in self._children[f]])
+            kids = self._children[f]
+            done = {c: self.map_terminals(c, function, tag) for c in set(kids)}
+            result = self.node(self._var[f], list(map(done.__getitem__, kids)))
         self._unary[key] = result
         return result
 
@@ -311,7 +315,7 @@ class AddManager:
             a = abs(self._value[f])
             result = (a, a) if a != 0.0 else (0.0, math.inf)
         else:
-            parts = [self.magnitude(c) for c in self._children[f]]
+            parts = [self.magnitude(c) for c in set(self._children[f])]
             result = (max(p[0] for p in parts), min(p[1] for p in parts))
         self._magnitude[f] = result
         return result
@@ -352,12 +356,22 @@ class AddManager:
                 inner = walk(g, i + 1)
                 result = self.scale(inner, float(self.sizes[target])) if op == ADD else inner
             elif v == target:
-                parts = [walk(c, i + 1) for c in self._children[g]]
+                kids = self._children[g]
+                done = {c: walk(c, i + 1) for c in set(kids)}
+                if op == ADD:
+                    # in the children's order, as always (the same bits), but without the
+                    # zeros, which add nothing: a wide variable has a few nonzero children
+                    zero = self.zero
+                    parts = [p for p in map(done.__getitem__, kids) if p != zero] or [zero]
+                else:  # the maximum of the distinct children (exact in any order)
+                    parts = list(done.values())
                 result = parts[0]
                 for part in parts[1:]:
                     result = self.apply(op, result, part)
             else:
-                result = self.node(v, [walk(c, i) for c in self._children[g]])
+                kids = self._children[g]
+                done = {c: walk(c, i) for c in set(kids)}
+                result = self.node(v, list(map(done.__getitem__, kids)))
             memo[key] = result
             return result
 
@@ -382,7 +396,9 @@ class AddManager:
             if value is not None:
                 result = walk(self._children[g][value])
             else:
-                result = self.node(v, [walk(c) for c in self._children[g]])
+                kids = self._children[g]
+                done = {c: walk(c) for c in set(kids)}
+                result = self.node(v, list(map(done.__getitem__, kids)))
             memo[g] = result
             return result
 

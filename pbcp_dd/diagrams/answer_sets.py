@@ -33,7 +33,8 @@ from ..errors import UnsupportedError
 from ..ground.program import Atom, GroundProgram, GroundRule, GroundWeightRule
 from ..memory import Growth, bdd_memory_cap, guard, quiet_cudd, stack_room
 from .add import TERMINAL_LEVEL
-from .order import VariableOrder
+from .encoding import ValueCode, exactly_one_blocks
+from .order import ACTION_BLOCK, VariableOrder
 
 Rule = GroundRule | GroundWeightRule
 
@@ -47,42 +48,121 @@ def variable_name(atom: Atom) -> str:
     return f"a{atom}"
 
 
+@dataclass(frozen=True)
+class EncodedAtom:
+    """An atom of a logarithmically encoded block: true iff its bits (BDD variables `names`
+    at `levels`) have the values `bits` (see :mod:`pbcp_dd.diagrams.encoding`)."""
+
+    names: tuple[str, ...]
+    levels: tuple[int, ...]
+    bits: tuple[bool, ...]
+
+
 @dataclass
 class AnswerSetBdd:
-    """A BDD manager with one variable per atom (in `order`) and the answer-set function."""
+    """A BDD manager with variables for the atoms (in `order`) and the answer-set function.
+
+    An atom has one variable (`level_of`), or shares the bits of its block with the other
+    values of its constant (`encoded`), or none (`fixed`: facts, atoms without rules)."""
 
     bdd: cudd.BDD
     order: VariableOrder
     root: Function
     fixed: Mapping[Atom, bool]
     level_of: dict[Atom, int] = field(default_factory=dict)
+    encoded: dict[Atom, EncodedAtom] = field(default_factory=dict)
     build_seconds: float = 0.0
     components: int = 0
+    _minterms: dict[Atom, Function] = field(default_factory=dict)
 
     def var(self, atom: Atom) -> Function:
-        """The BDD of an atom (a constant for facts and atoms without rules)."""
+        """The BDD of an atom (a constant for facts and atoms without rules, the minterm of
+        its code for an encoded atom)."""
         value = self.fixed.get(atom)
         if value is not None:
             return self.bdd.true if value else self.bdd.false
-        return self.bdd.var(variable_name(atom))
+        code = self.encoded.get(atom)
+        if code is None:
+            return self.bdd.var(variable_name(atom))
+        minterm = self._minterms.get(atom)
+        if minterm is None:
+            minterm = self.bdd.cube(dict(zip(code.names, code.bits, strict=True)))
+            self._minterms[atom] = minterm
+        return minterm
 
     def literal(self, literal: int) -> Function:
         return self.var(literal) if literal > 0 else ~self.var(-literal)
 
+    def levels(self, atom: Atom) -> tuple[int, ...]:
+        """The BDD levels an atom's truth depends on (none for a fixed atom)."""
+        level = self.level_of.get(atom)
+        if level is not None:
+            return (level,)
+        code = self.encoded.get(atom)
+        return code.levels if code is not None else ()
+
+    def names(self, atom: Atom) -> tuple[str, ...]:
+        """The BDD variables an atom's truth depends on."""
+        if atom in self.level_of:
+            return (variable_name(atom),)
+        code = self.encoded.get(atom)
+        return code.names if code is not None else ()
+
+    def first_level(self, atom: Atom, default: int = -1) -> int:
+        levels = self.levels(atom)
+        return levels[0] if levels else default
+
+    @property
+    def variable_count(self) -> int:
+        """The number of BDD variables (levels 0 .. variable_count - 1)."""
+        return len(self.bdd.vars)
+
     def cube(self, literals: Iterable[int]) -> Function:
-        """The conjunction of literals (false if they contradict each other or a fixed atom)."""
+        """The conjunction of literals (false if they contradict each other or a fixed atom).
+
+        A negative literal of an encoded atom whose block already has a positive literal is
+        implied by it (the codes are distinct) and costs nothing, so a one-hot style value
+        cube of k literals is one minterm."""
         values: dict[str, bool] = {}
+        negated: list[Atom] = []
+        positive_atoms: set[Atom] = set()
+        encoded, fixed_atoms = self.encoded, self.fixed
         for literal in literals:
-            atom = abs(literal)
-            fixed = self.fixed.get(atom)
+            atom = literal if literal > 0 else -literal
+            fixed = fixed_atoms.get(atom)
             if fixed is not None:
                 if fixed != (literal > 0):
                     return self.bdd.false
                 continue
-            name = variable_name(atom)
-            if values.setdefault(name, literal > 0) != (literal > 0):
-                return self.bdd.false
-        return self.bdd.cube(values) if values else self.bdd.true
+            code = encoded.get(atom)
+            if code is None:
+                name = variable_name(atom)
+                if values.setdefault(name, literal > 0) != (literal > 0):
+                    return self.bdd.false
+            elif literal > 0:
+                positive_atoms.add(atom)
+                for name, bit in zip(code.names, code.bits, strict=True):
+                    if values.setdefault(name, bit) != bit:
+                        return self.bdd.false
+            else:
+                negated.append(atom)
+        result = self.bdd.cube(values) if values else self.bdd.true
+        if negated:
+            settled = {encoded[a].names for a in positive_atoms}
+            for atom in negated:
+                if atom in positive_atoms:
+                    return self.bdd.false
+                if encoded[atom].names not in settled:  # else implied: another code is set
+                    result &= ~self.var(atom)
+        return result
+
+    def true_atoms(self, assignment: Mapping[str, bool]) -> set[Atom]:
+        """The atoms true under an assignment of every BDD variable (a model of `root`)."""
+        true = {a for a, value in self.fixed.items() if value}
+        true.update(a for a in self.level_of if assignment[variable_name(a)])
+        true.update(a for a, code in self.encoded.items()
+                    if all(assignment[n] == b for n, b in zip(code.names, code.bits, strict=True)))
+        return true
 
     def satisfiable(self, literals: Iterable[int] = ()) -> bool:
         """Whether some answer set makes all `literals` true."""
@@ -92,7 +172,7 @@ class AnswerSetBdd:
         """The exact number of answer sets (over all atoms with a variable)."""
         from .counting import FlatBdd
 
-        return FlatBdd(self.root).model_count(len(self.level_of))
+        return FlatBdd(self.root).model_count(self.variable_count)
 
     @property
     def node_count(self) -> int:
@@ -108,6 +188,7 @@ def build_answer_sets(
     determined: Mapping[Atom, bool] | None = None,
     deadline: Callable[[], None] | None = None,
     name: str | None = None,
+    encode: bool = True,
 ) -> AnswerSetBdd:
     """The answer sets of `program` as a BDD (see :func:`_build_answer_sets`), under the memory
     guard: CUDD gets what the limit leaves as its hard bound, and an error names the program
@@ -126,7 +207,7 @@ def build_answer_sets(
                advice=["to make it smaller: fewer constants or fewer values (each value of each instance of "
                        "a constant at each step is a BDD variable), or laws that relate fewer constants"]):
         return _build_answer_sets(program, order, excluded=excluded, care=care, determined=determined,
-                                  deadline=deadline, built=built)
+                                  deadline=deadline, built=built, encode=encode)
 
 
 def _largest_constants(order: VariableOrder, count: int = 3) -> str:
@@ -147,6 +228,7 @@ def _build_answer_sets(
     determined: Mapping[Atom, bool] | None = None,
     deadline: Callable[[], None] | None = None,
     built: list[cudd.BDD],
+    encode: bool = True,
 ) -> AnswerSetBdd:
     """Compile the answer sets of `program` (without the rules of `excluded` atoms).
 
@@ -158,6 +240,10 @@ def _build_answer_sets(
     number of actions (their subprogram says at most one is true), and a deterministic move
     over 40 cells does not make the conjunction remember every subset of cells (each step's
     subprogram says exactly one cell holds).
+
+    With `encode`, the blocks of values the program makes exactly one true get the
+    logarithmic encoding of :mod:`pbcp_dd.diagrams.encoding` (the same answer sets, as
+    ⌈log2 k⌉ bits instead of k one-hot atoms).
 
     `determined` gives atoms known to have the same value in every answer set (rigid
     constants, Assumption 4).  Outside positive loops they become constants: every part is
@@ -197,9 +283,12 @@ def _build_answer_sets(
     missing = {a for a in heads if a not in fixed} | set(program.free_externals)
     missing -= set(variables) | skip
     variables.extend(sorted(missing))
-    stack_room(len(variables), "the BDD of the answer sets", f"{len(rules):,} ground rules")
-    bdd.declare(*(variable_name(a) for a in variables))
-    result = AnswerSetBdd(bdd, order, bdd.true, fixed, {a: i for i, a in enumerate(variables)})
+    value_blocks = [block.atoms for block in order.blocks if block.constant is not None and block.kind != ACTION_BLOCK]
+    codes = exactly_one_blocks(program, value_blocks, fixed) if encode else []
+    names, level_of, encoded = _declare(variables, codes)
+    stack_room(len(names), "the BDD of the answer sets", f"{len(rules):,} ground rules")
+    bdd.declare(*names)
+    result = AnswerSetBdd(bdd, order, bdd.true, fixed, level_of, encoded)
 
     builder = _Builder(result, program.free_externals)
     rule_atoms = {id(rule): frozenset(a for a in _atoms_of(rule) if a not in fixed) for rule in rules}
@@ -257,6 +346,29 @@ def _build_answer_sets(
     result.components = len(components)
     result.build_seconds = time.perf_counter() - started
     return result
+
+
+def _declare(variables: Sequence[Atom], codes: Sequence[ValueCode]) -> tuple[
+        list[str], dict[Atom, int], dict[Atom, EncodedAtom]]:
+    """BDD variable names top down: one per atom, or the bits of an encoded block where its
+    first atom stands (its other atoms, contiguous in the order, get no variable)."""
+    code_of = {a: code for code in codes for a in code.atoms}
+    names: list[str] = []
+    level_of: dict[Atom, int] = {}
+    encoded: dict[Atom, EncodedAtom] = {}
+    for atom in variables:
+        code = code_of.get(atom)
+        if code is None:
+            level_of[atom] = len(names)
+            names.append(variable_name(atom))
+        elif atom not in encoded:
+            first = len(names)
+            bit_names = tuple(f"b{code.atoms[0]}_{i}" for i in range(code.width))
+            names.extend(bit_names)
+            levels = tuple(range(first, first + code.width))
+            for i, member in enumerate(code.atoms):
+                encoded[member] = EncodedAtom(bit_names, levels, code.bits(i))
+    return names, level_of, encoded
 
 
 def _atoms_of(rule: Rule) -> set[Atom]:
@@ -348,7 +460,7 @@ class _Builder:
         return result
 
     def _rank(self, literal: int) -> int:
-        return self.t.level_of.get(abs(literal), -1)
+        return self.t.first_level(abs(literal))
 
     def _level_key(self, function: Function) -> int:
         return bdd_level(function)

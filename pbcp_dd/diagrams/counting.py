@@ -41,17 +41,24 @@ class KeptBlock:
     levels: tuple[int, ...]
     base: tuple[bool, ...]
     flips: tuple[tuple[int, ...] | None, ...]
+    codes: tuple[int | None, ...] | None = None
+    """For the bits of an encoded constant (:mod:`pbcp_dd.diagrams.encoding`): each value's
+    code (its cube read as a binary number, first level most significant), so that the
+    walk follows only the codes the BDD allows instead of every value's cube."""
 
     @staticmethod
     def from_cubes(variable: int, levels: Sequence[int], cubes: Sequence[Sequence[bool] | None],
-                   base: Sequence[bool] | None = None) -> KeptBlock:
+                   base: Sequence[bool] | None = None, *, encoded: bool = False) -> KeptBlock:
         """The block of dense cubes; `base` defaults to each level's most common value."""
         possible = [c for c in cubes if c is not None]
         width = len(levels)
         if base is None:
             base = [sum(c[i] for c in possible) * 2 > len(possible) for i in range(width)] if possible else [False] * width
         flips = tuple(None if c is None else tuple(i for i in range(width) if c[i] != base[i]) for c in cubes)
-        return KeptBlock(variable, tuple(levels), tuple(base), flips)
+        codes = None
+        if encoded:
+            codes = tuple(None if c is None else sum(1 << (width - 1 - i) for i in range(width) if c[i]) for c in cubes)
+        return KeptBlock(variable, tuple(levels), tuple(base), flips, codes)
 
 
 class FlatBdd:
@@ -280,18 +287,25 @@ def weighted_count(
             scaled_v = manager.add(scaled_v, manager.scale(w, q))
         return scaled.normalize(scaled_w, scaled_v, e + k)
 
-    walkers = {id(b): BlockWalker(flat, b) for b in kept}
+    walkers = {id(b): (CodeWalker(flat, b) if b.codes is not None else BlockWalker(flat, b)) for b in kept}
     dependencies: dict[int, list[int]] = {}
+    sparse: dict[int, list[tuple[int, int]]] = {}  # entry edge of an encoded block -> (value, edge)
 
     def needs(edge: int) -> list[int]:
         deps = dependencies.get(edge)
         if deps is None:
             level = flat.edge_level(edge)
             block = block_at.get(level)
-            if block is not None:
-                deps = walkers[id(block)].endpoints(edge)
-            else:
+            if block is None:
                 deps = [flat.child(edge, False), flat.child(edge, True)]
+            else:
+                walker = walkers[id(block)]
+                if isinstance(walker, CodeWalker):
+                    pairs = walker.sparse_endpoints(edge)
+                    sparse[edge] = pairs
+                    deps = list(dict.fromkeys(d for _, d in pairs))
+                else:
+                    deps = walker.endpoints(edge)
             dependencies[edge] = deps
         return deps
 
@@ -312,8 +326,17 @@ def weighted_count(
         if entered is not None:
             end = block_end[id(entered)]
             parts, e = scaled.align([lifted(d, end) for d in deps])
-            w = manager.node(entered.variable, [p[0] for p in parts])
-            v = manager.node(entered.variable, [p[1] for p in parts])
+            if edge in sparse:
+                by_edge = dict(zip(deps, parts, strict=True))
+                w_children = [zero] * len(entered.flips)
+                v_children = [zero] * len(entered.flips)
+                for value, d in sparse[edge]:
+                    w_children[value], v_children[value] = by_edge[d]
+                w = manager.node(entered.variable, w_children)
+                v = manager.node(entered.variable, v_children)
+            else:
+                w = manager.node(entered.variable, [p[0] for p in parts])
+                v = manager.node(entered.variable, [p[1] for p in parts])
         else:
             w0, w1 = weights.get(level, (1.0, 1.0))
             u = utilities.get(level, 0.0)
@@ -326,6 +349,63 @@ def weighted_count(
 
     w, v, e = lifted(flat.root, 0)
     return WeightedCount(w, v, e)
+
+
+class CodeWalker:
+    """The edges reached from an entry edge for each value of an encoded block.
+
+    A depth-first walk over the block's bits that never enters the false terminal: from
+    an entry below which the BDD allows only a few codes (the successors of one state) it
+    costs those codes times the width, not the number of values (the cubes of every value
+    followed one by one made a move over k cells quadratic).  A bit the BDD skips takes
+    both values."""
+
+    def __init__(self, flat: FlatBdd, block: KeptBlock) -> None:
+        assert block.codes is not None
+        self.flat = flat
+        self.first = block.levels[0]
+        self.end = self.first + len(block.levels)
+        self.width = len(block.levels)
+        self.value_of: dict[int, list[int]] = {}
+        for value, code in enumerate(block.codes):
+            if code is not None:
+                self.value_of.setdefault(code, []).append(value)
+        self.values = len(block.codes)
+
+    def reached(self, entry: int) -> dict[int, int]:
+        """Code -> the edge below the block, for the codes that do not lead to false."""
+        flat, first, end = self.flat, self.first, self.end
+        found: dict[int, int] = {}
+        stack = [(entry, first, 0)]
+        while stack:
+            edge, level, code = stack.pop()
+            if edge == 1:
+                continue
+            if level == end:
+                found[code] = edge
+                continue
+            if flat.edge_level(edge) == level:
+                stack.append((flat.child(edge, True), level + 1, 2 * code + 1))
+                stack.append((flat.child(edge, False), level + 1, 2 * code))
+            else:
+                stack.append((edge, level + 1, 2 * code + 1))
+                stack.append((edge, level + 1, 2 * code))
+        return found
+
+    def sparse_endpoints(self, entry: int) -> list[tuple[int, int]]:
+        """(value, edge) for the values whose code does not lead to false."""
+        result = []
+        value_of = self.value_of
+        for code, edge in self.reached(entry).items():
+            for value in value_of.get(code, ()):
+                result.append((value, edge))
+        return result
+
+    def endpoints(self, entry: int) -> list[int]:
+        result = [1] * self.values
+        for value, edge in self.sparse_endpoints(entry):
+            result[value] = edge
+        return result
 
 
 class BlockWalker:

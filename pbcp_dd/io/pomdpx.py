@@ -168,23 +168,53 @@ def _write_cpt(write: Callable[[str], object], model: FactoredPomdp, names: _Nam
     out(f"<CondProb><Var>{var}</Var><Parent>{parents}</Parent><Parameter type=\"TBL\">\n")
     values = table.values
     k = len(table.parents)
-    if overlap and k and table.parents[0] == ACTION_PARENT and values.size > _DENSE_LIMIT:
-        # a default row block for all actions, then the actions that differ (later entries win)
+    axes = [names.parent_values(model, p) for p in table.parents]
+    if table.child is not None:
+        axes.append(names.values[table.child])
+    if k and table.parents[0] == ACTION_PARENT and (overlap or _sparse(values)) and values.size > _DENSE_LIMIT:
         blocks = [values[a] for a in range(values.shape[0])]
         keys = [b.tobytes() for b in blocks]
         common_key, _ = Counter(keys).most_common(1)[0]
         common = blocks[keys.index(common_key)]
-        pattern, reduced = _free_parents(common)
-        out(f"<Entry><Instance>* {pattern}</Instance><ProbTable>{_numbers(reduced)}</ProbTable></Entry>\n")
-        for a, (block, key) in enumerate(zip(blocks, keys, strict=True)):
-            if key != common_key:
-                pattern, reduced = _free_parents(block)
-                out(f"<Entry><Instance>{names.actions[a]} {pattern}</Instance>"
-                    f"<ProbTable>{_numbers(reduced)}</ProbTable></Entry>\n")
+        written: list[tuple[int | None, npt.NDArray[np.float64]]] = [(None, common)] if overlap else []
+        written += [(a, block) for a, (block, key) in enumerate(zip(blocks, keys, strict=True))
+                    if not overlap or key != common_key]
+        reduced = [(a, *_free_parents(block)) for a, block in written]
+        dense_cost = sum(r.size for _, _, r in reduced)
+        sparse_cost = int(np.count_nonzero(values)) * (k + 1)
+        if sparse_cost < dense_cost:
+            # each action's nonzero entries (no default block: later entries would not clear it)
+            for index, block in enumerate(blocks):
+                pattern, rows = _free_parents(block)
+                _write_sparse(out, [names.actions[index]], pattern.split(), rows, axes[1:])
+        else:
+            # a default row block for all actions, then the actions that differ (later entries win)
+            for a, pattern, rows in reduced:
+                action = "*" if a is None else names.actions[a]
+                out(f"<Entry><Instance>{action} {pattern}</Instance><ProbTable>{_numbers(rows)}</ProbTable></Entry>\n")
+    elif _sparse(values):
+        _write_sparse(out, [], ["-"] * (k + 1), values, axes)
     else:
         dashes = " ".join(["-"] * (k + 1))
         out(f"<Entry><Instance>{dashes}</Instance><ProbTable>{_numbers(values)}</ProbTable></Entry>\n")
     out("</Parameter></CondProb>\n")
+
+
+def _sparse(values: npt.NDArray[np.float64]) -> bool:
+    """Whether one entry per nonzero number is shorter than the dense table (a move over a
+    thousand cells: three thousand entries instead of three million numbers)."""
+    return values.size > _DENSE_LIMIT and np.count_nonzero(values) * (values.ndim + 1) < values.size
+
+
+def _write_sparse(out: Callable[[str], object], prefix: Sequence[str], pattern: Sequence[str],
+                  block: npt.NDArray[np.float64], axes: Sequence[Sequence[str]]) -> None:
+    """One `<Entry>` per nonzero number of `block` (omitted entries are zero in POMDPX); the
+    axes of `block` are the `-` positions of `pattern`, whose value names `axes` lists."""
+    kept = [axis for axis, p in zip(axes, pattern, strict=True) if p == "-"]
+    for index in zip(*np.nonzero(block), strict=True):
+        chosen = iter(names[i] for names, i in zip(kept, index, strict=True))
+        instance = " ".join([*prefix, *(next(chosen) if p == "-" else "*" for p in pattern)])
+        out(f"<Entry><Instance>{instance}</Instance><ProbTable>{format_number(float(block[index]))}</ProbTable></Entry>\n")
 
 
 def _free_parents(block: npt.NDArray[np.float64]) -> tuple[str, npt.NDArray[np.float64]]:

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from pbcp_dd.diagrams.answer_sets import build_answer_sets, variable_name
+from pbcp_dd.diagrams.answer_sets import build_answer_sets
 from pbcp_dd.diagrams.order import choose_order
 from pbcp_dd.errors import UnsupportedError
 from pbcp_dd.ground.grounder import Grounding
@@ -17,19 +17,17 @@ from pbcp_dd.lang.lpmln import parse_lpmln
 from tests.conftest import examples
 
 
-def answer_sets_both_ways(text: str) -> tuple[set[frozenset[str]], set[frozenset[str]]]:
+def answer_sets_both_ways(text: str, *, encode: bool = True) -> tuple[set[frozenset[str]], set[frozenset[str]]]:
     program = parse_lpmln(text, "t.lp")
     grounding = Grounding(program, 0)
     ground = grounding.program
     signature = classify(ground, program)
-    bdd = build_answer_sets(ground, choose_order(ground, signature, ground.atoms()))
+    bdd = build_answer_sets(ground, choose_order(ground, signature, ground.atoms()), encode=encode)
     named = {a: str(s) for a, s in ground.symbols.items()}
     # the BDD's models, projected on the named atoms
     from_bdd: set[frozenset[str]] = set()
-    variables = [variable_name(a) for a in bdd.level_of]
-    for model in bdd.bdd.pick_iter(bdd.root, care_vars=variables):
-        true = {a for a, value in bdd.fixed.items() if value} | {int(k[1:]) for k, v in model.items() if v}
-        from_bdd.add(frozenset(named[a] for a in true if a in named))
+    for model in bdd.bdd.pick_iter(bdd.root, care_vars=list(bdd.bdd.vars)):
+        from_bdd.add(frozenset(named[a] for a in bdd.true_atoms(model) if a in named))
     from_clingo: set[frozenset[str]] = set()
     control = grounding.control
     control.configuration.solve.models = 0

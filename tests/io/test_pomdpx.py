@@ -68,6 +68,37 @@ def test_large_action_sets_use_defaults_and_overrides() -> None:
         assert getattr(back, name).max_abs_difference(getattr(reference, name)) <= 1e-12, name
 
 
+CORRIDOR = """\
+:- sorts cell.
+:- objects 1..{n} :: cell.
+:- constants Pos :: inertialFluent(cell); Left, Right :: exogenousAction.
+:- variables c, c1 :: cell.
+noconcurrency.
+caused Pos = c1 after Right & Pos = c where c1 = c + 1.
+caused Pos = c1 after Left & Pos = c where c1 = c - 1.
+reward 1 if Pos = {n} after Right.
+"""
+
+
+def test_large_sparse_tables_are_written_entry_by_entry(tmp_path: Path) -> None:
+    """A deterministic move over 300 cells: one entry per nonzero probability, 900 in all,
+    not 270,000 numbers, and the reader gets the same model back."""
+    path = tmp_path / "corridor.pbcp"
+    path.write_text(CORRIDOR.format(n=300))
+    from pbcp_dd.frontend import load_program
+
+    factored = factored_model(SymbolicCompilation(load_program([path])), 0.95)
+    out = io.StringIO()
+    write_pomdpx(factored, out)
+    text = out.getvalue()
+    transition = text[text.index("<StateTransitionFunction>"):text.index("</StateTransitionFunction>")]
+    assert transition.count("<Entry>") == 3 * 300
+    assert "<Instance>Right v4 v5</Instance><ProbTable>1</ProbTable>" in transition
+    back = read_pomdpx(text, "corridor.pomdpx")
+    for mine, theirs in zip(back.transitions, factored.transitions, strict=True):
+        assert np.array_equal(mine.values, theirs.values)
+
+
 GENERAL = """<?xml version="1.0" encoding="ISO-8859-1"?>
 <pomdpx version="1.0">
 <Discount>0.95</Discount>
