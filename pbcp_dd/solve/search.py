@@ -18,6 +18,11 @@ What the model's structure buys (:mod:`pbcp_dd.model.access`):
   set per observed value: the MOMDP form);
 * bounds of a belief are refreshed incrementally, against the vectors and points added
   since it was last looked at.
+
+The run's settings and records are in :mod:`.options`, the belief graph's records in
+:mod:`.nodes` and the bound along the fibers of the belief blocks in :mod:`.fibers`; this
+module is the search: bounds of nodes, expansion and backup (with the information bound of
+:mod:`.information`), trials and the run loop with its memory housekeeping.
 """
 
 from __future__ import annotations
@@ -25,208 +30,50 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import gc
-import hashlib
-import json
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from typing import IO
 
 import numpy as np
 
-from ..errors import UsageError
 from ..memory import memory_limit, resident_bytes
-from ..model.access import FloatArray, IntArray, ObservationFactor, PlanningModel
+from ..model.access import FloatArray, PlanningModel
 from .belief import Belief, initial_beliefs, successors
 from .bounds import (
+    Canonical,
     LowerBound,
     UpperBound,
     backproject,
     initial_bounds,
     observed_reachable,
-    plain_successor,
+)
+from .fibers import FACE_LATTICE_LIMIT, FIBER_BLOCKS, Fibers, context_keys, face_lattice
+from .information import InformationBound
+from .nodes import Child, Node
+from .options import (
+    STOP_INTERRUPTED,
+    STOP_MEMORY,
+    STOP_PRECISION,
+    STOP_TIMEOUT,
+    STOP_TRIALS,
+    JsonLog,
+    Progress,
+    SolverOptions,
 )
 
-STOP_PRECISION = "precision reached"
-STOP_TIMEOUT = "timeout"
-STOP_MEMORY = "memory limit"
-STOP_INTERRUPTED = "interrupted"
-STOP_TRIALS = "trial limit"
-
-
-@dataclass(frozen=True)
-class SolverOptions:
-    """Settings of a solver run (see :func:`pbcp_dd.solve.solve`)."""
-
-    precision: float = 1e-3
-    """Stop when the gap between the bounds at the start belief is at most this."""
-    timeout: float | None = None
-    """Wall-clock seconds for the whole run (initial bounds included); None: no limit."""
-    seed: int = 0
-    """Seed of the random generator (ties between equally good outcomes)."""
-    improvement: float = 0.5
-    """A trial aims to shrink the gap at the root to this fraction (SARSOP's κ)."""
-    max_depth: int = 500
-    max_trials: int | None = None
-    memory_limit: int | None = None
-    """Bytes of resident memory; None: the limit of :func:`pbcp_dd.memory.memory_limit`."""
-    progress_interval: float = 1.0
-    """Seconds between two progress records."""
-    information: bool = True
-    """Bound actions that change nothing by how much they can reveal (see SolverRun._information)."""
-    symmetries: bool = True
-    """Compare beliefs in the canonical form of the model's symmetries (upper bound)."""
-    observed_limit: int = 4096
-    """Observed values the initial bounds cover at most (the nearest to the start)."""
-    entries_limit: int = 1 << 26
-    """Numbers the initial bounds may hold (observed values x actions x hidden states)."""
-    fibers: bool | None = None
-    """Use the bound along each belief block's fiber (see :class:`SolverRun`): True always
-    (with two blocks or more), False never, None where the model has 2 to
-    :data:`FIBER_BLOCKS` belief blocks (few blocks with much uncertainty each, as the
-    dialog's; with many small blocks, RockSample's eight rocks, the faces cost more time
-    than their bound saves)."""
-    face_descent: bool = True
-    """Trials may descend into a face of a belief's fibers when its weighted gap is the largest."""
-    face_trials: bool = True
-    """After each trial, one trial from the face whose gap weighs most on its beliefs."""
-
-    def check(self) -> None:
-        if not (self.precision > 0) or math.isinf(self.precision):
-            raise UsageError(f"the precision must be a positive number, not {self.precision}",
-                             notes=["for example --precision 0.01"])
-        if (self.timeout is not None and not (self.timeout >= 0)) or self.timeout == math.inf:
-            raise UsageError(f"the timeout must be a non-negative number of seconds, not {self.timeout}")
-        if not 0.0 < self.improvement < 1.0:
-            raise UsageError(f"the improvement factor must lie in (0, 1), not {self.improvement}")
-
-
-@dataclass(frozen=True)
-class Progress:
-    """One line of the progress table (also a line of the JSON log)."""
-
-    seconds: float
-    cpu_seconds: float
-    trials: int
-    backups: int
-    alpha_vectors: int
-    points: int
-    lower: float
-    upper: float
-
-    @property
-    def gap(self) -> float:
-        return self.upper - self.lower
-
-    def as_dict(self) -> dict[str, float | int]:
-        return {"seconds": round(self.seconds, 4), "cpu_seconds": round(self.cpu_seconds, 4), "trials": self.trials,
-                "backups": self.backups, "alpha_vectors": self.alpha_vectors, "belief_points": self.points,
-                "lower": self.lower, "upper": self.upper, "gap": self.gap}
-
-
-class _Child:
-    """One outcome of an action at a node: the (canonical) node of the next belief, and
-    the permutations that map the next belief onto it."""
-
-    __slots__ = ("columns", "node", "perms", "probability", "successor")
-
-    def __init__(self, probability: float, node: _Node, successor: int, columns: tuple[int, ...],
-                 perms: tuple[IntArray | None, ...]) -> None:
-        self.probability = probability
-        self.node = node
-        self.successor = successor
-        self.columns = columns
-        self.perms = perms
-
-
-class _Node:
-    """A belief of the search graph with its cached bounds."""
-
-    __slots__ = (
-        "alpha",
-        "backups",
-        "belief",
-        "best_member",
-        "children",
-        "contexts",
-        "face",
-        "face_seen",
-        "face_steps",
-        "in_contexts",
-        "klasses",
-        "lb",
-        "lb_seen",
-        "leaf_bounded",
-        "point",
-        "q_lb",
-        "q_ub",
-        "rewards",
-        "ub",
-        "ub_seen",
-    )
-
-    def __init__(self, belief: Belief) -> None:
-        self.belief = belief
-        self.lb = -math.inf
-        self.ub = math.inf
-        self.lb_seen = 0
-        self.ub_seen = 0
-        self.alpha = 0
-        """Log index of the best alpha vector (in the set of the belief's observed value)."""
-        self.children: list[list[_Child]] | None = None
-        self.rewards: FloatArray | None = None
-        self.best_member: list[int] = []
-        self.q_lb: FloatArray | None = None
-        self.q_ub: FloatArray | None = None
-        self.point = -1
-        self.backups = 0
-        self.contexts: list[bytes | None] | None = None
-        self.face_steps = 0
-        self.klasses: list[int] = []
-        """The action classes of `children`, `rewards`, `q_lb`, `q_ub` (one per orbit)."""
-        self.leaf_bounded = False
-        self.face_seen: list[int] = []
-        self.in_contexts: list[_Context] = []
-        self.face: tuple[int, _Node | None, float, FloatArray] | None = None
-        """Where the upper bound comes from when a block's fiber gives it: (block, the member
-        used, its weight, the weights of the block's face beliefs)."""
-
-
-class _Context:
-    """The beliefs that agree with each other except in one block (a fiber of the belief
-    space): its face beliefs (the block's value known) and its backed-up members."""
-
-    __slots__ = ("block", "faces", "member_blocks", "member_nodes", "version")
-
-    def __init__(self, block: int, faces: list[_Node]) -> None:
-        self.block = block
-        self.faces = faces
-        self.version = 0
-        """Counts the backups of its faces and members (their bounds may have changed)."""
-        self.member_nodes: list[_Node] = []
-        self.member_blocks = np.zeros((0, faces[0].belief.blocks[block].size if faces else 0))
-
-
-FIBER_BLOCKS = 4
-"""The most belief blocks with which fibers are used by default."""
-
-FACE_LATTICE_LIMIT = 512
-"""A new face prepares the faces of its own fibers (recursively) only while the beliefs
-that fixing its uncertain blocks can give, Π (support + 1), are at most this many: the
-three blocks of the dialog are prepared down to the corners, the eight rocks of RockSample
-(3^7 faces below each face) are not."""
-
-
-def _face_lattice(belief: Belief) -> int:
-    size = 1
-    for block in belief.blocks:
-        support = int(np.count_nonzero(block))
-        if support > 1:
-            size *= support + 1
-            if size > FACE_LATTICE_LIMIT:
-                break
-    return size
+__all__ = [
+    "STOP_INTERRUPTED",
+    "STOP_MEMORY",
+    "STOP_PRECISION",
+    "STOP_TIMEOUT",
+    "STOP_TRIALS",
+    "JsonLog",
+    "Progress",
+    "SolverOptions",
+    "SolverRun",
+    "initial_beliefs",
+    "roots_of",
+]
 
 
 class SolverRun:
@@ -251,15 +98,11 @@ class SolverRun:
         self.shrinks = 0
         self.history: list[Progress] = []
         self.stop_reason = ""
-        self.nodes: dict[bytes, _Node] = {}
-        self.contexts: dict[bytes, _Context] = {}
+        self.nodes: dict[bytes, Node] = {}
+        self.fibers = Fibers(self._canonical_node, self._prepare_face)
         self.contexts_enabled = len(model.blocks) > 1 and (
             options.fibers if options.fibers is not None else len(model.blocks) <= FIBER_BLOCKS)
         self.information_enabled = options.information
-        self._questions: dict[tuple[int, int], tuple[ObservationFactor, ...] | None] = {}
-        self._continuation: dict[tuple[int, int], FloatArray] = {}
-        from .bounds import Canonical
-
         self.canonical = Canonical(model, options.symmetries)
         self.merge = self.canonical.active
         """Nodes are canonical beliefs: beliefs a symmetry maps onto each other are one node."""
@@ -279,26 +122,31 @@ class SolverRun:
             for vector, action in vectors:
                 alphas.add(vector, action)
         self.upper = UpperBound(model, bounds.corners, bounds.fib, bounds.ceiling, symmetries=options.symmetries)
-        self.roots = [(p, self._node(self.canonical.canonical_belief(b)[0] if self.merge else b)) for p, b in starts]
+        self.information = InformationBound(model, self.upper, self.fibers if self.contexts_enabled else None)
+        self.roots = [(p, self._canonical_node(b)) for p, b in starts]
         self.note(f"initial bounds: {self.init_seconds:.2f} s, {len(xs)} observed value(s), "
                   f"{self.lower.count()} alpha vectors")
 
     # --- bounds of nodes -------------------------------------------------------------
 
-    def _node(self, belief: Belief) -> _Node:
+    def _node(self, belief: Belief) -> Node:
         node = self.nodes.get(belief.key)
         if node is None:
-            node = _Node(belief)
+            node = Node(belief)
             node.ub = self.upper.base(belief)
             self.nodes[belief.key] = node
         return node
 
-    def _refresh(self, node: _Node) -> None:
+    def _canonical_node(self, belief: Belief) -> Node:
+        """The node of a belief, in its canonical form where symmetric beliefs are merged."""
+        return self._node(self.canonical.canonical_belief(belief)[0] if self.merge else belief)
+
+    def _refresh(self, node: Node) -> None:
         self._refresh_many([node])
 
-    def _refresh_many(self, nodes: Sequence[_Node], *, lower: bool = True, upper: bool = True) -> None:
+    def _refresh_many(self, nodes: Sequence[Node], *, lower: bool = True, upper: bool = True) -> None:
         """Bring the nodes' bounds up to date with the vectors and points added since."""
-        groups: dict[int, list[_Node]] = {}
+        groups: dict[int, list[Node]] = {}
         for node in nodes:
             groups.setdefault(node.belief.x, []).append(node)
         for x, group in groups.items():
@@ -339,145 +187,11 @@ class SolverRun:
                     n.ub_seen = points.count
             for n in group:
                 if self.contexts_enabled and upper:
-                    self._face_bound(n)
+                    self.fibers.face_bound(n)
                 if n.ub < n.lb:  # rounding: the bounds touch
                     n.ub = n.lb
 
-    # --- the information bound ---------------------------------------------------------------
-
-    def _question(self, klass: int, x: int) -> tuple[ObservationFactor, ...] | None:
-        """The observation factors of a class that changes nothing (hidden or observed), else None."""
-        key = (klass, x)
-        if key not in self._questions:
-            step = self.model.step(self.model.action_classes[klass].representative, x)
-            self._questions[key] = step.successors[0].observation if plain_successor(step) == x else None
-        return self._questions[key]
-
-    def _information(self, node: _Node, factors: tuple[ObservationFactor, ...], reward: float) -> float:
-        """A bound on V(b) through an action q that changes nothing: its next beliefs b_o lie
-        between b and its faces, b_o = φ_o b + (1 − φ_o) r_o with Σ_o p_o φ_o = A =
-        Σ_o min_{y in supp b} P(o | y), so Q(b, q) <= r + γ A V(b) + γ (1 − A) B where B bounds
-        the residuals (the faces of the one block observed, else the corners).  Since V(b) >=
-        Q(b, q) whenever q is the best action, V(b) <= u_q = (r + γ (1 − A) B) / (1 − γ A)."""
-        gamma = self.gamma
-        mass = 1.0
-        observed_blocks = []
-        for factor in factors:
-            if factor.block is None:
-                continue
-            support = node.belief.blocks[factor.block] > 0
-            share = float(factor.likelihood[support].min(axis=0).sum())
-            if share < 1.0 - 1e-12:
-                observed_blocks.append(factor.block)
-            mass *= share
-        residual = float(self.upper.corner(node.belief.x) @ node.belief.joint())
-        if self.contexts_enabled and len(observed_blocks) == 1:
-            block = observed_blocks[0]
-            key = self._context_keys(node)[block]
-            context = self.contexts.get(key) if key is not None else None
-            if context is not None:
-                residual = min(residual, float(node.belief.blocks[block] @ np.array([f.ub for f in context.faces])))
-        return (reward + gamma * (1.0 - mass) * residual) / (1.0 - gamma * mass)
-
-    def _leaf_bound(self, node: _Node) -> None:
-        """The information bound of a belief that has not been expanded: questions by
-        :meth:`_information`, the other classes by one step of the MDP bound."""
-        node.leaf_bounded = True
-        model = self.model
-        x = node.belief.x
-        joint = node.belief.joint()
-        best = -math.inf
-        for k in range(len(model.action_classes)):
-            reward = float(np.max(model.class_rewards(k, x) @ joint))
-            factors = self._question(k, x)
-            if factors is not None:
-                value = self._information(node, factors, reward)
-            else:
-                cont = self._continuation.get((k, x))
-                if cont is None:
-                    step = model.step(model.action_classes[k].representative, x)
-                    cont = np.zeros(model.n_hidden)
-                    for i, successor in enumerate(step.successors):
-                        cont += backproject(model, step, i, self.upper.corner(successor.x), None)
-                    self._continuation[k, x] = cont
-                value = reward + self.gamma * float(cont @ joint)
-            best = max(best, value)
-            if best >= node.ub:
-                return
-        if best < node.ub:
-            node.ub = max(best, node.lb)
-
-    # --- the fiber (block-face) bound ---------------------------------------------------------
-
-    def _context_keys(self, node: _Node) -> list[bytes | None]:
-        if node.contexts is None:
-            blocks = node.belief.blocks
-            rounded = [np.round(b, 12).tobytes() for b in blocks]
-            keys: list[bytes | None] = []
-            for k, block in enumerate(blocks):
-                if block.size < 2 or np.count_nonzero(block) <= 1:
-                    keys.append(None)
-                else:
-                    digest = hashlib.blake2b(np.int64(node.belief.x).tobytes() + np.int64(k).tobytes(), digest_size=20)
-                    for j, r in enumerate(rounded):
-                        if j != k:
-                            digest.update(b"/" + r)
-                    keys.append(digest.digest())
-            node.contexts = keys
-        return node.contexts
-
-    def _face_bound(self, node: _Node) -> None:
-        """V* is convex along the fiber of each block: with a member m of the fiber and the
-        block's face beliefs F_v (value v known, the other blocks as in the node),
-        V*(b) <= φ V*(m) + Σ_v (b_k(v) − φ m_k(v)) V*(F_v), φ = min_v b_k(v) / m_k(v)."""
-        keys = self._context_keys(node)
-        if not node.face_seen:
-            node.face_seen = [-1] * len(keys)
-        for k, key in enumerate(keys):
-            if key is None:
-                continue
-            context = self.contexts.get(key)
-            if context is None or node.face_seen[k] == context.version:
-                continue
-            node.face_seen[k] = context.version
-            if node.face is not None and node.face[0] == k:
-                node.face = None
-            face_ub = np.array([f.ub for f in context.faces])
-            block = node.belief.blocks[k]
-            best = float(block @ face_ub)
-            member: _Node | None = None
-            weight, weights = 0.0, block
-            if context.member_nodes:
-                members = context.member_blocks
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    ratio = np.where(members > 0, block[None, :] / np.where(members > 0, members, 1.0), np.inf)
-                phi = ratio.min(axis=1)
-                member_ub = np.array([m.ub for m in context.member_nodes])
-                values = phi * member_ub + (block[None, :] - phi[:, None] * members) @ face_ub
-                j = int(np.argmin(values))
-                if values[j] < best and context.member_nodes[j] is not node:
-                    best = float(values[j])
-                    member = context.member_nodes[j]
-                    weight, weights = float(phi[j]), block - phi[j] * members[j]
-            if best < node.ub - 1e-12 * max(1.0, abs(best)):
-                node.ub = best
-                node.face = (k, member, weight, np.maximum(weights, 0.0))
-
-    def _register_contexts(self, node: _Node) -> None:
-        """Make the node a member of its fibers, creating their face beliefs."""
-        for k, key in enumerate(self._context_keys(node)):
-            if key is None:
-                continue
-            context = self.contexts.get(key)
-            if context is None:
-                context = self._new_context(node, k, key)
-            if node not in context.member_nodes:
-                context.member_nodes.append(node)
-                node.in_contexts.append(context)
-                context.version += 1
-                context.member_blocks = np.vstack([context.member_blocks, node.belief.blocks[k][None, :]])
-
-    def _prepare_face(self, face: _Node) -> None:
+    def _prepare_face(self, face: Node) -> None:
         """A new face gets the faces of its own fibers (one block more known, down to the
         corners) and, through them, its information bound: new faces would otherwise start
         from the corner values, and every fiber leaning on them with it."""
@@ -485,40 +199,12 @@ class SolverRun:
             return
         face.leaf_bounded = True
         self._refresh(face)
-        if _face_lattice(face.belief) <= FACE_LATTICE_LIMIT:
-            self._register_faces_only(face)
-        self._face_bound(face)
+        if face_lattice(face.belief) <= FACE_LATTICE_LIMIT:
+            self.fibers.register_faces_only(face)
+        self.fibers.face_bound(face)
         if self.information_enabled:
             face.leaf_bounded = False
-            self._leaf_bound(face)
-
-    def _register_faces_only(self, node: _Node) -> None:
-        """Create the faces of a node's fibers without making it a member."""
-        for k, key in enumerate(self._context_keys(node)):
-            if key is None or key in self.contexts:
-                continue
-            self._new_context(node, k, key)
-
-    def _new_context(self, node: _Node, k: int, key: bytes) -> _Context:
-        """The fiber of block `k` through `node`: its face beliefs (the block's value known),
-        registered and prepared."""
-        faces = []
-        size = node.belief.blocks[k].size
-        for v in range(size):
-            vertex = np.zeros(size)
-            vertex[v] = 1.0
-            vertex.flags.writeable = False
-            blocks = list(node.belief.blocks)
-            blocks[k] = vertex
-            belief = Belief(node.belief.x, tuple(blocks))
-            faces.append(self._node(self.canonical.canonical_belief(belief)[0] if self.merge else belief))
-        context = _Context(k, faces)
-        self.contexts[key] = context
-        for face_node in faces:
-            face_node.in_contexts.append(context)
-        for face_node in {id(f): f for f in faces}.values():
-            self._prepare_face(face_node)
-        return context
+            self.information.leaf_bound(face)
 
     def bounds(self) -> tuple[float, float]:
         lower = sum(p * n.lb for p, n in self.roots)
@@ -527,10 +213,10 @@ class SolverRun:
 
     # --- expansion and backup ------------------------------------------------------------
 
-    def _expand(self, node: _Node) -> None:
+    def _expand(self, node: Node) -> None:
         model = self.model
         joint = node.belief.joint()
-        children: list[list[_Child]] = []
+        children: list[list[Child]] = []
         rewards_list: list[float] = []
         best = []
         signature = self.canonical.tie_signature(model, node.belief) if self.merge else None
@@ -551,13 +237,13 @@ class SolverRun:
             row = []
             for o in outcomes:
                 belief, perms = self.canonical.canonical_belief(o.belief) if self.merge else (o.belief, ())
-                row.append(_Child(o.probability, self._node(belief), o.successor, o.columns, perms))
+                row.append(Child(o.probability, self._node(belief), o.successor, o.columns, perms))
             children.append(row)
         node.children = children
         node.rewards = np.array(rewards_list)
         node.best_member = best
 
-    def backup(self, node: _Node) -> None:
+    def backup(self, node: Node) -> None:
         if node.children is None:
             self._expand(node)
         assert node.children is not None and node.rewards is not None
@@ -568,7 +254,7 @@ class SolverRun:
             for children in node.children:
                 for child in children:
                     if not child.node.face_seen:
-                        self._face_bound(child.node)
+                        self.fibers.face_bound(child.node)
         gamma = self.gamma
         q_lb = np.empty(len(node.children))
         q_ub = np.empty(len(node.children))
@@ -589,25 +275,25 @@ class SolverRun:
             if self.information_enabled:
                 for c in children:
                     if c.node.children is None and not c.node.leaf_bounded:
-                        self._leaf_bound(c.node)
+                        self.information.leaf_bound(c.node)
             self._refresh_many([c.node for c in children], lower=False)
             q_ub[k] = node.rewards[k] + gamma * sum(c.probability * c.node.ub for c in children)
             best = max(best, float(q_ub[k]))
         if self.information_enabled:
-            # questions that change nothing: V(b) <= max(others, min(Q_q, u_q)) (see _information)
+            # questions that change nothing: V(b) <= max(others, min(Q_q, u_q)) (see .information)
             for i, k in enumerate(node.klasses):
-                factors = self._question(k, node.belief.x)
+                factors = self.information.question(k, node.belief.x)
                 if factors is not None:
-                    q_ub[i] = min(q_ub[i], self._information(node, factors, float(node.rewards[i])))
+                    q_ub[i] = min(q_ub[i], self.information.bound(node, factors, float(node.rewards[i])))
         node.q_lb, node.q_ub = q_lb, q_ub
         self.backups += 1
         node.backups += 1
         if self.contexts_enabled:
             if node.backups == 1:
-                self._register_contexts(node)
+                self.fibers.register(node)
             for context in node.in_contexts:
                 context.version += 1
-            self._face_bound(node)
+            self.fibers.face_bound(node)
         upper = float(q_ub.max())
         scale = 1e-12 * max(1.0, abs(upper))
         if upper < node.ub - scale:
@@ -629,14 +315,14 @@ class SolverRun:
         if node.ub < node.lb:
             node.ub = node.lb
 
-    def _alpha(self, node: _Node, klass: int) -> FloatArray:
+    def _alpha(self, node: Node, klass: int) -> FloatArray:
         """The alpha vector of the best member of `klass` followed by the children's vectors."""
         assert node.children is not None
         model = self.model
         action = node.best_member[klass]
         step = model.step(action, node.belief.x)
         vector = np.array(step.reward, dtype=np.float64)
-        by_successor: dict[int, list[_Child]] = {}
+        by_successor: dict[int, list[Child]] = {}
         for child in node.children[klass]:
             by_successor.setdefault(child.successor, []).append(child)
         continuation = np.zeros(model.n_hidden)
@@ -657,14 +343,14 @@ class SolverRun:
         vector += self.gamma * continuation
         return vector
 
-    def _child_vector(self, child: _Child) -> FloatArray:
+    def _child_vector(self, child: Child) -> FloatArray:
         """The best alpha vector of a child, in the frame of the outcome (not its canonical one)."""
         vector = self.lower.set(child.node.belief.x).vector(child.node.alpha)
         return self.canonical.unpermute(vector, child.perms, self.model.block_shape) if child.perms else vector
 
     # --- trials --------------------------------------------------------------------------
 
-    def trial(self, start: _Node | None = None) -> list[_Node]:
+    def trial(self, start: Node | None = None) -> list[Node]:
         """One trial from the start belief (or from `start`, a face); returns its path."""
         gamma = self.gamma
         if start is None:
@@ -678,7 +364,7 @@ class SolverRun:
         if root.children is None:
             self.backup(root)
         target = max(self.options.precision, self.options.improvement * (root.ub - root.lb))
-        path: list[_Node] = []
+        path: list[Node] = []
         node = root
         depth = 0
         next_target = root.lb
@@ -695,9 +381,9 @@ class SolverRun:
             if node.face is not None and node.face_steps < len(self.model.blocks):
                 # the bound along a block's fiber is the tighter one: refine a face belief
                 block, member, weight, weights = node.face
-                key = self._context_keys(node)[block]
+                key = context_keys(node)[block]
                 assert key is not None
-                context = self.contexts[key]
+                context = self.fibers.contexts[key]
                 faces = context.faces
                 self._refresh_many(faces)
                 face_excess = [w * (f.ub - f.lb - expected) if w > 0 else -math.inf
@@ -720,7 +406,7 @@ class SolverRun:
                 break
             # outcomes that lead to one node (by symmetry) count together
             weight_of: dict[int, float] = {}
-            by_id: dict[int, _Node] = {}
+            by_id: dict[int, Node] = {}
             for c in node.children[klass]:
                 weight_of[id(c.node)] = weight_of.get(id(c.node), 0.0) + c.probability
                 by_id[id(c.node)] = c.node
@@ -731,7 +417,7 @@ class SolverRun:
             if self.contexts_enabled and self.options.face_descent and node.face_steps < len(self.model.blocks):
                 # the faces of the node's fibers bound its next beliefs: refine one when its
                 # weighted gap is the largest (one step later, at the same depth)
-                face, mass = self._heaviest_face(node, expected)
+                face, mass = self.fibers.heaviest_face(node, expected)
                 if face is not None and gamma * mass * (face.ub - face.lb - expected) > max(0.0, float(excess[j])):
                     path.append(node)
                     face.face_steps = node.face_steps + 1
@@ -755,48 +441,6 @@ class SolverRun:
         path.append(node)
         return path
 
-    def _heaviest_face(self, node: _Node, expected: float) -> tuple[_Node | None, float]:
-        """The face of the node's fibers with the largest mass times excess gap."""
-        best, chosen, chosen_mass = 0.0, None, 0.0
-        for face, mass in self._face_masses(node):
-            score = mass * (face.ub - face.lb - expected)
-            if score > best and face is not node:
-                best, chosen, chosen_mass = score, face, mass
-        return chosen, chosen_mass
-
-    def _face_masses(self, node: _Node) -> list[tuple[_Node, float]]:
-        """The faces of the node's fibers, each with the probability the node's belief gives
-        its values (faces equal by symmetry count together)."""
-        found: list[tuple[_Node, float]] = []
-        for k, key in enumerate(self._context_keys(node)):
-            context = self.contexts.get(key) if key is not None else None
-            if context is None:
-                continue
-            marginal = node.belief.blocks[k]
-            mass: dict[int, float] = {}
-            faces: dict[int, _Node] = {}
-            for v, face in enumerate(context.faces):
-                mass[id(face)] = mass.get(id(face), 0.0) + float(marginal[v])
-                faces[id(face)] = face
-            found.extend((face, mass[key_]) for key_, face in faces.items())
-        return found
-
-    def _face_to_refine(self, path: Sequence[_Node]) -> _Node | None:
-        """Among the faces of the fibers of a trial's beliefs, the one whose gap weighs most:
-        a face's value bounds every belief of its fiber (and, through the information bound,
-        the belief itself), in proportion to the belief's probability of the face's value;
-        deeper beliefs weigh less by the discount."""
-        best, chosen = 0.0, None
-        weight = 1.0
-        for node in path:
-            for face, mass in self._face_masses(node):
-                score = weight * mass * (face.ub - face.lb)
-                if score > best and face is not node:
-                    best, chosen = score, face
-            weight *= self.gamma
-        return chosen
-
-    # --- the run -------------------------------------------------------------------------
 
     def progress(self) -> Progress:
         lower, upper = self.bounds()
@@ -844,7 +488,7 @@ class SolverRun:
                 path = self.trial()
                 if self.contexts_enabled and options.face_trials:
                     # the faces a trial's beliefs rest on are small problems of their own
-                    face = self._face_to_refine(path)
+                    face = self.fibers.face_to_refine(path, self.gamma)
                     if face is not None and face.ub - face.lb > options.precision:
                         self.trial(face)
         except KeyboardInterrupt:
@@ -866,7 +510,7 @@ class SolverRun:
             node.face_seen = []
             node.in_contexts = []
         self.nodes = keep
-        self.contexts = {}
+        self.fibers.contexts = {}
         for x, alphas in self.lower.sets.items():
             alphas.keep([n.alpha for n in keep.values() if n.belief.x == x] + list(alphas.active))
             mapping = alphas.compact_log()
@@ -902,25 +546,6 @@ class SolverRun:
         self.history.append(record)
         if self.report is not None:
             self.report(record)
-
-
-@dataclass
-class JsonLog:
-    """Writes progress records as JSON lines, the last with the stop reason."""
-
-    out: IO[str]
-    extra: dict[str, object] = field(default_factory=dict)
-
-    def record(self, progress: Progress) -> None:
-        self.out.write(json.dumps(progress.as_dict()) + "\n")
-        self.out.flush()
-
-    def finish(self, progress: Progress, stop: str) -> None:
-        line: dict[str, object] = dict(progress.as_dict())
-        line["stop"] = stop
-        line.update(self.extra)
-        self.out.write(json.dumps(line) + "\n")
-        self.out.flush()
 
 
 def roots_of(run: SolverRun) -> Sequence[tuple[float, Belief]]:

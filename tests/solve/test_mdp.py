@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 
-import pbcp_dd.solve.bounds as bounds
+import pbcp_dd.solve.bounds.initial as initial_bounds_module
 from pbcp_dd.model.access import planning_model
 from pbcp_dd.model.factored import FactoredPomdp, flatten
 from pbcp_dd.solve.bounds import initial_bounds, observed_reachable
@@ -112,7 +112,7 @@ def test_hidden_state_values_map_back_to_the_variables(reachable: bool) -> None:
 
 
 def _corners(model: FactoredPomdp, threshold: int, monkeypatch: pytest.MonkeyPatch) -> dict[int, np.ndarray]:
-    monkeypatch.setattr(bounds, "SYMBOLIC_FROM", threshold)
+    monkeypatch.setattr(initial_bounds_module, "SYMBOLIC_FROM", threshold)
     planning = planning_model(model)
     xs, _ = observed_reachable(planning, [b.x for _, b in initial_beliefs(planning)])
     return initial_bounds(planning, xs, deadline=time.perf_counter() + 60).corners

@@ -1,0 +1,119 @@
+"""Canonical beliefs: the model's symmetries applied to beliefs.
+
+Values of a block that the model cannot tell apart (:meth:`PlanningModel.symmetries`) are
+sorted by their probability, so that beliefs a symmetry maps onto each other get one form
+and share one node, one point and one value; actions are renamed along (see
+:func:`~pbcp_dd.model.access.word_pattern`).
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from ...model.access import FloatArray, IntArray, PlanningModel, word_pattern
+from ..belief import Belief
+
+
+class Canonical:
+    """Sorts each class of interchangeable values of a block (:meth:`PlanningModel.symmetries`):
+    beliefs that a symmetry of the model maps onto each other get one form, and V* is the
+    same on both."""
+
+    def __init__(self, model: PlanningModel, enabled: bool = True) -> None:
+        self.classes = model.symmetries() if enabled else tuple(() for _ in model.blocks)
+        self.active = any(self.classes)
+
+    def __call__(self, belief: Belief) -> tuple[FloatArray, ...]:
+        return self.form(belief)[0]
+
+    def form(self, belief: Belief) -> tuple[tuple[FloatArray, ...], tuple[IntArray | None, ...]]:
+        """The canonical blocks and, per block, the permutation with
+        ``canonical[i] = block[perm[i]]`` (None where nothing moves)."""
+        if not self.active:
+            return belief.blocks, tuple(None for _ in belief.blocks)
+        cached = belief.cache.get("canonical")
+        if cached is None:
+            blocks: list[FloatArray] = []
+            perms: list[IntArray | None] = []
+            for block, classes in zip(belief.blocks, self.classes, strict=True):
+                perm: IntArray | None = None
+                if classes:
+                    order = np.arange(len(block))
+                    for members in classes:
+                        index = np.array(members)
+                        order[index] = index[np.argsort(-block[index], kind="stable")]
+                    if not np.array_equal(order, np.arange(len(block))):
+                        perm = order
+                        block = block[order]
+                        block.flags.writeable = False
+                blocks.append(block)
+                perms.append(perm)
+            cached = (tuple(blocks), tuple(perms))
+            belief.cache["canonical"] = cached
+        return cached  # type: ignore[return-value]
+
+    def tie_signature(self, model: PlanningModel, belief: Belief) -> Callable[[str], str] | None:
+        """At a canonical belief with equal probabilities inside a class of interchangeable
+        values, actions that swap such values (ConfirmItem(coffee) and ConfirmItem(coke) at
+        a uniform belief) have the same value: a function naming each action's orbit, or
+        None when the belief has no such ties."""
+        if not self.active:
+            return None
+        groups: dict[str, int] = {}
+        for b, (block, classes) in enumerate(zip(belief.blocks, self.classes, strict=True)):
+            if not classes:
+                continue
+            variable = model.hidden[model.blocks[b].variables[0]]
+            for members in classes:
+                values = block[list(members)]
+                start = 0
+                for i in range(1, len(members) + 1):
+                    if i == len(members) or abs(values[i] - values[start]) > 1e-12:
+                        if i - start > 1:
+                            gid = len(set(groups.values()))
+                            for j in range(start, i):
+                                name = variable.values[members[j]]
+                                if name in groups:
+                                    return None  # a name in two groups: no renaming is safe
+                                groups[name] = gid
+                        start = i
+        if not groups:
+            return None
+        word = word_pattern(sorted(groups, key=len, reverse=True))
+
+        def signature(name: str) -> str:
+            seen: dict[str, str] = {}
+
+            def rename(match: re.Match[str]) -> str:
+                value = match.group(0)
+                if value not in seen:
+                    gid = groups[value]
+                    seen[value] = f"\x00{gid}.{sum(1 for v in seen if groups[v] == gid)}"
+                return seen[value]
+
+            return word.sub(rename, name)
+
+        return signature
+
+    def canonical_belief(self, belief: Belief) -> tuple[Belief, tuple[IntArray | None, ...]]:
+        """The belief in canonical form (itself when nothing moves) and the permutations."""
+        blocks, perms = self.form(belief)
+        if all(p is None for p in perms):
+            return belief, perms
+        result = Belief(belief.x, blocks)
+        result.cache["canonical"] = (blocks, tuple(None for _ in blocks))
+        return result, perms
+
+    def unpermute(self, vector: FloatArray, perms: Sequence[IntArray | None], shape: Sequence[int]) -> FloatArray:
+        """The vector α over the original frame whose value at a belief equals the value of
+        `vector` at its canonical form: ``α[..., perm[i], ...] = vector[..., i, ...]``."""
+        if all(p is None for p in perms):
+            return vector
+        tensor = vector.reshape(tuple(shape))
+        for axis, perm in enumerate(perms):
+            if perm is not None:
+                tensor = np.take(tensor, np.argsort(perm), axis=axis)
+        return np.ascontiguousarray(tensor).reshape(-1)

@@ -1,0 +1,247 @@
+"""The initial bounds, and the fully observable MDP's value as an upper bound.
+
+The blind policies (each action forever) give the lower bound; value iteration on the
+fully observable MDP and then the fast informed bound (Hauskrecht 2000) the upper one.
+Both iterations start on the safe side (the least and the largest possible discounted
+reward) and are monotone, so they may stop at any time and remain bounds.  Large factored
+models start the MDP iteration from the symbolic value (:func:`symbolic_start`).
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...model.access import FloatArray, IntArray, PlanningModel, Step
+from .lower import Vector
+from .projection import backproject, plain_successor
+
+
+@dataclass
+class InitialBounds:
+    lower: dict[int, list[tuple[Vector, int]]]
+    corners: dict[int, Vector]
+    fib: dict[int, FloatArray]
+    floor: float
+    ceiling: float
+    seconds: float
+
+
+def _expected_next(model: PlanningModel, step: Step, values: dict[int, FloatArray], outside: float) -> FloatArray:
+    """Σ_{x', y'} P(x', y' | x, y, a) values[x'](y') over y (observations summed out);
+    observed values without values count as `outside`."""
+    plain = plain_successor(step)
+    if plain is not None:
+        found = values.get(plain)
+        return np.full(model.n_hidden, outside) if found is None else found
+    total = np.zeros(model.n_hidden)
+    for i, successor in enumerate(step.successors):
+        value = values.get(successor.x)
+        total += backproject(model, step, i, np.full(model.n_hidden, outside) if value is None else value, None)
+    return total
+
+
+def initial_bounds(model: PlanningModel, xs: Sequence[int], *, deadline: float,
+                   tolerance: float = 1e-6, log: Callable[[str], None] | None = None) -> InitialBounds:
+    """Blind-policy lower bounds, MDP and fast-informed upper bounds on the observed values
+    `xs` (closed under the dynamics), each iteration stopped at convergence or `deadline`."""
+    started = time.perf_counter()
+    gamma = model.discount
+    low, high = model.reward_bounds()
+    floor, ceiling = low / (1 - gamma), high / (1 - gamma)
+    inside = set(xs)
+    classes = model.action_classes
+    steps = {(k, x): model.step(klass.representative, x) for k, klass in enumerate(classes) for x in xs}
+    rewards = {(k, x): model.class_rewards(k, x) for k in range(len(classes)) for x in xs}
+
+    # blind policies: every member of a class repeats its action (monotone from the floor)
+    blind = {(k, x): np.full(rewards[k, x].shape, floor) for k in range(len(classes)) for x in xs}
+    for _ in range(10_000):
+        change = 0.0
+        for k in range(len(classes)):
+            for x in xs:
+                step = steps[k, x]
+                plain = plain_successor(step)
+                if plain is not None:
+                    target = blind.get((k, plain))
+                    nxt = target if target is not None else np.full_like(blind[k, x], floor)
+                    new = np.maximum(blind[k, x], rewards[k, x] + gamma * nxt)
+                    change = max(change, float(np.max(new - blind[k, x])))
+                    blind[k, x] = new
+                    continue
+                nxt = np.zeros_like(blind[k, x])
+                for i, successor in enumerate(step.successors):
+                    if successor.x in inside:
+                        nxt += backproject(model, step, i, blind[k, successor.x], None)
+                    else:  # beyond the observed values computed: the least discounted reward
+                        nxt += backproject(model, step, i, np.full(model.n_hidden, floor), None)[None, :]
+                new = np.maximum(blind[k, x], rewards[k, x] + gamma * nxt)
+                change = max(change, float(np.max(np.abs(new - blind[k, x]))))
+                blind[k, x] = new
+        if change <= tolerance * max(1.0, abs(floor)) or time.perf_counter() > deadline:
+            break
+    lower: dict[int, list[tuple[Vector, int]]] = {x: [] for x in xs}
+    for k, klass in enumerate(classes):
+        for x in xs:
+            for row, a in zip(blind[k, x], klass.members, strict=True):
+                lower[x].append((row, a))
+    for x in xs:
+        lower[x] = _prune_pointwise(lower[x])
+
+    # the fully observable MDP, from above (from the symbolic value where that is cheaper)
+    start = symbolic_start(model, xs, ceiling, deadline=deadline, tolerance=tolerance, log=log)
+    _, continuation = mdp_upper(model, xs, steps, rewards, ceiling, deadline=deadline, tolerance=tolerance,
+                                start=start)
+    # the fast informed bound, from the MDP's Q-values (a smaller upper bound)
+    q = {(k, x): rewards[k, x] + gamma * continuation[k, x][None, :] for k in range(len(classes)) for x in xs}
+    for _ in range(10_000):
+        if time.perf_counter() > deadline:
+            break
+        change = 0.0
+        vmax = {x: np.max(np.concatenate([q[k, x] for k in range(len(classes))]), axis=0) for x in xs}
+        stacked = {x: np.concatenate([q[k, x] for k in range(len(classes))]) for x in xs}
+        for k in range(len(classes)):
+            for x in xs:
+                cont = _informed_continuation(model, steps[k, x], vmax, stacked, ceiling)
+                new = np.minimum(q[k, x], rewards[k, x] + gamma * cont[None, :])
+                change = max(change, float(np.max(q[k, x] - new)))
+                q[k, x] = new
+        if change <= tolerance * max(1.0, abs(ceiling)):
+            break
+    corners = {x: np.max(np.concatenate([q[k, x] for k in range(len(classes))]), axis=0) for x in xs}
+    fib = {x: _prune_pointwise_matrix(np.concatenate([q[k, x] for k in range(len(classes))])) for x in xs}
+    seconds = time.perf_counter() - started
+    if log is not None:
+        log(f"initial bounds in {seconds:.2f} s")
+    return InitialBounds(lower, corners, fib, floor, ceiling, seconds)
+
+
+def mdp_upper(model: PlanningModel, xs: Sequence[int], steps: Mapping[tuple[int, int], Step],
+              rewards: Mapping[tuple[int, int], FloatArray], ceiling: float, *, deadline: float,
+              tolerance: float = 1e-6, start: Mapping[int, Vector] | None = None,
+              ) -> tuple[dict[int, Vector], dict[tuple[int, int], FloatArray]]:
+    """Value iteration on the fully observable MDP over (x in `xs`, y), from above: from the
+    ceiling, or from `start` (upper bounds of V*_MDP, such as the symbolic value).  Returns
+    the values per x and the expected next values per (action class, x) of the last sweep."""
+    gamma = model.discount
+    classes = model.action_classes
+    value = {x: np.full(model.n_hidden, ceiling) if start is None or x not in start else np.minimum(start[x], ceiling)
+             for x in xs}
+    continuation: dict[tuple[int, int], FloatArray] = {}
+    for _ in range(100_000):
+        change = 0.0
+        for x in xs:
+            best = np.full(model.n_hidden, -np.inf)
+            for k in range(len(classes)):
+                cont = _expected_next(model, steps[k, x], value, ceiling)
+                continuation[k, x] = cont
+                best = np.maximum(best, rewards[k, x].max(axis=0) + gamma * cont)
+            new = np.minimum(value[x], best)
+            change = max(change, float(np.max(value[x] - new)))
+            value[x] = new
+        if change <= tolerance * max(1.0, abs(ceiling)) or time.perf_counter() > deadline:
+            break
+    return value, continuation
+
+
+SYMBOLIC_FROM = 1 << 20
+"""Fully observable states (observed values times hidden states) from which the MDP bound
+starts from the symbolic value iterator's (:mod:`pbcp_dd.solve.mdp`) instead of the ceiling.
+Below it the flat sweeps are faster: 0.55 s against 3.6 s on the 10x10x10 busy dialog
+(2000 states), 2.3 s against minutes on RockSample_7_8 (12,800) and 0.75 s against minutes
+on the network of ``tests/solve/large_models.py`` (24 x 3777), whose value diagrams grow to
+10^4 nodes and more."""
+
+SYMBOLIC_SHARE = 0.25
+"""The share of the time left before the deadline the symbolic iterator may use; the flat
+sweeps go on from wherever it stopped (every iterate is an upper bound)."""
+
+
+def symbolic_start(model: PlanningModel, xs: Sequence[int], ceiling: float, *, deadline: float,
+                   tolerance: float = 1e-6, log: Callable[[str], None] | None = None) -> dict[int, Vector] | None:
+    """Upper bounds of V*_MDP at every (x in `xs`, y) from value iteration on ADDs over all
+    state variables (none for flat models or small state spaces): certified, since every
+    iterate of the symbolic iterator is, so the flat iteration may start from it."""
+    factored = model.factored
+    if factored is None or len(xs) * model.n_hidden < SYMBOLIC_FROM:
+        return None
+    from ..mdp import evaluate, symbolic_mdp_value
+
+    # a grid of width w leaves the fixed point at most w / (1 − γ) above V*: as fine as the flat rule
+    now = time.perf_counter()
+    result = symbolic_mdp_value(factored, tolerance=tolerance * (1.0 - model.discount),
+                                deadline=now + SYMBOLIC_SHARE * max(0.0, deadline - now))
+    hidden = model.hidden_state_values()
+    start: dict[int, Vector] = {}
+    for x in xs:
+        values: dict[str, IntArray] = dict(hidden)
+        for variable, k in zip(model.observed, model.observed_values(x), strict=True):
+            values[variable.name] = np.full(model.n_hidden, k, dtype=np.int64)
+        start[x] = np.minimum(evaluate(result, values), ceiling)
+    if log is not None:
+        log(f"symbolic MDP value: {result.iterations} iterations, residual {result.residual:.3g}, "
+            f"{result.nodes} nodes, {result.seconds:.2f} s")
+    return start
+
+
+def _informed_continuation(model: PlanningModel, step: Step, vmax: dict[int, FloatArray],
+                           stacked: dict[int, FloatArray], outside: float) -> FloatArray:
+    """Σ_{x', o} max_{a'} Σ_{y'} P(x', y', o | x, y, a) Q(x', y', a') over y.
+
+    Where each hidden state has one successor the maximum moves inside the sum (the
+    bound is then the MDP's); observations made of several factors whose combinations
+    are many are summed out (the MDP's bound, still an upper bound)."""
+    plain = plain_successor(step)
+    if plain is not None:
+        found = vmax.get(plain)
+        return np.full(model.n_hidden, outside) if found is None else found
+    total = np.zeros(model.n_hidden)
+    deterministic = step.deterministic
+    for i, successor in enumerate(step.successors):
+        if successor.x not in vmax:
+            total += backproject(model, step, i, np.full(model.n_hidden, outside), None)
+            continue
+        if deterministic:
+            total += backproject(model, step, i, vmax[successor.x], None)
+            continue
+        combos = 1
+        for factor in successor.observation:
+            combos *= len(factor.codes)
+        q = stacked[successor.x]
+        if combos > 64 or q.shape[0] * model.n_hidden * combos > 5e7:
+            total += backproject(model, step, i, vmax[successor.x], None)
+            continue
+        for columns in itertools.product(*(range(len(f.codes)) for f in successor.observation)):
+            total += backproject(model, step, i, q, columns).max(axis=0)
+    return total
+
+
+def _prune_pointwise(vectors: list[tuple[Vector, int]]) -> list[tuple[Vector, int]]:
+    """Drop vectors that another vector dominates everywhere (keeps the first of equals)."""
+    if len(vectors) <= 1 or len(vectors) > 300:
+        return vectors
+    matrix = np.stack([v for v, _ in vectors])
+    keep = _undominated(matrix)
+    return [vectors[i] for i in keep]
+
+
+def _prune_pointwise_matrix(matrix: FloatArray) -> FloatArray:
+    if len(matrix) <= 1 or len(matrix) > 300:
+        return matrix
+    return matrix[_undominated(matrix)]
+
+
+def _undominated(matrix: FloatArray) -> list[int]:
+    keep: list[int] = []
+    for i in range(len(matrix)):
+        geq = np.all(matrix >= matrix[i], axis=1)
+        gt = np.any(matrix > matrix[i], axis=1)
+        geq[i] = False
+        dominated = geq & (gt | (np.arange(len(matrix)) < i))
+        if not dominated.any():
+            keep.append(i)
+    return keep

@@ -1,0 +1,190 @@
+"""The lower bound: alpha vectors over the hidden index, one set per observed value.
+
+Each vector is the value of a policy (a fixed action, or an action followed by the vectors
+chosen for its successors), so ``max α·b <= V*(b)``.  Vectors are kept in append-only
+chunked rows (:class:`Rows`, also used by the policy files) with a log of which are active.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+
+import numpy as np
+
+from ...model.access import FloatArray, IntArray, PlanningModel
+from ..belief import Belief
+
+Vector = FloatArray
+
+CHUNK_ENTRIES = 1 << 19
+"""Rows are stored in chunks of at most this many numbers: no array of the bounds grows
+with the number of vectors or points (a model with 10^5 hidden states keeps 5 rows per
+chunk, the dialog domain hundreds)."""
+
+
+class Rows:
+    """Append-only rows of a fixed width, in chunks of at most :data:`CHUNK_ENTRIES`."""
+
+    def __init__(self, width: int, dtype: type = np.float64) -> None:
+        self.width = width
+        self.per_chunk = max(1, CHUNK_ENTRIES // max(1, width))
+        self.dtype = dtype
+        self.chunks: list[np.ndarray] = []
+        self.size = 0
+
+    def append(self, row: np.ndarray) -> int:
+        slot = self.size % self.per_chunk
+        if slot == 0:
+            self.chunks.append(np.zeros((min(self.per_chunk, max(8, self.size)), self.width), dtype=self.dtype))
+        chunk = self.chunks[-1]
+        if slot >= len(chunk):
+            grown: np.ndarray = np.zeros((min(self.per_chunk, 2 * len(chunk)), self.width), dtype=self.dtype)
+            grown[:len(chunk)] = chunk
+            self.chunks[-1] = chunk = grown
+        chunk[slot] = row
+        self.size += 1
+        return self.size - 1
+
+    def row(self, i: int) -> np.ndarray:
+        return self.chunks[i // self.per_chunk][i % self.per_chunk]
+
+    def ranges(self, start: int = 0, stop: int | None = None) -> Iterator[tuple[int, np.ndarray]]:
+        """(first index, view) for the rows from `start` to `stop`, chunk by chunk."""
+        stop = self.size if stop is None else stop
+        i = start
+        while i < stop:
+            c, offset = divmod(i, self.per_chunk)
+            end = min(stop, (c + 1) * self.per_chunk)
+            yield i, self.chunks[c][offset:offset + (end - i)]
+            i = end
+
+    def product(self, matrix: np.ndarray, start: int = 0) -> np.ndarray:
+        """``rows[start:] @ matrix`` (the result has one row per stored row)."""
+        parts = [view @ matrix for _, view in self.ranges(start)]
+        return np.concatenate(parts) if parts else np.zeros((0, *matrix.shape[1:]))
+
+    def take(self, index: Sequence[int] | np.ndarray) -> np.ndarray:
+        """The rows at `index` as one array (only for a few rows)."""
+        return np.stack([self.row(int(i)) for i in index]) if len(index) else np.zeros((0, self.width))
+
+
+class AlphaSet:
+    """The alpha vectors of one observed value: an append-only log (so that a belief can
+    be compared with the vectors added since it last looked) and the active subset, which
+    pruning shrinks and which the policy uses."""
+
+    def __init__(self, n_hidden: int) -> None:
+        self.n_hidden = n_hidden
+        self._log = Rows(n_hidden)
+        self._log_actions: list[int] = []
+        self.active_mask = np.zeros(8, dtype=bool)
+        self._compact: tuple[Rows, IntArray, int] | None = None
+
+    @property
+    def size(self) -> int:
+        return self._log.size
+
+    def add(self, vector: Vector, action: int) -> int:
+        if self.size == len(self.active_mask):
+            self.active_mask = np.resize(self.active_mask, 2 * len(self.active_mask))
+        valid = self._compact is not None and self._compact[2] == self.size
+        i = self._log.append(vector)
+        self._log_actions.append(int(action))
+        self.active_mask[i] = True
+        if valid and self._compact is not None:
+            rows, index, _ = self._compact
+            rows.append(vector)
+            self._compact = (rows, np.append(index, i), self.size)
+        return i
+
+    def vector(self, i: int) -> Vector:
+        return self._log.row(i)
+
+    def action(self, i: int) -> int:
+        return self._log_actions[i]
+
+    def since(self, start: int, joints: FloatArray) -> FloatArray:
+        """Values ``log[start:] @ joints`` (one row per vector, one column per belief)."""
+        return self._log.product(joints, start)
+
+    def compact(self) -> tuple[Rows, IntArray]:
+        """The active vectors (rows) and their log indices, cached until changed."""
+        if self._compact is None or self._compact[2] != self.size:
+            index = self.active
+            rows = Rows(self.n_hidden)
+            for i in index:
+                rows.append(self._log.row(int(i)))
+            self._compact = (rows, index, self.size)
+        return self._compact[0], self._compact[1]
+
+    @property
+    def active(self) -> np.ndarray:
+        return np.nonzero(self.active_mask[:self.size])[0]
+
+    def active_values(self, joints: FloatArray) -> tuple[FloatArray, IntArray]:
+        """Values of the active vectors at beliefs (columns of `joints`), and their log indices."""
+        rows, index = self.compact()
+        return rows.product(joints), index
+
+    @property
+    def matrix(self) -> FloatArray:
+        """The active vectors as one array (for policies and small models)."""
+        return self._log.take(self.active)
+
+    @property
+    def actions(self) -> np.ndarray:
+        return np.array(self._log_actions, dtype=np.int64)[self.active]
+
+    def keep(self, indices: Sequence[int]) -> None:
+        """Keep only these log entries active."""
+        self.active_mask[:] = False
+        self.active_mask[np.asarray(sorted(indices), dtype=np.int64)] = True
+        self._compact = None
+
+    def compact_log(self) -> dict[int, int]:
+        """Forget the inactive vectors (their memory too); returns old index -> new index."""
+        mapping: dict[int, int] = {}
+        rows = Rows(self.n_hidden)
+        actions: list[int] = []
+        for i in self.active:
+            mapping[int(i)] = rows.append(self._log.row(int(i)))
+            actions.append(self._log_actions[int(i)])
+        self._log = rows
+        self._log_actions = actions
+        self.active_mask = np.ones(max(8, rows.size), dtype=bool)
+        self.active_mask[rows.size:] = False
+        self._compact = None
+        return mapping
+
+    def __len__(self) -> int:
+        return int(self.active_mask[:self.size].sum())
+
+
+class LowerBound:
+    """Alpha vectors per observed value."""
+
+    def __init__(self, model: PlanningModel) -> None:
+        self.model = model
+        self.sets: dict[int, AlphaSet] = {}
+        self.floor = 0.0
+        """A constant lower bound (the least discounted reward), for observed values
+        without vectors."""
+
+    def set(self, x: int) -> AlphaSet:
+        alphas = self.sets.get(x)
+        if alphas is None:
+            alphas = AlphaSet(self.model.n_hidden)
+            alphas.add(np.full(self.model.n_hidden, self.floor), _NO_ACTION)
+            self.sets[x] = alphas
+        return alphas
+
+    def value(self, belief: Belief) -> float:
+        values, _ = self.set(belief.x).active_values(belief.joint()[:, None])
+        return float(values.max())
+
+    def count(self) -> int:
+        return sum(len(s) for s in self.sets.values())
+
+
+_NO_ACTION = 0
+"""The action of the constant floor vector: any action is worth at least the floor."""
