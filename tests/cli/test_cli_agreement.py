@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from pbcp_dd.cli import _parser, main
+from pbcp_dd.cli import build_parser, main
 from tests.conftest import DIALOG, TIGER
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -86,7 +86,7 @@ def test_verbose_prints_notes_stages_and_sizes(tmp_path: Path, capsys) -> None:
 
 
 def test_bench_runs_no_enumeration_unless_asked() -> None:
-    arguments = _parser().parse_args(["bench", "--sizes", "2i2p2r"])
+    arguments = build_parser().parse_args(["bench", "--sizes", "2i2p2r"])
     assert arguments.enumerate_up_to == 0 and arguments.compositional_up_to == 0
 
 
