@@ -291,74 +291,61 @@ class _Classes:
 _CLASSES: _Classes | None = None
 
 
+class _Immutable:
+    """What states, actions and observations share: they are immutable (pomdp-py copies
+    particles, a copy is the object itself) and hashed and compared by `_key`, within
+    their class."""
+
+    _key: object
+
+    def __hash__(self) -> int:
+        return hash(self._key)
+
+    def __copy__(self) -> _Immutable:
+        return self
+
+    def __deepcopy__(self, memo: dict[int, object]) -> _Immutable:
+        return self
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, type(self)) and self._key == other._key
+
+
 def _classes(pp: Any) -> _Classes:
     """State, Action and Observation classes (built once: pomdp_py's bases are only known here)."""
     global _CLASSES
     if _CLASSES is not None:
         return _CLASSES
 
-    class State(pp.State):
+    class State(_Immutable, pp.State):
         """A state: the value index of each state variable (a flat model's state index)."""
 
         def __init__(self, values: Values, label: Callable[[Values], str]) -> None:
             self.values = values
+            self._key = values
             self._label = label
-
-        def __hash__(self) -> int:
-            return hash(self.values)
-
-        def __copy__(self) -> State:
-            return self  # immutable: pomdp-py copies particles
-
-        def __deepcopy__(self, memo: dict[int, object]) -> State:
-            return self
-
-        def __eq__(self, other: object) -> bool:
-            return isinstance(other, State) and self.values == other.values
 
         def __repr__(self) -> str:
             return f"State({self._label(self.values)})"
 
-    class Action(pp.Action):
+    class Action(_Immutable, pp.Action):
         """An action of A, by its index and name."""
 
         def __init__(self, index: int, name: str) -> None:
             self.index = index
             self.name = name
-
-        def __hash__(self) -> int:
-            return hash(self.index)
-
-        def __copy__(self) -> Action:
-            return self  # immutable: pomdp-py copies particles
-
-        def __deepcopy__(self, memo: dict[int, object]) -> Action:
-            return self
-
-        def __eq__(self, other: object) -> bool:
-            return isinstance(other, Action) and self.index == other.index
+            self._key = index
 
         def __repr__(self) -> str:
             return f"Action({self.name})"
 
-    class Observation(pp.Observation):
+    class Observation(_Immutable, pp.Observation):
         """An observation: the value index of each observation variable."""
 
         def __init__(self, values: Values, label: Callable[[Values], str]) -> None:
             self.values = values
+            self._key = values
             self._label = label
-
-        def __hash__(self) -> int:
-            return hash(self.values)
-
-        def __copy__(self) -> Observation:
-            return self  # immutable: pomdp-py copies particles
-
-        def __deepcopy__(self, memo: dict[int, object]) -> Observation:
-            return self
-
-        def __eq__(self, other: object) -> bool:
-            return isinstance(other, Observation) and self.values == other.values
 
         def __repr__(self) -> str:
             return f"Observation({self._label(self.values)})"
