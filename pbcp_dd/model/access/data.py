@@ -13,10 +13,9 @@ from dataclasses import dataclass
 from typing import Any, TypeAlias
 
 import numpy as np
-import numpy.typing as npt
 
-FloatArray = npt.NDArray[np.float64]
-IntArray = npt.NDArray[np.int64]
+from ..sparse import FloatArray, IntArray
+
 Matrix: TypeAlias = Any
 """A ``scipy.sparse.csr_matrix``."""
 

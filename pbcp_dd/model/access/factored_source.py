@@ -20,13 +20,12 @@ import numpy as np
 
 from ...errors import ModelError
 from ..factored import ACTION_PARENT, FactoredPomdp, Parent, Slice
+from ..sparse import FloatArray, IntArray
 from .data import (
     HIDDEN_LIMIT,
     ActionClass,
     Block,
-    FloatArray,
     InitialState,
-    IntArray,
     Matrix,
     ObservationFactor,
     Step,

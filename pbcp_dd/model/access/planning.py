@@ -15,7 +15,8 @@ import numpy as np
 from ...errors import ModelError
 from ..factored import FactoredPomdp, Variable
 from ..flat import FlatPomdp
-from .data import HIDDEN_LIMIT, FloatArray, IntArray, Step
+from ..sparse import FloatArray, IntArray
+from .data import HIDDEN_LIMIT, Step
 from .factored_source import FactoredSource
 from .flat_source import FlatSource
 from .reachable_source import REACHABLE_FROM, ReachableSource

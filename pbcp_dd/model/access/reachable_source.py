@@ -15,17 +15,8 @@ import scipy.sparse as sp
 
 from ...errors import ModelError
 from ..factored import FactoredPomdp, Parent, Slice, Variable
-from .data import (
-    HIDDEN_LIMIT,
-    Block,
-    FloatArray,
-    InitialState,
-    IntArray,
-    Matrix,
-    ObservationFactor,
-    Step,
-    Successor,
-)
+from ..sparse import FloatArray, IntArray
+from .data import HIDDEN_LIMIT, Block, InitialState, Matrix, ObservationFactor, Step, Successor
 from .factored_source import FactoredSource
 from .tables import Factor, factor_rows, is_identity, joint_likelihood, restrict
 

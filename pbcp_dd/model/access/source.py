@@ -10,7 +10,8 @@ from __future__ import annotations
 
 from ...errors import ModelError
 from ..factored import FactoredPomdp, Variable
-from .data import ActionClass, Block, InitialState, IntArray, Step
+from ..sparse import IntArray
+from .data import ActionClass, Block, InitialState, Step
 
 
 class Source:

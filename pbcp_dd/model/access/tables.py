@@ -16,8 +16,8 @@ import scipy.sparse as sp
 
 from ...errors import ModelError
 from ..factored import Parent, Slice, Table
-from ..sparse import SparseTensor3
-from .data import FloatArray, IntArray, Matrix
+from ..sparse import FloatArray, IntArray, SparseTensor3
+from .data import Matrix
 
 
 @dataclass(frozen=True, eq=False)
