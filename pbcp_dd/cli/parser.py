@@ -116,12 +116,17 @@ def build_parser() -> argparse.ArgumentParser:
     solve_cmd.add_argument("--log", default=None, metavar="FILE.jsonl",
                            help="write the progress as JSON lines (the last one with the stop reason)")
 
-    simulate_cmd = commands.add_parser(
+    def policy_command(name: str, help: str, description: str) -> argparse.ArgumentParser:
+        """A command on a model and a policy for it."""
+        sub = commands.add_parser(name, help=help, description=description)
+        model_inputs(sub)
+        sub.add_argument("--policy", required=True, metavar="POLICY", help="a .policy file for this model")
+        return sub
+
+    simulate_cmd = policy_command(
         "simulate", help="run a policy in simulation with exact belief tracking",
         description="Simulate POLICY (pbcp-dd's or SARSOP's .policy) from the initial belief: mean discounted "
         "and undiscounted reward with 95% confidence intervals, actions taken and the reward per action.")
-    model_inputs(simulate_cmd)
-    simulate_cmd.add_argument("--policy", required=True, metavar="POLICY", help="a .policy file for this model")
     simulate_cmd.add_argument("--trials", type=int, default=1000, metavar="N", help="number of trials (default 1000)")
     simulate_cmd.add_argument("--steps", type=int, default=100, metavar="K",
                               help="steps per trial unless an absorbing state ends it first (default 100)")
@@ -142,12 +147,10 @@ def build_parser() -> argparse.ArgumentParser:
     query_cmd.add_argument("--step", action="append", default=[], metavar="'ACTION[: OBS=VALUE, ...]'",
                            help="one step of the history, in order (for example --step 'Listen: Heard=left')")
 
-    graph_cmd = commands.add_parser(
+    graph_cmd = policy_command(
         "policy-graph", help="draw the policy as a graph of beliefs (Graphviz DOT)",
         description="The beliefs the policy reaches from b0, as a DOT graph: nodes are beliefs with their action, "
         "edges the observations with their probabilities (like SARSOP's polgraph).")
-    model_inputs(graph_cmd)
-    graph_cmd.add_argument("--policy", required=True, metavar="POLICY", help="a .policy file for this model")
     graph_cmd.add_argument("-o", "--output", required=True, metavar="GRAPH.dot", help="the DOT file to write (- for stdout)")
     graph_cmd.add_argument("--depth", type=int, default=5, metavar="D", help="steps from b0 (default 5)")
     graph_cmd.add_argument("--min-probability", type=float, default=0.0, metavar="P",

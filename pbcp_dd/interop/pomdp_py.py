@@ -207,6 +207,20 @@ def _initial_order(model: FactoredPomdp) -> list[int]:
     return order
 
 
+def _interned(make: Callable[[Values, Callable[[Values], str]], Any],
+              label: Callable[[Values], str]) -> Callable[[Values], Any]:
+    """One object per value tuple (states and observations are compared often, built once)."""
+    made: dict[Values, Any] = {}
+
+    def get(values: Values) -> Any:
+        found = made.get(values)
+        if found is None:
+            found = made[values] = make(values, label)
+        return found
+
+    return get
+
+
 def problem(model: FlatPomdp | FactoredPomdp, *, seed: int = 0, particles: int | None = None,
             name: str = "pbcp-dd") -> Any:
     """A ``pomdp_py.POMDP`` of `model`: the agent's belief is b0 as a ``Histogram``, or as
@@ -217,20 +231,8 @@ def problem(model: FlatPomdp | FactoredPomdp, *, seed: int = 0, particles: int |
     classes = _classes(pp)
     actions = [classes.Action(a, text) for a, text in enumerate(dynamics.actions)]
 
-    states: dict[Values, Any] = {}
-    observations: dict[Values, Any] = {}
-
-    def state(values: Values) -> Any:
-        found = states.get(values)
-        if found is None:
-            found = states[values] = classes.State(values, dynamics.state_label)
-        return found
-
-    def observation(values: Values) -> Any:
-        found = observations.get(values)
-        if found is None:
-            found = observations[values] = classes.Observation(values, dynamics.observation_label)
-        return found
+    state = _interned(classes.State, dynamics.state_label)
+    observation = _interned(classes.Observation, dynamics.observation_label)
 
     class TransitionModel(pp.TransitionModel):
         def probability(self, next_state: Any, state_: Any, action: Any) -> float:
