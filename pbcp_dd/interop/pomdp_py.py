@@ -207,6 +207,20 @@ def _initial_order(model: FactoredPomdp) -> list[int]:
     return order
 
 
+def _interned(make: Callable[[Values, Callable[[Values], str]], Any],
+              label: Callable[[Values], str]) -> Callable[[Values], Any]:
+    """One object per value tuple (states and observations are compared often, built once)."""
+    made: dict[Values, Any] = {}
+
+    def get(values: Values) -> Any:
+        found = made.get(values)
+        if found is None:
+            found = made[values] = make(values, label)
+        return found
+
+    return get
+
+
 def problem(model: FlatPomdp | FactoredPomdp, *, seed: int = 0, particles: int | None = None,
             name: str = "pbcp-dd") -> Any:
     """A ``pomdp_py.POMDP`` of `model`: the agent's belief is b0 as a ``Histogram``, or as
@@ -217,20 +231,8 @@ def problem(model: FlatPomdp | FactoredPomdp, *, seed: int = 0, particles: int |
     classes = _classes(pp)
     actions = [classes.Action(a, text) for a, text in enumerate(dynamics.actions)]
 
-    states: dict[Values, Any] = {}
-    observations: dict[Values, Any] = {}
-
-    def state(values: Values) -> Any:
-        found = states.get(values)
-        if found is None:
-            found = states[values] = classes.State(values, dynamics.state_label)
-        return found
-
-    def observation(values: Values) -> Any:
-        found = observations.get(values)
-        if found is None:
-            found = observations[values] = classes.Observation(values, dynamics.observation_label)
-        return found
+    state = _interned(classes.State, dynamics.state_label)
+    observation = _interned(classes.Observation, dynamics.observation_label)
 
     class TransitionModel(pp.TransitionModel):
         def probability(self, next_state: Any, state_: Any, action: Any) -> float:
@@ -291,74 +293,61 @@ class _Classes:
 _CLASSES: _Classes | None = None
 
 
+class _Immutable:
+    """What states, actions and observations share: they are immutable (pomdp-py copies
+    particles, a copy is the object itself) and hashed and compared by `_key`, within
+    their class."""
+
+    _key: object
+
+    def __hash__(self) -> int:
+        return hash(self._key)
+
+    def __copy__(self) -> _Immutable:
+        return self
+
+    def __deepcopy__(self, memo: dict[int, object]) -> _Immutable:
+        return self
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, type(self)) and self._key == other._key
+
+
 def _classes(pp: Any) -> _Classes:
     """State, Action and Observation classes (built once: pomdp_py's bases are only known here)."""
     global _CLASSES
     if _CLASSES is not None:
         return _CLASSES
 
-    class State(pp.State):
+    class State(_Immutable, pp.State):
         """A state: the value index of each state variable (a flat model's state index)."""
 
         def __init__(self, values: Values, label: Callable[[Values], str]) -> None:
             self.values = values
+            self._key = values
             self._label = label
-
-        def __hash__(self) -> int:
-            return hash(self.values)
-
-        def __copy__(self) -> State:
-            return self  # immutable: pomdp-py copies particles
-
-        def __deepcopy__(self, memo: dict[int, object]) -> State:
-            return self
-
-        def __eq__(self, other: object) -> bool:
-            return isinstance(other, State) and self.values == other.values
 
         def __repr__(self) -> str:
             return f"State({self._label(self.values)})"
 
-    class Action(pp.Action):
+    class Action(_Immutable, pp.Action):
         """An action of A, by its index and name."""
 
         def __init__(self, index: int, name: str) -> None:
             self.index = index
             self.name = name
-
-        def __hash__(self) -> int:
-            return hash(self.index)
-
-        def __copy__(self) -> Action:
-            return self  # immutable: pomdp-py copies particles
-
-        def __deepcopy__(self, memo: dict[int, object]) -> Action:
-            return self
-
-        def __eq__(self, other: object) -> bool:
-            return isinstance(other, Action) and self.index == other.index
+            self._key = index
 
         def __repr__(self) -> str:
             return f"Action({self.name})"
 
-    class Observation(pp.Observation):
+    class Observation(_Immutable, pp.Observation):
         """An observation: the value index of each observation variable."""
 
         def __init__(self, values: Values, label: Callable[[Values], str]) -> None:
             self.values = values
+            self._key = values
             self._label = label
-
-        def __hash__(self) -> int:
-            return hash(self.values)
-
-        def __copy__(self) -> Observation:
-            return self  # immutable: pomdp-py copies particles
-
-        def __deepcopy__(self, memo: dict[int, object]) -> Observation:
-            return self
-
-        def __eq__(self, other: object) -> bool:
-            return isinstance(other, Observation) and self.values == other.values
 
         def __repr__(self) -> str:
             return f"Observation({self._label(self.values)})"
