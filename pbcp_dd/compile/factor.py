@@ -252,7 +252,7 @@ class _Factoring:
         fluents, observation_slots = c.fluents, c.observations_slots
         groups = self.state_groups()
         variables = [self._variable(g.members, g.combos, fluents.constants, fluents.domains) for g in groups]
-        action_candidate = (ACTION_PARENT, (d.action,), [(a,) for a in range(len(c.actions))])
+        action_candidate = (ACTION_PARENT, (d.action,), [(a,) for a in range(len(d.actions))])
         state_candidates = [(Parent.state(v.name), g.now, g.combos) for g, v in zip(groups, variables, strict=True)]
         next_candidates = [(Parent.next(v.name), g.nxt, g.combos) for g, v in zip(groups, variables, strict=True)]
 
@@ -302,7 +302,7 @@ class _Factoring:
                          "other: " + ", ".join(compound))
         return FactoredPomdp(
             discount=self.discount,
-            actions=tuple(action_name(a) for a in c.actions),
+            actions=tuple(action_name(a) for a in d.actions),
             state_variables=tuple(variables),
             observation_variables=tuple(observation_variables),
             initial=tuple(initial),
