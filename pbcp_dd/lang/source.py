@@ -1,7 +1,9 @@
-"""Reading input files as UTF-8, with a located error for bytes that are not."""
+"""Input files: reading them as UTF-8 (a located error for bytes that are not), and the
+span of the text a node of either front end was read from."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import InputError, SourceLocation
@@ -30,3 +32,26 @@ def read_source(path: Path, including: SourceLocation | None = None) -> str:
             notes=["save the file as UTF-8"]) from None
     except OSError as error:
         raise InputError(f"cannot read {str(path)!r}: {error.strerror or error}", including) from None
+
+
+@dataclass(frozen=True)
+class Span:
+    """Where a node was written (1-based lines and columns)."""
+
+    path: str
+    line: int
+    column: int
+    end_line: int
+    end_column: int
+
+    def location(self) -> SourceLocation:
+        return SourceLocation(self.path, self.line, self.column, self.end_line, self.end_column)
+
+
+NO_SPAN = Span("<generated>", 0, 0, 0, 0)
+
+
+def located_error(message: str, span: Span | None, *notes: str) -> InputError:
+    """An InputError at `span` (none for a span without a line, such as NO_SPAN)."""
+    location = span.location() if span is not None and span.line else None
+    return InputError(message, location, notes)

@@ -13,7 +13,7 @@ from pbcp_dd.compile import compile_flat
 from pbcp_dd.errors import PbcpError
 from pbcp_dd.frontend import load_program
 from pbcp_dd.lang.pbcp.parser import parse_pbcp
-from pbcp_dd.lang.pbcp.translate import collect_symbols
+from pbcp_dd.lang.pbcp.signature import collect_symbols
 
 
 def _parameters(text: str) -> dict[str, Fraction]:

@@ -1,4 +1,5 @@
-"""The abstract syntax of the pBC+ surface language: frozen nodes, each with its source span.
+"""The abstract syntax of the pBC+ surface language: frozen nodes, each with its source span
+(the arithmetic expressions are those of :mod:`pbcp_dd.lang.arithmetic`).
 
 Names are resolved later (:mod:`pbcp_dd.lang.pbcp.translate`): in the paper's notation a
 capitalized name may be a constant (``ItemReq``) or an object, a lowercase one a variable
@@ -8,28 +9,17 @@ capitalized name may be a constant (``ItemReq``) or an object, a lowercase one a
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from fractions import Fraction
 
-from ...errors import SourceLocation
+from ..arithmetic import Arithmetic, Call, Expression, Minus, Number, Reference
+from ..source import NO_SPAN, Span
 
-
-@dataclass(frozen=True)
-class Span:
-    """Where a node was written (1-based lines and columns)."""
-
-    path: str
-    line: int
-    column: int
-    end_line: int
-    end_column: int
-
-    def location(self) -> SourceLocation:
-        return SourceLocation(self.path, self.line, self.column, self.end_line, self.end_column)
-
-
-NO_SPAN = Span("<generated>", 0, 0, 0, 0)
-
-
+__all__ = [
+    "NO_SPAN", "And", "Arithmetic", "Call", "Choice", "Comparison", "Condition", "ConstantGroup",
+    "ConstantSignature", "Declaration", "Distribution", "Entry", "Expression", "Formula", "HeadItem",
+    "Interval", "Kind", "Law", "Literal", "Minus", "Name", "Not", "NotApplicable", "Number", "ObjectGroup",
+    "ObjectItem", "Or", "Parameter", "Program", "Reference", "SortName", "Span", "Statement", "Term",
+    "Truth", "VariableGroup",
+]
 
 
 # --- terms and expressions -----------------------------------------------------------------
@@ -41,12 +31,6 @@ class Name:
 
     name: str
     arguments: tuple[Term, ...] = ()
-    span: Span = field(default=NO_SPAN, compare=False, repr=False)
-
-
-@dataclass(frozen=True)
-class Number:
-    value: Fraction
     span: Span = field(default=NO_SPAN, compare=False, repr=False)
 
 
@@ -67,40 +51,6 @@ class Interval:
 
 
 Term = Name | Number | NotApplicable | Interval
-
-
-@dataclass(frozen=True)
-class Reference:
-    """A name in an arithmetic expression (parameter, variable, object)."""
-
-    name: str
-    span: Span = field(default=NO_SPAN, compare=False, repr=False)
-
-
-@dataclass(frozen=True)
-class Call:
-    """`size(sort)` (the number of objects of a sort) or another function term."""
-
-    name: str
-    arguments: tuple[Expression, ...]
-    span: Span = field(default=NO_SPAN, compare=False, repr=False)
-
-
-@dataclass(frozen=True)
-class Arithmetic:
-    operator: str
-    left: Expression
-    right: Expression
-    span: Span = field(default=NO_SPAN, compare=False, repr=False)
-
-
-@dataclass(frozen=True)
-class Minus:
-    operand: Expression
-    span: Span = field(default=NO_SPAN, compare=False, repr=False)
-
-
-Expression = Number | Reference | Call | Arithmetic | Minus
 
 
 @dataclass(frozen=True)
