@@ -18,9 +18,10 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
+from typing import Any
 
 from clingo import ast
 from clingo.symbol import SymbolType
@@ -142,3 +143,20 @@ def _predicates(node: ast.AST) -> list[tuple[str, int]]:
             elif isinstance(child, Sequence) and not isinstance(child, str):
                 stack.extend(c for c in child if isinstance(c, ast.AST))
     return found
+
+
+def relocated(statement: ast.AST, move: Callable[[ast.Location], ast.Location]) -> ast.AST:
+    """The statement with `move` applied to its location and to those of all nodes inside it."""
+    return _Relocation(move)(statement)
+
+
+class _Relocation(ast.Transformer):
+    def __init__(self, move: Callable[[ast.Location], ast.Location]) -> None:
+        self.move = move
+
+    def visit(self, ast: ast.AST, *args: Any, **kwargs: Any) -> ast.AST:
+        node = ast
+        update = self.visit_children(node)
+        if "location" in node.keys():  # noqa: SIM118 (AST is not a dict)
+            update["location"] = self.move(node.location)
+        return node.update(**update)

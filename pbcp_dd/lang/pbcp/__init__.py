@@ -25,14 +25,12 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
 
-from clingo import ast
 from clingo.ast import Location, Position
 
 from ...errors import PbcpError, SourceLocation
 from ..lpmln import parse_lpmln
-from ..program import LpmlnProgram
+from ..program import LpmlnProgram, relocated
 from .declarations import check_declarations
 from .parser import load_pbcp_file, parse_pbcp
 from .printer import format_program
@@ -84,28 +82,17 @@ def _relocate_location(location: SourceLocation | None, translation: Translation
     return _span_location(span) if span is not None else location
 
 
-class _ToLaws(ast.Transformer):
-    """Every AST node's location becomes the span of the law its line was generated from."""
-
-    def __init__(self, translation: Translation, label: str) -> None:
-        self.translation = translation
-        self.label = label
-
-    def visit(self, ast: ast.AST, *args: Any, **kwargs: Any) -> ast.AST:
-        node = ast
-        update = self.visit_children(node)
-        if "location" in node.keys():  # noqa: SIM118 (AST is not a dict)
-            location = node.location
-            span = self.translation.span_of(location.begin.line) if location.begin.filename == self.label else None
-            if span is not None:
-                update["location"] = Location(Position(span.path, span.line, span.column),
-                                              Position(span.path, span.end_line, span.end_column))
-        return node.update(**update)
+def _to_law(location: Location, translation: Translation, label: str) -> Location:
+    """The span of the law that the line of `location` was generated from."""
+    span = translation.span_of(location.begin.line) if location.begin.filename == label else None
+    if span is None:
+        return location
+    return Location(Position(span.path, span.line, span.column), Position(span.path, span.end_line, span.end_column))
 
 
 def _relocate_program(program: LpmlnProgram, translation: Translation, label: str) -> LpmlnProgram:
-    to_laws = _ToLaws(translation, label)
-    statements = tuple(to_laws(statement) for statement in program.statements)
+    statements = tuple(relocated(statement, lambda location: _to_law(location, translation, label))
+                       for statement in program.statements)
     soft_rules = tuple(
         dataclasses.replace(rule, location=_relocate_location(rule.location, translation, label) or rule.location)
         for rule in program.soft_rules
