@@ -28,21 +28,14 @@ from clingo.ast import Location, Position
 
 from ...errors import InputError, SourceLocation, UsageError
 from ..constants import parse_constant_assignment
-from ..program import BASE_PART, INIT_PART, LpmlnProgram, SoftRule
+from ..program import INIT_PART, LpmlnProgram
 from ..source import read_source
-from .scan import Scan, scan
-from .soft_rules import rewrite_soft_rule
-from .statements import (
-    ast_location,
-    check_statement,
-    clingo_parse,
-    index_heads,
-    initpf_atom,
-    initpf_outside_init,
-)
-from .weights import evaluate_weight, numeric_constants
+from .assembly import Assembly
+from .scan import Scan, Weight, scan
+from .statements import clingo_parse
+from .weights import numeric_constants
 
-__all__ = ["load_lpmln", "parse_lpmln"]
+__all__ = ["Assembly", "Weight", "load_lpmln", "parse_lpmln"]
 
 
 def load_lpmln(
@@ -129,59 +122,23 @@ def _build(sources: Sequence[tuple[str, str]], constants: dict[str, str],
     all_statements = [s for _, _, stmts in scanned for s in stmts]
     numeric = numeric_constants(all_statements, constants)
 
-    result: list[ast.AST] = []
-    soft_rules: list[SoftRule] = []
-    head_locations: dict[tuple[str, int], SourceLocation] = {}
-    parts: set[str] = {BASE_PART}
-    initpf_outside: list[tuple[SourceLocation, str]] = []
+    assembly = Assembly(numeric)
     for _path, scanned_text, statements in scanned:
         by_position = {(w.rule_line, w.rule_column): w for w in scanned_text.weights}
         matched: set[tuple[int, int]] = set()
-        part = BASE_PART  # every file starts in the base part, as in clingo
+        assembly.start_file()
         for statement in statements:
-            location = ast_location(statement.location)
             key = (statement.location.begin.line, statement.location.begin.column)
             weight = by_position.get(key)
-            check_statement(statement, location, parts)
-            if statement.ast_type == ast.ASTType.Program:
-                part = statement.name
-            elif part != INIT_PART and (initpf := initpf_atom(statement)) is not None:
-                initpf_outside.append((weight.location if weight is not None else location, initpf))
             if weight is not None:
                 matched.add(key)
-                if statement.ast_type != ast.ASTType.Rule:
-                    raise InputError(
-                        "a weight can only precede a rule", weight.location,
-                        notes=["directives such as #show, #const or #external take no weight"],
-                    )
-                value, probability = evaluate_weight(weight, numeric)
-                for rewritten in rewrite_soft_rule(statement, value, probability, weight, soft_rules):
-                    index_heads(rewritten, head_locations)
-                    result.append(rewritten)
-            else:
-                index_heads(statement, head_locations)
-                result.append(statement)
+            assembly.add(statement, weight)
         for key, weight in by_position.items():
             if key not in matched:
                 raise InputError(
                     "a weight must be followed by a rule", weight.location,
                     notes=["write `@log(0.85) head :- body.` or `2.5 head :- body.`"],
                 )
-    if initpf_outside:
-        raise initpf_outside_init(initpf_outside, INIT_PART in parts)
-    if sources and not any(s.ast_type == ast.ASTType.Rule for s in result):
-        raise InputError(
-            "the program has no rule, so there is nothing to compile", SourceLocation(sources[0][0], 1, 1),
-            notes=["an LPMLN program in the prototype's style consists of rules about fl_, act_, obs_, pf_ and "
-                   "initpf_ atoms with the time step last, e.g. `fl_Pos(D, I+1) :- fl_Pos(D, I), astep(I).`, "
-                   "each ending with `.`; comments start with %"])
-    return LpmlnProgram(
-        statements=tuple(result),
-        soft_rules=tuple(soft_rules),
-        sources=tuple(path for path, _ in sources),
-        constants=dict(constants),
-        head_locations=head_locations,
-        parts=frozenset(parts),
-    )
+    return assembly.program(tuple(path for path, _ in sources), constants)
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from fractions import Fraction
 
 from ...errors import InputError, SourceLocation, UnsupportedError
 from ..hints import LPMLN_OPERATORS, character_hint
@@ -27,6 +28,8 @@ class Weight:
     location: SourceLocation
     rule_line: int
     rule_column: int
+    probability: Fraction | None = None
+    """The value of `expression` where the weight was not read but generated (pBC+)."""
 
 
 @dataclass(frozen=True)

@@ -211,7 +211,9 @@ def _weight_value(weight: Weight, constants: Mapping[str, Fraction]) -> tuple[fl
     if not weight.expression.strip():
         raise InputError("empty @log()", weight.location,
                          notes=["write the probability or positive number inside, e.g. @log(0.85)"])
-    value = _WeightExpression(weight.expression, constants, weight.location).value()
+    value = weight.probability
+    if value is None:
+        value = _WeightExpression(weight.expression, constants, weight.location).value()
     if value <= 0:
         raise InputError(
             f"@log needs a positive argument, got {weight.expression.strip()} = {value}",

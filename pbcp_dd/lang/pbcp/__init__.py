@@ -26,15 +26,15 @@ import dataclasses
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from clingo.ast import Location, Position
+from clingo import ast
 
-from ...errors import PbcpError, SourceLocation
-from ..lpmln import parse_lpmln
-from ..program import LpmlnProgram, relocated
+from ...errors import SourceLocation
+from ..lpmln import Assembly, Weight
+from ..program import LpmlnProgram
 from .declarations import check_declarations
 from .parser import load_pbcp_file, parse_pbcp
 from .printer import format_program
-from .syntax import Span
+from .rules import Rule
 from .translate import Translation, translate_programs
 
 PBCP_SUFFIXES = (".pbcp",)
@@ -55,54 +55,24 @@ def load_pbcp(paths: Sequence[str | Path], constants: Mapping[str, str] | None =
 
 
 def program_of(translation: Translation) -> LpmlnProgram:
-    """Parse a translation with the LPMLN front end and relocate it to the laws."""
-    label = translated_path(translation)
-    try:
-        program = parse_lpmln(translation.text, label)
-    except PbcpError as error:
-        error.location = _relocate_location(error.location, translation, label)
-        raise
-    program = _relocate_program(program, translation, label)
+    """The LPMLN program of a translation: its rules as clingo's AST, located at their laws,
+    assembled as the LPMLN front end assembles a file (the pf declarations' weights
+    becoming soft rules)."""
+    assembly = Assembly({})
+    for statement, rule in translation.statements():
+        assembly.add(statement, None if rule is None or rule.probability is None else _weight(rule, statement))
+    program = assembly.program((translation.label,), {})
     check_declarations(translation)
-    return program
+    return dataclasses.replace(program, sources=translation.sources)
 
 
-def translated_path(translation: Translation) -> str:
-    return f"<translation of {', '.join(translation.sources)}>"
-
-
-def _span_location(span: Span) -> SourceLocation:
-    return span.location()
-
-
-def _relocate_location(location: SourceLocation | None, translation: Translation, label: str) -> SourceLocation | None:
-    if location is None or location.path != label:
-        return location
-    span = translation.span_of(location.line)
-    return _span_location(span) if span is not None else location
-
-
-def _to_law(location: Location, translation: Translation, label: str) -> Location:
-    """The span of the law that the line of `location` was generated from."""
-    span = translation.span_of(location.begin.line) if location.begin.filename == label else None
-    if span is None:
-        return location
-    return Location(Position(span.path, span.line, span.column), Position(span.path, span.end_line, span.end_column))
-
-
-def _relocate_program(program: LpmlnProgram, translation: Translation, label: str) -> LpmlnProgram:
-    statements = tuple(relocated(statement, lambda location: _to_law(location, translation, label))
-                       for statement in program.statements)
-    soft_rules = tuple(
-        dataclasses.replace(rule, location=_relocate_location(rule.location, translation, label) or rule.location)
-        for rule in program.soft_rules
-    )
-    head_locations = {
-        signature: _relocate_location(location, translation, label) or location
-        for signature, location in program.head_locations.items()
-    }
-    return dataclasses.replace(program, statements=statements, soft_rules=soft_rules,
-                               sources=translation.sources, head_locations=head_locations)
+def _weight(rule: Rule, statement: ast.AST) -> Weight:
+    """The weight @log(p) of a pf or initpf declaration's rule, as if it had been written."""
+    assert rule.weight is not None and rule.probability is not None
+    location = statement.location
+    return Weight(rule.weight, rule.weight[len("@log("):-1], SourceLocation(
+        location.begin.filename, location.begin.line, location.begin.column, location.end.line, location.end.column),
+        location.begin.line, location.begin.column, rule.probability)
 
 
 def is_pbcp(path: str | Path) -> bool:

@@ -5,7 +5,7 @@ without one, the instance has no value and the whole program no stable model; wi
 their weights multiply and the renormalized product is neither distribution.  Whether a
 declaration applies depends only on rigid constants (and abnormality atoms defined from
 them), the same in every stable model (Assumption 4).  So the question is answered on the
-part of the translation that defines those atoms (`Translation.rigid_program`, plain ASP,
+part of the translation that defines those atoms (`Translation.rigid_statements`, plain ASP,
 a bottom part of the whole program in the sense of the splitting set theorem), at m = 1
 for pf and with D_init for initpf constants, by clingo's brave and cautious consequences.
 Declarations whose applicability that part does not determine are left to the compilers'
@@ -17,6 +17,7 @@ from __future__ import annotations
 from collections import defaultdict
 
 import clingo
+from clingo import ast
 from clingo.symbol import Symbol
 
 from ...errors import InputError
@@ -34,15 +35,18 @@ def check_declarations(translation: Translation) -> None:
                      for predicate, name, arguments, is_initpf in translation.pf_instances if is_initpf == initpf}
         if not instances:
             continue
-        consequences = _consequences(translation.rigid_program, 0 if initpf else 1, initpf)
+        consequences = _consequences(translation.rigid_statements(), 0 if initpf else 1, initpf)
         if consequences is not None:
             _check(translation, instances, *consequences)
 
 
-def _consequences(text: str, horizon: int, with_init: bool) -> tuple[set[Symbol], set[Symbol]] | None:
+def _consequences(statements: list[ast.AST], horizon: int,
+                  with_init: bool) -> tuple[set[Symbol], set[Symbol]] | None:
     """Brave and cautious `pbcp_applies` atoms at step 0, or None without a stable model."""
     control = clingo.Control(["-c", f"m={horizon}"], logger=lambda _code, _message: None)
-    control.add(BASE_PART, [], text)
+    with ast.ProgramBuilder(control) as builder:
+        for statement in statements:
+            builder.add(statement)
     control.ground([(BASE_PART, []), *([(INIT_PART, [])] if with_init else [])])
     result = []
     for mode in ("brave", "cautious"):

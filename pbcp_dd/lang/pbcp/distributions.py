@@ -17,6 +17,7 @@ from fractions import Fraction
 
 from ...errors import PbcpWarning
 from ..source import Span, located_error
+from . import rules
 from .expressions import (
     distinct,
     evaluate,
@@ -26,7 +27,7 @@ from .expressions import (
     term_variables,
     variables_in,
 )
-from .formulas import USER, Context, Formulas, atom_text, tuple_text
+from .formulas import USER, Context, Formulas, atom_of, sort_atom, value_term
 from .rules import Rule
 from .symbols import (
     BOOLEAN,
@@ -67,10 +68,10 @@ class Distributions:
                                 distribution.span, "declare it as pf(SORT) or initpf(SORT)")
         init = constant.kind == "initpf"
         context = Context("pf", law.span)
-        step = "0" if init else "X_I"
+        step = rules.Ground("0") if init else rules.STEP
         _, predicate, arguments = self.formulas.constant(term, context, "head")
         condition_bodies = self.formulas.dnf(law.if_, context, "if", step) if law.if_ is not None else [[]]
-        unless = [f"not {self.formulas.unless(t, context, step)}" for t in law.unless]
+        unless = [self.formulas.unless(t, context, step) for t in law.unless]
         self.pf_unless += [(t.name, law.span) for t in law.unless if isinstance(t, Name)]
         where = self.formulas.where(law.where, context)
         by_binding = self._check_distribution(constant, term, distribution, law)
@@ -78,33 +79,35 @@ class Distributions:
         # or several bindings of its variables must not repeat the weights
         identifier = len(self.declarations)
         self.declarations.append((law.span, constant.name))
-        others = [f"{USER}{name}" for name in context.variables if f"{USER}{name}" not in arguments]
-        applies = (f"{DECLARATION_PREDICATE}({identifier}, {predicate}, {tuple_text(arguments)}, "
-                   f"{tuple_text(others)}, {step})")
-        guards = ([] if init else ["pbcp_astep(X_I)"]) + self.formulas.sort_atoms(context)
+        variables = [rules.Variable(f"{USER}{name}") for name in context.variables]
+        others = tuple(v for v in variables if v not in arguments)
+        applies = rules.Atom(DECLARATION_PREDICATE, (rules.Ground(str(identifier)), rules.Ground(predicate),
+                                                     rules.Function("", tuple(arguments)), rules.Function("", others),
+                                                     step), spaced=True)
+        guards = ([] if init else [rules.ACTION_STEP]) + self.formulas.sort_atoms(context)
         # an argument built from variables, P(o(dx, dy)), applies only where it is an object
-        guards += [f"pbcp_sort_{sort}({text})" for a, sort, text in zip(term.arguments, constant.argument_sorts, arguments,
-                                                                          strict=True)
+        guards += [sort_atom(sort, argument) for a, sort, argument in zip(term.arguments, constant.argument_sorts,
+                                                                          arguments, strict=True)
                    if isinstance(a, Name) and a.arguments and term_variables(a, self.symbols)]
-        rules = [Rule(applies, [*guards, *body, *unless, *where], None, init) for body in condition_bodies]
+        result = [Rule(applies, (*guards, *body, *unless, *where), init=init) for body in condition_bodies]
         for index, entry in enumerate(distribution.entries):
             entry_context = Context("pf", law.span, dict(context.variables))
             value = self.formulas.term(entry.value, entry_context, constant.sort, constant.name)
-            atom = atom_text(predicate, arguments, value, step)
+            atom = atom_of(predicate, arguments, value, step)
             entry_where = self.formulas.where(entry.where, entry_context)
             new_sorts = [a for a in self.formulas.sort_atoms(entry_context) if a not in self.formulas.sort_atoms(context)]
             names = distinct(variables_in(entry.probability, self.symbols))
             if not names:
                 probability = evaluate(entry.probability, self.symbols)
-                rules.append(Rule(atom, [applies, *new_sorts, *entry_where],
-                                  f"@log({probability.numerator}/{probability.denominator})", init))
+                result.append(Rule(atom, (rules.Literal(applies), *new_sorts, *entry_where), probability, init))
                 continue
             # a probability that depends on variables: one weighted rule per binding of them
             for values, probability in by_binding[index].items():
-                equalities = [f"{USER}{n} = {value_text(v)}" for n, v in zip(names, values, strict=True)]
-                rules.append(Rule(atom, [applies, *new_sorts, *entry_where, *equalities],
-                                  f"@log({probability.numerator}/{probability.denominator})", init))
-        return rules
+                equalities = [rules.Comparison("=", rules.Variable(f"{USER}{n}"), value_term(v))
+                              for n, v in zip(names, values, strict=True)]
+                result.append(Rule(atom, (rules.Literal(applies), *new_sorts, *entry_where, *equalities),
+                                   probability, init))
+        return result
 
     def _check_distribution(self, constant: ConstantInfo, term: Name, distribution: Distribution,
                             law: Law) -> list[dict[tuple[Value, ...], Fraction]]:
@@ -184,10 +187,10 @@ class Distributions:
             domains = [self.symbols.domain(ConstantInfo("", "regular", (), sort, False, constant.span))
                        for sort in constant.argument_sorts]
             for values in itertools.product(*domains):
-                texts = [value_text(v) for v in values]
+                arguments = str(rules.Function("", tuple(value_term(v) for v in values)))
                 written = [shown_value(v, self.symbols) for v in values]
                 name = constant.name + (f"({', '.join(written)})" if written else "")
-                instances.append((constant.prefix + constant.name, name, tuple_text(texts), constant.kind == "initpf"))
+                instances.append((constant.prefix + constant.name, name, arguments, constant.kind == "initpf"))
         return tuple(instances)
 
 

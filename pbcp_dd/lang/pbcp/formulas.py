@@ -12,10 +12,12 @@ import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from fractions import Fraction
 
 from ...errors import AssumptionViolation
 from ..hints import did_you_mean
 from ..source import Span, located_error
+from . import rules
 from .expressions import computed_here, distinct, evaluate, holds, mentions_variables, referenced
 from .printer import format_condition
 from .symbols import (
@@ -23,11 +25,11 @@ from .symbols import (
     KIND_WORDS,
     ConstantInfo,
     Symbols,
+    Value,
     clingo_name,
     known_note,
     number_text,
     shown_value,
-    value_text,
     written_name,
 )
 from .syntax import (
@@ -118,7 +120,7 @@ class Formulas:
 
     def __init__(self, symbols: Symbols) -> None:
         self.symbols = symbols
-        self.where_facts: list[tuple[str, Span | None]] = []
+        self.where_facts: list[rules.Line] = []
         self.where_tables: dict[tuple[str, tuple[str, ...]], str] = {}  # (condition, variables) -> predicate
 
     def declare_abnormality(self, term: Term) -> None:
@@ -133,13 +135,13 @@ class Formulas:
         if len(previous) != len(sorts):
             raise located_error(f"the abnormality {term.name} is used with {len(previous)} and with {len(sorts)} arguments", term.span)
 
-    def term(self, term: Term | Truth, context: Context, sort: str | None, what: str) -> str:
-        """Clingo text of an argument or value of sort `sort` (None: any)."""
+    def term(self, term: Term | Truth, context: Context, sort: str | None, what: str) -> rules.Term:
+        """An argument or value of sort `sort` (None: any)."""
         symbols = self.symbols
         if isinstance(term, Truth):
             if sort not in (BOOLEAN, None):
                 raise located_error(f"{what} takes values in {sort}, not {str(term.value).lower()}", term.span)
-            return "t" if term.value else "f"
+            return rules.Ground("t" if term.value else "f")
         if isinstance(term, NotApplicable):
             raise located_error(f"NA is only a value of observation constants, not of {what}", term.span)
         if isinstance(term, Number):
@@ -149,7 +151,7 @@ class Formulas:
             if sort is not None and term.value not in symbols.sorts.get(sort, []):
                 raise located_error(f"{number_text(term.value)} is not an object of the sort {sort} ({what})", term.span,
                                     self.objects_note(sort))
-            return number_text(term.value)
+            return rules.number(term.value)
         if isinstance(term, Interval):
             raise located_error("intervals are only allowed in object declarations", term.span)
         if term.name in symbols.variables and not term.arguments:
@@ -158,7 +160,7 @@ class Formulas:
                 raise located_error(f"the variable {term.name} ranges over {variable_sort}, but {what} takes values in {sort}",
                                     term.span, "declare a variable of the right sort in `:- variables`")
             context.variables.setdefault(term.name, variable_sort)
-            return f"{USER}{term.name}"
+            return rules.Variable(f"{USER}{term.name}")
         if term.name in symbols.constants:
             raise located_error(f"the constant {term.name} cannot be an argument or a value", term.span,
                                 "compare constants through variables: `A = X & B = X`")
@@ -166,15 +168,16 @@ class Formulas:
             value = symbols.parameters[term.name]
             if sort is not None and value not in symbols.sorts.get(sort, []):
                 raise located_error(f"the parameter {term.name} = {value} is not an object of {sort}", term.span)
-            return number_text(value)
+            return rules.number(value)
         if sort != BOOLEAN and not term.arguments and term.name not in symbols.object_names:
             raise located_error(f"undeclared name {written_name(term)!r}", term.span, *self._near_names(term.name, sort),
                                 "declare it as an object, constant, variable or parameter",
                                 *([self.objects_note(sort)] if sort is not None else []))
-        text = self._object_text(term, context)
+        found = self._object(term, context)
+        text = str(found)
         if sort == BOOLEAN:
             if text in ("true", "false"):
-                return "t" if text == "true" else "f"
+                return rules.Ground("t" if text == "true" else "f")
             raise located_error(f"{written_name(term)} is not a truth value ({what})", term.span, "Boolean values are true and false")
         if sort is not None and text not in symbols.sorts.get(sort, []):
             if text in symbols.removed:
@@ -188,7 +191,7 @@ class Formulas:
             if USER not in text:
                 raise located_error(f"{written_name(term)} is not an object of the sort {sort} ({what})", term.span,
                                     self.objects_note(sort))
-        return text
+        return found
 
     def _near_names(self, name: str, sort: str | None) -> list[str]:
         """`did you mean` for a name where a value of `sort` (None: any value, or a constant) is
@@ -202,11 +205,11 @@ class Formulas:
                           *(v for v, s in symbols.variables.items() if s == sort), *symbols.parameters]
         return did_you_mean(name, candidates)
 
-    def _object_text(self, term: Name, context: Context) -> str:
+    def _object(self, term: Name, context: Context) -> rules.Term:
         if not term.arguments:
-            return self.symbols.object_names.get(term.name, clingo_name(term.name))
-        parts = [self.term(a, context, None, f"an argument of {term.name}") for a in term.arguments]
-        return f"{clingo_name(term.name)}({','.join(parts)})"
+            return rules.Ground(self.symbols.object_names.get(term.name, clingo_name(term.name)))
+        parts = tuple(self.term(a, context, None, f"an argument of {term.name}") for a in term.arguments)
+        return rules.Function(clingo_name(term.name), parts)
 
     def objects_note(self, sort: str) -> str:
         if sort == BOOLEAN:
@@ -215,8 +218,8 @@ class Formulas:
         shown = ", ".join(shown_value(v, self.symbols) for v in objects[:8]) + (", ..." if len(objects) > 8 else "")
         return f"the objects of {sort} are {shown}" if objects else f"the sort {sort} has no objects"
 
-    def constant(self, term: Term, context: Context, part: str) -> tuple[ConstantInfo | None, str, list[str]]:
-        """(constant, predicate with arguments but without value and step, argument texts)."""
+    def constant(self, term: Term, context: Context, part: str) -> tuple[ConstantInfo | None, str, list[rules.Term]]:
+        """(constant, its predicate, the arguments without value and step)."""
         if not isinstance(term, Name):
             raise located_error("expected a constant", getattr(term, "span", None))
         symbols = self.symbols
@@ -264,8 +267,9 @@ class Formulas:
             notes.append("a law that mentions an action is a dynamic law: `caused F after A`")
         raise located_error(message, term.span, *notes)
 
-    def atom(self, literal: Literal, context: Context, part: str, step: str) -> tuple[str | None, str | None]:
-        """(atom text, comparison text): a literal is either a constant atom or a comparison."""
+    def atom(self, literal: Literal, context: Context, part: str,
+             step: rules.Term) -> tuple[rules.Atom | None, rules.Comparison | None]:
+        """(atom, comparison): a literal is either a constant atom or a comparison."""
         term = literal.term
         symbols = self.symbols
         is_constant = isinstance(term, Name) and (term.name in symbols.constants or term.name in symbols.abnormalities)
@@ -278,28 +282,30 @@ class Formulas:
                 raise located_error(f"{written_name(term)} is not a constant", getattr(term, "span", None),
                                     "a law's atoms are c, ~c or c = v with c a constant")
             left = self.term(term, context, None, "a comparison")
-            right = self.term(literal.value, context, None, "a comparison") if not isinstance(literal.value, Truth) else str(literal.value.value).lower()
-            return None, f"{left} = {right}"
+            right = self.term(literal.value, context, None, "a comparison") if not isinstance(literal.value, Truth) \
+                else rules.Ground(str(literal.value.value).lower())
+            return None, rules.Comparison("=", left, right)
         constant, predicate, arguments = self.constant(term, context, part)
         if constant is None:  # an abnormality atom
             if literal.value is not None or literal.tilde:
                 raise located_error(f"the abnormality {written_name(term)} is an atom without a value", literal.span)
-            return atom_text(predicate, arguments, None, step), None
+            return atom_of(predicate, arguments, None, step), None
         what = constant.name
         if literal.tilde or literal.value is None:
             if not constant.boolean:
                 raise located_error(f"{constant.describe()} is not Boolean: write {constant.name} = VALUE", literal.span,
                                     self.objects_note(constant.sort))
-            value = "f" if literal.tilde else "t"
+            value: rules.Term = rules.Ground("f" if literal.tilde else "t")
         elif isinstance(literal.value, NotApplicable) and constant.kind == "observation":
-            value = "na"
+            value = rules.Ground("na")
         else:
             value = self.term(literal.value, context, constant.sort, what)
-        return atom_text(predicate, arguments, value, None if constant.kind == "rigid" else step), None
+        return atom_of(predicate, arguments, value, None if constant.kind == "rigid" else step), None
 
     # --- formulas -----------------------------------------------------------------------
 
-    def dnf(self, formula: Formula, context: Context, part: str, step: str, depth: int = 0) -> list[list[str]]:
+    def dnf(self, formula: Formula, context: Context, part: str, step: rules.Term,
+            depth: int = 0) -> list[list[rules.BodyElement]]:
         """Disjunctive normal form: a list of conjunctions of body literals.
 
         `depth` counts the negations above (1: `not`, 2: `not not`), pushed to the atoms
@@ -314,7 +320,7 @@ class Formulas:
             conjunctive = isinstance(formula, And) == (depth != 1)
             parts = [self.dnf(f, context, part, step, depth) for f in formula.operands]
             if conjunctive:
-                result: list[list[str]] = [[]]
+                result: list[list[rules.BodyElement]] = [[]]
                 for alternatives in parts:
                     if len(result) * len(alternatives) > _DNF_LIMIT:
                         raise located_error(f"this condition has more than {_DNF_LIMIT:,} alternatives when multiplied out "
@@ -328,20 +334,20 @@ class Formulas:
             left = self.term(formula.left, context, None, "a comparison")
             right = self.term(formula.right, context, None, "a comparison")
             operator = negated(formula.operator) if depth == 1 else formula.operator
-            return [[f"{left} {operator} {right}"]]
+            return [[rules.Comparison(operator, left, right)]]
         atom, comparison = self.atom(formula, context, part, step)
         if comparison is not None:
-            return [[comparison if depth != 1 else comparison.replace(" = ", " != ")]]
+            return [[comparison if depth != 1 else rules.Comparison("!=", comparison.left, comparison.right)]]
         assert atom is not None
-        return [[("not " if depth == 1 else "not not " if depth == 2 else "") + atom]]
+        return [[rules.Literal(atom, depth)]]
 
-    def where(self, conditions: Sequence[Condition], context: Context) -> list[str]:
+    def where(self, conditions: Sequence[Condition], context: Context) -> list[rules.BodyElement]:
         """The conditions as clingo comparisons; one that clingo cannot compute is evaluated
         here, where the conditions before it hold (as Python's `and`: `i < k, x == pos(i)`)."""
         return [self._tabulated(conditions[:j + 1], context) if computed_here(c, self.symbols)
                 else self._comparison(c, context) for j, c in enumerate(conditions)]
 
-    def _comparison(self, condition: Condition, context: Context) -> str:
+    def _comparison(self, condition: Condition, context: Context) -> rules.Comparison:
         """A `where` comparison; a non-integer constant against an integer expression is
         rewritten exactly (n > 3/2 is n > 1), since clingo compares integers only."""
         operator = "=" if condition.operator == "==" else condition.operator
@@ -354,18 +360,18 @@ class Formulas:
         if sides[0][1] != sides[1][1] and not is_object:
             value = evaluate(constant, self.symbols)
             if value.denominator != 1:
-                variable_text = self.expression((left, right)[1 - constant_side], context)
+                variable = self.expression((left, right)[1 - constant_side], context)
                 if constant_side == 0:  # q OP x  is  x OP' q
                     operator = {"<": ">", "<=": ">=", ">": "<", ">=": "<="}.get(operator, operator)
                 floor = value.numerator // value.denominator
                 if operator in (">", ">="):
-                    return f"{variable_text} > {floor}"
+                    return rules.Comparison(">", variable, rules.Ground(str(floor)))
                 if operator in ("<", "<="):
-                    return f"{variable_text} <= {floor}"
-                return "0 = 0" if operator == "!=" else "0 != 0"
-        return f"{self.expression(left, context)} {operator} {self.expression(right, context)}"
+                    return rules.Comparison("<=", variable, rules.Ground(str(floor)))
+                return rules.Comparison("=" if operator == "!=" else "!=", rules.Ground("0"), rules.Ground("0"))
+        return rules.Comparison(operator, self.expression(left, context), self.expression(right, context))
 
-    def _tabulated(self, conditions: Sequence[Condition], context: Context) -> str:
+    def _tabulated(self, conditions: Sequence[Condition], context: Context) -> rules.Literal:
         """The last condition, with variables that clingo cannot compute (a function, a
         table, a power): the translator evaluates it for every binding of the variables of
         the conditions up to it where the earlier ones hold, and gives clingo the bindings
@@ -388,28 +394,28 @@ class Formulas:
         if predicate is None:
             predicate = f"{WHERE_PREDICATE}{len(self.where_tables)}"
             self.where_tables[key] = predicate
-            self.where_facts.append((f"#defined {predicate}/{len(names)}.", None))
+            self.where_facts.append(rules.Defined(predicate, len(names)))
             for values in itertools.product(*domains):
                 binding = dict(zip(names, values, strict=True))
                 if all(holds(c, symbols, binding) for c in conditions):
-                    self.where_facts.append((f"{predicate}({','.join(value_text(v) for v in values)}).", condition.span))
-        return f"{predicate}({','.join(f'{USER}{n}' for n in names)})"
+                    fact = rules.Atom(predicate, tuple(value_term(v) for v in values))
+                    self.where_facts.append(rules.Rule(fact, span=condition.span))
+        return rules.Literal(rules.Atom(predicate, tuple(rules.Variable(f"{USER}{n}") for n in names)))
 
-    def expression(self, expression: Expression, context: Context) -> str:
-        """Clingo text of an arithmetic expression (exact value if it has no variables)."""
+    def expression(self, expression: Expression, context: Context) -> rules.Term:
+        """An arithmetic expression as a clingo term (its exact value if it has no variables)."""
         if isinstance(expression, Reference) and expression.name in self.symbols.object_names \
                 and expression.name not in self.symbols.parameters:
-            return self.symbols.object_names[expression.name]
+            return rules.Ground(self.symbols.object_names[expression.name])
         if not mentions_variables(expression, self.symbols):
-            value = evaluate(expression, self.symbols)
-            return number_text(value)
+            return rules.number(evaluate(expression, self.symbols))
         if isinstance(expression, Reference):
             if expression.name in self.symbols.variables:
                 context.variables.setdefault(expression.name, self.symbols.variables[expression.name])
-                return f"{USER}{expression.name}"
+                return rules.Variable(f"{USER}{expression.name}")
             return self.term(Name(expression.name, (), expression.span), context, None, "an expression")
         if isinstance(expression, Minus):
-            return f"-({self.expression(expression.operand, context)})"
+            return rules.Negative(self.expression(expression.operand, context))
         if isinstance(expression, Arithmetic):
             for operand in (expression.left, expression.right):
                 if not mentions_variables(operand, self.symbols) and evaluate(operand, self.symbols).denominator != 1:
@@ -421,33 +427,35 @@ class Formulas:
                 raise located_error("a division whose operands depend on variables would be rounded to an integer",
                                     expression.span, "divide constants only (numbers, parameters, size(SORT)), "
                                     "or use a variable that ranges over the exact values")
-            return f"({self.expression(expression.left, context)} {expression.operator} {self.expression(expression.right, context)})"
+            return rules.Operation(expression.operator, self.expression(expression.left, context),
+                                   self.expression(expression.right, context))
         raise located_error("this expression cannot depend on variables", getattr(expression, "span", None))
 
-    def unless(self, term: Term, context: Context, step: str) -> str:
+    def unless(self, term: Term, context: Context, step: rules.Term) -> rules.Literal:
+        """`not ab(...)` for a term of an `unless` part."""
         assert isinstance(term, Name)
         arguments = [self.term(a, context, None, f"an argument of {term.name}") for a in term.arguments]
-        return atom_text(f"pbcp_ab_{term.name}", arguments, None, step)
+        return rules.Literal(atom_of(f"pbcp_ab_{term.name}", arguments, None, step), 1)
 
-    def sort_atoms(self, context: Context) -> list[str]:
-        return [f"pbcp_sort_{sort}({USER}{name})" for name, sort in context.variables.items()]
+    def sort_atoms(self, context: Context) -> list[rules.Literal]:
+        """The sorts of the law's variables, in order of appearance."""
+        return [sort_atom(sort, rules.Variable(f"{USER}{name}")) for name, sort in context.variables.items()]
 
 
-
-def atom_text(predicate: str, arguments: list[str], value: str | None, step: str | None) -> str:
+def atom_of(predicate: str, arguments: Sequence[rules.Term], value: rules.Term | None,
+            step: rules.Term | None) -> rules.Atom:
     """`predicate(arguments, value, step)` without the parts that are None."""
-    parts = [*arguments]
-    if value is not None:
-        parts.append(value)
-    if step is not None:
-        parts.append(step)
-    return f"{predicate}({','.join(parts)})" if parts else predicate
+    return rules.Atom(predicate, (*arguments, *(t for t in (value, step) if t is not None)))
 
 
+def sort_atom(sort: str, term: rules.Term) -> rules.Literal:
+    """`pbcp_sort_SORT(term)`: the term is an object of the sort."""
+    return rules.Literal(rules.Atom(f"pbcp_sort_{sort}", (term,)))
 
-def tuple_text(items: Sequence[str]) -> str:
-    """A clingo tuple term (`()`, `(a,)`, `(a,b)`)."""
-    return f"({','.join(items)}{',' if len(items) == 1 else ''})"
+
+def value_term(value: Value) -> rules.Term:
+    """A ground object as a clingo term."""
+    return rules.number(value) if isinstance(value, Fraction) else rules.Ground(value)
 
 
 def negated(operator: str) -> str:

@@ -30,9 +30,10 @@ from fractions import Fraction
 
 from ...errors import AssumptionViolation
 from ..source import Span, located_error
+from . import rules
 from .distributions import Distributions
 from .expressions import variables_in
-from .formulas import USER, Context, Formulas, atom_text
+from .formulas import USER, Context, Formulas, atom_of, sort_atom
 from .rules import Rule
 from .symbols import BOOLEAN, KIND_WORDS
 from .syntax import (
@@ -49,6 +50,9 @@ from .syntax import (
     Term,
     Truth,
 )
+
+_VALUE = rules.Variable("X_V")
+_FIRST_STEP = rules.Ground("0")
 
 SOME_ACTION_PREDICATE = "pbcp_some_action"
 """pbcp_some_action(step): some action is true at that step (`exactly one action`, `at least one action`)."""
@@ -165,10 +169,12 @@ class Laws:
                 raise located_error("a law that causes a rigid constant cannot have an `unless` part", law.span,
                                     "abnormality atoms depend on the time step; rigid constants do not")
         context = Context(kind, law.span)
-        head_step, body_step = ("X_I+1", "X_I") if dynamic else ("X_I", "X_I")
+        head_step = rules.NEXT_STEP if dynamic else rules.STEP
+        body_step = rules.STEP
         bodies = self._bodies(law, context, head_step, body_step)
-        rules = []
+        result = []
         for item in law.head:
+            head: rules.Head | None
             if isinstance(item, Truth):
                 if item.value:
                     raise located_error("`caused true` says nothing", item.span, "write the atom the law causes")
@@ -177,15 +183,16 @@ class Laws:
                 atom, comparison = self.formulas.atom(item.literal, context, "head", head_step)
                 if comparison is not None:
                     raise located_error("a choice {c = v} needs a constant", item.span)
-                head = "{" + str(atom) + "}"
+                assert atom is not None
+                head = rules.Choice((atom,))
             else:
                 assert isinstance(item, Literal)
                 atom, comparison = self.formulas.atom(item, context, "head", head_step)
                 if comparison is not None:
                     raise located_error("the head of a law is a constant atom, `false` or a choice", item.span)
                 head = atom
-            rules.extend(self._rules(head, bodies, context, law, "pbcp_astep(X_I)" if dynamic else "pbcp_step(X_I)"))
-        return rules
+            result.extend(self._rules(head, bodies, context, rules.ACTION_STEP if dynamic else rules.EVERY_STEP))
+        return result
 
     def _is_rigid(self, item: HeadItem) -> bool:
         literal = item.literal if isinstance(item, Choice) else item
@@ -194,28 +201,31 @@ class Laws:
         constant = self.symbols.constants.get(literal.term.name)
         return constant is not None and constant.kind == "rigid"
 
-    def _bodies(self, law: Law, context: Context, if_step: str, after_step: str) -> list[list[str]]:
-        bodies: list[list[str]] = [[]]
+    def _bodies(self, law: Law, context: Context, if_step: rules.Term,
+                after_step: rules.Term) -> list[list[rules.BodyElement]]:
+        bodies: list[list[rules.BodyElement]] = [[]]
         if law.if_ is not None:
             bodies = self.formulas.dnf(law.if_, context, "if", if_step)
         if law.after is not None:
             after = self.formulas.dnf(law.after, context, "after", after_step)
             bodies = [left + right for left in bodies for right in after]
-        unless = [f"not {self.formulas.unless(term, context, if_step)}" for term in law.unless]
+        unless = [self.formulas.unless(term, context, if_step) for term in law.unless]
         where = self.formulas.where(law.where, context)
         return [[*body, *unless, *where] for body in bodies]
 
-    def _rules(self, head: str | None, bodies: list[list[str]], context: Context, law: Law, step: str,
-               *, init: bool = False, weight: str | None = None) -> list[Rule]:
-        uses_step = (head is not None and "X_I" in head) or any("X_I" in item for body in bodies for item in body)
+    def _rules(self, head: rules.Head | None, bodies: list[list[rules.BodyElement]], context: Context,
+               step: rules.Literal) -> list[Rule]:
+        """A rule for each body, with the step guard where the rule mentions the step and the
+        sorts of the law's variables."""
+        uses_step = (head is not None and "X_I" in str(head)) or any("X_I" in str(e) for body in bodies for e in body)
         # a dynamic law holds for each step i < m even when it mentions nothing of step i
         # (`nonexecutable true`): without its guard it would also constrain D0
-        dynamic = step.startswith("pbcp_astep")
-        guards = ([step] if step and (uses_step or dynamic) else []) + self.formulas.sort_atoms(context)
-        return [Rule(head, [*guards, *body], weight, init) for body in bodies]
+        dynamic = step == rules.ACTION_STEP
+        guards = ([step] if uses_step or dynamic else []) + self.formulas.sort_atoms(context)
+        return [Rule(head, (*guards, *body)) for body in bodies]
 
     def _law_inertial(self, law: Law) -> list[Rule]:
-        rules = []
+        result = []
         for term in law.constants:
             context = Context("dynamic", law.span)
             constant, predicate, arguments = self.formulas.constant(term, context, "head")
@@ -223,14 +233,15 @@ class Laws:
                 raise located_error(f"`inertial` takes regular fluents; {term.name} is {'an abnormality' if constant is None else 'a ' + KIND_WORDS[constant.kind]}",  # type: ignore[union-attr]
                                     law.span, "inertial c says that c keeps its value unless a law changes it")
             value_sort = constant.sort
-            now = atom_text(predicate, arguments, "X_V", "X_I")
-            nxt = atom_text(predicate, arguments, "X_V", "X_I+1")
-            guards = ["pbcp_astep(X_I)", *self.formulas.sort_atoms(context), f"pbcp_sort_{value_sort}(X_V)", *self.formulas.where(law.where, context)]
-            rules.append(Rule("{" + nxt + "}", [now, *guards[1:], guards[0]]))
-        return rules
+            now = atom_of(predicate, arguments, _VALUE, rules.STEP)
+            nxt = atom_of(predicate, arguments, _VALUE, rules.NEXT_STEP)
+            guards = [*self.formulas.sort_atoms(context), sort_atom(value_sort, _VALUE),
+                      *self.formulas.where(law.where, context)]
+            result.append(Rule(rules.Choice((nxt,)), (rules.Literal(now), *guards, rules.ACTION_STEP)))
+        return result
 
     def _law_exogenous(self, law: Law) -> list[Rule]:
-        rules = []
+        result = []
         for term in law.constants:
             context = Context("static", law.span)
             if not isinstance(term, Name) or term.name not in self.symbols.constants:
@@ -242,10 +253,11 @@ class Laws:
             if constant.kind not in ("regular", "sd"):
                 raise located_error(f"`exogenous` takes actions or fluents, not the {KIND_WORDS[constant.kind]} {constant.name}", law.span)
             _, predicate, arguments = self.formulas.constant(term, context, "head")
-            atom = atom_text(predicate, arguments, "X_V", "X_I")
-            rules.append(Rule("{" + atom + "}", ["pbcp_step(X_I)", *self.formulas.sort_atoms(context),
-                                                 f"pbcp_sort_{constant.sort}(X_V)", *self.formulas.where(law.where, context)]))
-        return rules
+            atom = atom_of(predicate, arguments, _VALUE, rules.STEP)
+            result.append(Rule(rules.Choice((atom,)), (rules.EVERY_STEP, *self.formulas.sort_atoms(context),
+                                                       sort_atom(constant.sort, _VALUE),
+                                                       *self.formulas.where(law.where, context))))
+        return result
 
     def _law_default(self, law: Law) -> list[Rule]:
         (literal,) = law.head
@@ -256,38 +268,40 @@ class Laws:
     def _law_nonexecutable(self, law: Law) -> list[Rule]:
         context = Context("nonexecutable", law.span)
         assert law.formula is not None
-        bodies = self.formulas.dnf(law.formula, context, "formula", "X_I")
+        bodies = self.formulas.dnf(law.formula, context, "formula", rules.STEP)
         if law.if_ is not None:
-            condition = self.formulas.dnf(law.if_, context, "if", "X_I")
+            condition = self.formulas.dnf(law.if_, context, "if", rules.STEP)
             bodies = [left + right for left in bodies for right in condition]
-        unless = [f"not {self.formulas.unless(term, context, 'X_I')}" for term in law.unless]
+        unless = [self.formulas.unless(term, context, rules.STEP) for term in law.unless]
         bodies = [[*b, *unless, *self.formulas.where(law.where, context)] for b in bodies]
-        return self._rules(None, bodies, context, law, "pbcp_astep(X_I)")
+        return self._rules(None, bodies, context, rules.ACTION_STEP)
 
     def _law_initially(self, law: Law) -> list[Rule]:
         context = Context("initially", law.span)
         (literal,) = law.head
         assert isinstance(literal, Literal)
-        atom, comparison = self.formulas.atom(literal, context, "head", "0")
+        atom, comparison = self.formulas.atom(literal, context, "head", _FIRST_STEP)
         if comparison is not None:
             raise located_error("`initially` takes a fluent atom", literal.span)
-        bodies = self.formulas.dnf(law.if_, context, "if", "0") if law.if_ is not None else [[]]
+        assert atom is not None
+        bodies = self.formulas.dnf(law.if_, context, "if", _FIRST_STEP) if law.if_ is not None else [[]]
         where = self.formulas.where(law.where, context)
-        return [Rule(None, [f"not {atom}", *self.formulas.sort_atoms(context), *body, *where], None, True) for body in bodies]
+        return [Rule(None, (rules.Literal(atom, 1), *self.formulas.sort_atoms(context), *body, *where), init=True)
+                for body in bodies]
 
     def _law_observed(self, law: Law) -> list[Rule]:
         context = Context("observed", law.span)
         (literal,) = law.head
         assert isinstance(literal, Literal)
-        atom, comparison = self.formulas.atom(literal, context, "head", "X_I+1")
+        atom, comparison = self.formulas.atom(literal, context, "head", rules.NEXT_STEP)
         if comparison is not None:
             raise located_error("`observed` takes an observation atom", literal.span)
-        bodies = self._bodies(law, context, "X_I+1", "X_I")
-        return self._rules(atom, bodies, context, law, "pbcp_astep(X_I)")
+        bodies = self._bodies(law, context, rules.NEXT_STEP, rules.STEP)
+        return self._rules(atom, bodies, context, rules.ACTION_STEP)
 
     def _law_reward(self, law: Law) -> list[Rule]:
         context = Context("reward", law.span)
-        bodies = self._bodies(law, context, "X_I+1", "X_I")
+        bodies = self._bodies(law, context, rules.NEXT_STEP, rules.STEP)
         assert law.value is not None
         value = self.formulas.expression(law.value, context)
         for name in variables_in(law.value, self.symbols):
@@ -298,20 +312,20 @@ class Laws:
                                     "a sort that is not all numbers", getattr(law.value, "span", law.span),
                                     "a reward is a number: use a variable over a numeric sort, or a parameter")
         identifier = next(self.utility_ids)
-        names = tuple(f"{USER}{name}" for name in context.variables)
-        head = f"utility({value}, X_I+1, {identifier}, ({','.join(names)}{',' if len(names) == 1 else ''}))"
-        return [Rule(head, ["pbcp_astep(X_I)", *self.formulas.sort_atoms(context), *body]) for body in bodies]
+        variables = rules.Function("", tuple(rules.Variable(f"{USER}{name}") for name in context.variables))
+        head = rules.Atom("utility", (value, rules.NEXT_STEP, rules.Ground(str(identifier)), variables), spaced=True)
+        return [Rule(head, (rules.ACTION_STEP, *self.formulas.sort_atoms(context), *body)) for body in bodies]
 
-    def _action_atoms(self, law: Law, written: str) -> list[tuple[str, list[str]]]:
+    def _action_atoms(self, law: Law, written: str) -> list[tuple[rules.Atom, tuple[rules.Literal, ...]]]:
         """Every action constant as the atom `i:a = t` (arguments Y0, Y1, ...) with the sort
         atoms of its arguments; a located error if the description has no actions."""
         atoms = []
         for constant in self.symbols.constants.values():
             if constant.kind != "action":
                 continue
-            variables = [f"Y{i}" for i in range(len(constant.argument_sorts))]
-            atom = atom_text(constant.prefix + constant.name, variables, "t", "X_I")
-            atoms.append((atom, [f"pbcp_sort_{s}({v})" for s, v in zip(constant.argument_sorts, variables, strict=True)]))
+            variables = [rules.Variable(f"Y{i}") for i in range(len(constant.argument_sorts))]
+            atom = atom_of(constant.prefix + constant.name, variables, rules.Ground("t"), rules.STEP)
+            atoms.append((atom, tuple(sort_atom(s, v) for s, v in zip(constant.argument_sorts, variables, strict=True))))
         if not atoms:
             raise located_error(f"`{written}` needs actions", law.span,
                                 "declare them in `:- constants`, e.g. `Listen, Open(door) :: exogenousAction`")
@@ -319,17 +333,16 @@ class Laws:
 
     def _at_most_one_action(self, law: Law, written: str) -> Rule:
         """⊥ ← two actions at step i (i < m)."""
-        elements = [atom + (" : " + ", ".join(conditions) if conditions else "")
-                    for atom, conditions in self._action_atoms(law, written)]
-        return Rule(None, ["pbcp_astep(X_I)", "2 { " + "; ".join(elements) + " }"])
+        return Rule(None, (rules.ACTION_STEP, rules.TwoOf(tuple(self._action_atoms(law, written)))))
 
     def _at_least_one_action_rules(self, law: Law, written: str) -> list[Rule]:
         """pbcp_some_action(i) ← i:a = t for every action a, and ⊥ ← not pbcp_some_action(i)
         (i < m): some action happens at every step."""
-        some = f"{SOME_ACTION_PREDICATE}(X_I)"
-        rules = [Rule(some, ["pbcp_astep(X_I)", *conditions, atom]) for atom, conditions in self._action_atoms(law, written)]
-        rules.append(Rule(None, ["pbcp_astep(X_I)", f"not {some}"]))
-        return rules
+        some = rules.Atom(SOME_ACTION_PREDICATE, (rules.STEP,))
+        result = [Rule(some, (rules.ACTION_STEP, *conditions, rules.Literal(atom)))
+                  for atom, conditions in self._action_atoms(law, written)]
+        result.append(Rule(None, (rules.ACTION_STEP, rules.Literal(some, 1))))
+        return result
 
     def _law_noconcurrency(self, law: Law) -> list[Rule]:
         return [self._at_most_one_action(law, "noconcurrency")]

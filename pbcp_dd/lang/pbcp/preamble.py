@@ -4,93 +4,120 @@ NA by default), and the uniqueness and existence of its value."""
 
 from __future__ import annotations
 
-from ..source import Span
-from .formulas import atom_text
-from .symbols import Symbols, value_text
+import dataclasses
+
+from . import rules
+from .formulas import atom_of, sort_atom, value_term
+from .rules import (
+    Atom,
+    Choice,
+    Comment,
+    Comparison,
+    Conditional,
+    Defined,
+    Ground,
+    Line,
+    Literal,
+    Rule,
+    Variable,
+)
+from .symbols import ConstantInfo, Symbols
 
 PAIRWISE_UP_TO = 32
 """A constant with more values says "one value at a time" with one #count, not a rule per pair."""
 
 
-def preamble(symbols: Symbols) -> tuple[list[tuple[str, Span | None]], list[tuple[str, Span | None]]]:
+def preamble(symbols: Symbols) -> tuple[list[Line], list[Line]]:
     """The implicit rules (steps, sorts, choices, uniqueness and existence of values),
-    each paired with the declaration it comes from; the second list goes to D_init."""
-    lines: list[tuple[str, Span | None]] = [
-        ("% --- time steps, sorts and the implicit rules of every constant", None),
-        ("pbcp_step(0..m).", None), ("pbcp_astep(0..m-1).", None), ("pbcp_sort_boolean(t; f).", None)]
+    each with the declaration it comes from; the second list goes to D_init."""
+    step, next_step, first = Variable("I"), rules.Operation("+", Variable("I"), Ground("1"), spaced=False), Ground("0")
+    lines: list[Line] = [
+        Comment("% --- time steps, sorts and the implicit rules of every constant"),
+        Rule(Atom("pbcp_step", (rules.Interval(first, Ground("m")),))),
+        Rule(Atom("pbcp_astep", (rules.Interval(first, rules.Operation("-", Ground("m"), Ground("1"), spaced=False)),))),
+        Rule(Atom("pbcp_sort_boolean", (rules.Pool((Ground("t"), Ground("f"))),)))]
     for name, sorts in symbols.abnormalities.items():
-        lines.append((f"#defined pbcp_ab_{name}/{len(sorts) + 1}.", None))
+        lines.append(Defined(f"pbcp_ab_{name}", len(sorts) + 1))
     # the front end has checked every name, so clingo's "atom does not occur in any rule
     # head" could only be about an implicit rule (a Boolean rigid constant no law makes true)
     for constant in symbols.constants.values():
         if constant.kind == "initpf":
             continue  # D_init only
         arity = len(constant.argument_sorts) + (1 if constant.kind == "rigid" else 2)
-        lines.append((f"#defined {constant.prefix}{constant.name}/{arity}.", None))
+        lines.append(Defined(constant.prefix + constant.name, arity))
     for sort, objects in symbols.sorts.items():
         if objects:
-            lines.append((f"pbcp_sort_{sort}({'; '.join(value_text(o) for o in objects)}).",
-                          symbols.sort_spans.get(sort)))
-    init_lines: list[tuple[str, Span | None]] = []
+            lines.append(Rule(Atom(f"pbcp_sort_{sort}", (rules.pool([value_term(o) for o in objects]),)),
+                              span=symbols.sort_spans.get(sort)))
+    init_lines: list[Line] = []
     for constant in symbols.constants.values():
-        emitted: list[str] = []
-        init_emitted: list[str] = []
-        arguments = [f"A{i}" for i in range(len(constant.argument_sorts))]
-        guards = [f"pbcp_sort_{s}(A{i})" for i, s in enumerate(constant.argument_sorts)]
-        predicate = constant.prefix + constant.name
-        sort = constant.sort
-
-        def atom(value: str, step: str | None, predicate: str = predicate, arguments: list[str] = arguments) -> str:
-            return atom_text(predicate, arguments, value, step)
-
-        def unique(step: str | None, steps: str | None, values: int = len(symbols.sorts.get(sort, ()))) -> list[str]:
-            """The body of "two values at once": a rule per pair of values, ``c(V1), c(V2),
-            V1 != V2`` (the shape the explanations of a violation read), or, past
-            PAIRWISE_UP_TO values, one count, linear in the values when grounded where the
-            pairs are quadratic (half a million rules for a 1,000-cell fluent)."""
-            if values <= PAIRWISE_UP_TO:
-                return [atom("V1", step), atom("V2", step), "V1 != V2"]
-            return [*([steps] if steps else []), f"#count {{ V : {atom('V', step)} }} >= 2"]
-
-        def rule(head: str | None, body: list[str], guards: list[str] = guards) -> str:
-            body = [*guards, *body]
-            if head is None:
-                return f":- {', '.join(body)}."
-            return f"{head} :- {', '.join(body)}." if body else f"{head}."
-
-        kind = constant.kind
-        emitted.append(f"% {constant.describe()}")
-        if kind == "regular":
-            emitted.append(rule("{" + atom("V", "0") + "}", [f"pbcp_sort_{sort}(V)"]))
-            if constant.inertial:
-                emitted.append(rule("{" + atom("V", "I+1") + "}", [atom("V", "I"), "pbcp_astep(I)"]))
-        if kind in ("regular", "sd", "observation"):
-            emitted.append(rule(None, unique("I", "pbcp_step(I)")))
-            values = f"{atom('V', 'I')} : pbcp_sort_{sort}(V)"
-            if kind == "observation":
-                values = f"{atom('na', 'I')}; not {atom('V', 'I')} : pbcp_sort_{sort}(V)"
-                emitted.append(rule(None, ["pbcp_step(I)", "not " + values]))
-                emitted.append(rule("{" + atom("V", "0") + "}", [f"pbcp_sort_{sort}(V)"]))
-                emitted.append(rule("{" + atom("na", "I") + "}", ["pbcp_step(I)"]))
-            else:
-                emitted.append(rule(None, ["pbcp_step(I)", "not " + values]))
-        if kind == "action":
-            emitted.append(rule("{" + atom("t", "I") + "; " + atom("f", "I") + "}", ["pbcp_astep(I)"]))
-            emitted.append(rule(None, [atom("t", "I"), atom("f", "I")]))
-            emitted.append(rule(None, ["pbcp_astep(I)", "not " + atom("t", "I"), "not " + atom("f", "I")]))
-        if kind == "pf":
-            emitted.append(rule(None, unique("I", "pbcp_astep(I)")))
-            emitted.append(rule(None, ["pbcp_astep(I)", f"not {atom('V', 'I')} : pbcp_sort_{sort}(V)"]))
-        if kind == "rigid":
-            emitted.append(rule(None, unique(None, None)))
-            emitted.append(rule(None, [f"not {atom('V', None)} : pbcp_sort_{sort}(V)"]))
-            if constant.boolean:
-                emitted.append(rule(atom("f", None), [f"not {atom('t', None)}"]))
-        if kind == "initpf":
-            init_emitted.append(f"% {constant.describe()}")
-            init_emitted.append(rule(None, unique("0", None)))
-            init_emitted.append(rule(None, [f"not {atom('V', '0')} : pbcp_sort_{sort}(V)"]))
-        if len(emitted) > 1:
-            lines += [(line, None if line.startswith("%") else constant.span) for line in emitted]
-        init_lines += [(line, None if line.startswith("%") else constant.span) for line in init_emitted]
+        emitted = _constant_rules(constant, len(symbols.sorts.get(constant.sort, ())), step, next_step)
+        located = [dataclasses.replace(r, span=constant.span) for r in emitted]
+        if constant.kind == "initpf":
+            init_lines += [Comment(f"% {constant.describe()}"), *located]
+        elif emitted:
+            lines += [Comment(f"% {constant.describe()}"), *located]
     return lines, init_lines
+
+
+def _constant_rules(constant: ConstantInfo, values: int, step: rules.Term, next_step: rules.Term) -> list[Rule]:
+    """The implicit rules of one constant (`values`: the size of its sort)."""
+    arguments = [Variable(f"A{i}") for i in range(len(constant.argument_sorts))]
+    guards = tuple(sort_atom(s, a) for s, a in zip(constant.argument_sorts, arguments, strict=True))
+    predicate = constant.prefix + constant.name
+    sort = constant.sort
+    value, first = Variable("V"), Ground("0")
+    steps, action_steps = Literal(Atom("pbcp_step", (step,))), Literal(Atom("pbcp_astep", (step,)))
+
+    def atom(value: rules.Term, step: rules.Term | None) -> Atom:
+        return atom_of(predicate, arguments, value, step)
+
+    def rule(head: rules.Head | None, *body: rules.BodyElement) -> Rule:
+        return Rule(head, (*guards, *body))
+
+    def unique(step: rules.Term | None, steps: Literal | None) -> Rule:
+        """"Two values at once" is false: a rule per pair of values, ``c(V1), c(V2), V1 != V2``
+        (the shape the explanations of a violation read), or, past PAIRWISE_UP_TO values, one
+        count, linear in the values when grounded where the pairs are quadratic (half a
+        million rules for a 1,000-cell fluent)."""
+        if values <= PAIRWISE_UP_TO:
+            one, other = Variable("V1"), Variable("V2")
+            return rule(None, Literal(atom(one, step)), Literal(atom(other, step)), Comparison("!=", one, other))
+        return rule(None, *([steps] if steps else []), rules.TwoValues(value, atom(value, step)))
+
+    def some_value(step: rules.Term | None) -> Conditional:
+        """`not c(V) : pbcp_sort_SORT(V)` (with its `not`, c has no value)."""
+        return Conditional(Literal(atom(value, step), 1), (sort_atom(sort, value),))
+
+    kind = constant.kind
+    emitted: list[Rule] = []
+    if kind == "regular":
+        emitted.append(rule(Choice((atom(value, first),)), sort_atom(sort, value)))
+        if constant.inertial:
+            emitted.append(rule(Choice((atom(value, next_step),)), Literal(atom(value, step)), action_steps))
+    if kind in ("regular", "sd", "observation"):
+        emitted.append(unique(step, steps))
+        if kind == "observation":
+            no_value = Conditional(Literal(atom(value, step), 1), (sort_atom(sort, value),), after_semicolon=True)
+            emitted.append(rule(None, steps, Literal(atom(Ground("na"), step), 1), no_value))
+            emitted.append(rule(Choice((atom(value, first),)), sort_atom(sort, value)))
+            emitted.append(rule(Choice((atom(Ground("na"), step),)), steps))
+        else:
+            emitted.append(rule(None, steps, some_value(step)))
+    if kind == "action":
+        true, false = atom(Ground("t"), step), atom(Ground("f"), step)
+        emitted.append(rule(Choice((true, false)), action_steps))
+        emitted.append(rule(None, Literal(true), Literal(false)))
+        emitted.append(rule(None, action_steps, Literal(true, 1), Literal(false, 1)))
+    if kind == "pf":
+        emitted.append(unique(step, action_steps))
+        emitted.append(rule(None, action_steps, some_value(step)))
+    if kind == "rigid":
+        emitted.append(unique(None, None))
+        emitted.append(rule(None, some_value(None)))
+        if constant.boolean:
+            emitted.append(rule(atom(Ground("f"), None), Literal(atom(Ground("t"), None), 1)))
+    if kind == "initpf":
+        emitted.append(unique(first, None))
+        emitted.append(rule(None, some_value(first)))
+    return emitted
