@@ -29,17 +29,9 @@ from .expressions import (
 )
 from .formulas import USER, Context, Formulas, atom_of, sort_atom, value_term
 from .rules import Rule
-from .symbols import (
-    BOOLEAN,
-    KIND_WORDS,
-    ConstantInfo,
-    Symbols,
-    Value,
-    clingo_name,
-    shown_value,
-    value_text,
-)
+from .symbols import BOOLEAN, KIND_WORDS, ConstantInfo, Symbols, Value
 from .syntax import Distribution, Law, Name, Number, Term, Truth
+from .written import clingo_name, shown_value, value_text
 
 DECLARATION_PREDICATE = "pbcp_applies"
 """pbcp_applies(id, pf predicate, (instance arguments), (other variables), step): pf declaration

@@ -19,8 +19,9 @@ from ..arithmetic import evaluate as evaluate_in
 from ..hints import did_you_mean
 from ..source import Span, located_error
 from .printer import format_expression
-from .symbols import Symbols, Value, number_text
+from .symbols import Symbols, Value
 from .syntax import Arithmetic, Call, Condition, Expression, Name, Number, Reference, Term
+from .written import number_text
 
 FUNCTIONS = ("abs", "max", "min", "pow", "round", "size", "sqrt")
 """The functions of arithmetic expressions (besides the tables of `:- parameters`)."""

@@ -17,40 +17,11 @@ from fractions import Fraction
 from ...errors import AssumptionViolation
 from ..hints import did_you_mean
 from ..source import Span, located_error
-from . import rules
+from . import rules, syntax
 from .expressions import computed_here, distinct, evaluate, holds, mentions_variables, referenced
 from .printer import format_condition
-from .symbols import (
-    BOOLEAN,
-    KIND_WORDS,
-    ConstantInfo,
-    Symbols,
-    Value,
-    clingo_name,
-    known_note,
-    number_text,
-    shown_value,
-    written_name,
-)
-from .syntax import (
-    And,
-    Arithmetic,
-    Comparison,
-    Condition,
-    Expression,
-    Formula,
-    Interval,
-    Literal,
-    Minus,
-    Name,
-    Not,
-    NotApplicable,
-    Number,
-    Or,
-    Reference,
-    Term,
-    Truth,
-)
+from .symbols import BOOLEAN, KIND_WORDS, ConstantInfo, Symbols, Value
+from .written import clingo_name, known_note, number_text, shown_value, written_name
 
 WHERE_PREDICATE = "pbcp_where_"
 """`pbcp_where_ID(X, ...)`: the bindings of a `where` condition that clingo cannot compute
@@ -123,28 +94,28 @@ class Formulas:
         self.where_facts: list[rules.Line] = []
         self.where_tables: dict[tuple[str, tuple[str, ...]], str] = {}  # (condition, variables) -> predicate
 
-    def declare_abnormality(self, term: Term) -> None:
+    def declare_abnormality(self, term: syntax.Term) -> None:
         """Record an abnormality atom of an `unless` part, with the sorts of its arguments."""
-        if not isinstance(term, Name):
+        if not isinstance(term, syntax.Name):
             raise located_error("`unless` takes an abnormality name such as ab or ab(I)", getattr(term, "span", None))
         if term.name in self.symbols.constants:
             raise located_error(f"{term.name} is a constant; `unless` takes an abnormality atom", term.span,
                                 "abnormality atoms are false unless a static law makes them true, e.g. `caused ab if Noise.`")
-        sorts = tuple(self.symbols.variables.get(a.name, "") if isinstance(a, Name) else "" for a in term.arguments)
+        sorts = tuple(self.symbols.variables.get(a.name, "") if isinstance(a, syntax.Name) else "" for a in term.arguments)
         previous = self.symbols.abnormalities.setdefault(term.name, sorts)
         if len(previous) != len(sorts):
             raise located_error(f"the abnormality {term.name} is used with {len(previous)} and with {len(sorts)} arguments", term.span)
 
-    def term(self, term: Term | Truth, context: Context, sort: str | None, what: str) -> rules.Term:
+    def term(self, term: syntax.Term | syntax.Truth, context: Context, sort: str | None, what: str) -> rules.Term:
         """An argument or value of sort `sort` (None: any)."""
         symbols = self.symbols
-        if isinstance(term, Truth):
+        if isinstance(term, syntax.Truth):
             if sort not in (BOOLEAN, None):
                 raise located_error(f"{what} takes values in {sort}, not {str(term.value).lower()}", term.span)
             return rules.Ground("t" if term.value else "f")
-        if isinstance(term, NotApplicable):
+        if isinstance(term, syntax.NotApplicable):
             raise located_error(f"NA is only a value of observation constants, not of {what}", term.span)
-        if isinstance(term, Number):
+        if isinstance(term, syntax.Number):
             if sort == BOOLEAN:
                 raise located_error(f"{number_text(term.value)} is not a truth value ({what})", term.span,
                                     "Boolean values are true and false")
@@ -152,7 +123,7 @@ class Formulas:
                 raise located_error(f"{number_text(term.value)} is not an object of the sort {sort} ({what})", term.span,
                                     self.objects_note(sort))
             return rules.number(term.value)
-        if isinstance(term, Interval):
+        if isinstance(term, syntax.Interval):
             raise located_error("intervals are only allowed in object declarations", term.span)
         if term.name in symbols.variables and not term.arguments:
             variable_sort = symbols.variables[term.name]
@@ -205,7 +176,7 @@ class Formulas:
                           *(v for v, s in symbols.variables.items() if s == sort), *symbols.parameters]
         return did_you_mean(name, candidates)
 
-    def _object(self, term: Name, context: Context) -> rules.Term:
+    def _object(self, term: syntax.Name, context: Context) -> rules.Term:
         if not term.arguments:
             return rules.Ground(self.symbols.object_names.get(term.name, clingo_name(term.name)))
         parts = tuple(self.term(a, context, None, f"an argument of {term.name}") for a in term.arguments)
@@ -218,9 +189,9 @@ class Formulas:
         shown = ", ".join(shown_value(v, self.symbols) for v in objects[:8]) + (", ..." if len(objects) > 8 else "")
         return f"the objects of {sort} are {shown}" if objects else f"the sort {sort} has no objects"
 
-    def constant(self, term: Term, context: Context, part: str) -> tuple[ConstantInfo | None, str, list[rules.Term]]:
+    def constant(self, term: syntax.Term, context: Context, part: str) -> tuple[ConstantInfo | None, str, list[rules.Term]]:
         """(constant, its predicate, the arguments without value and step)."""
-        if not isinstance(term, Name):
+        if not isinstance(term, syntax.Name):
             raise located_error("expected a constant", getattr(term, "span", None))
         symbols = self.symbols
         if term.name in symbols.abnormalities:
@@ -248,7 +219,7 @@ class Formulas:
                      for i, (a, s) in enumerate(zip(term.arguments, constant.argument_sorts, strict=True))]
         return constant, constant.prefix + constant.name, arguments
 
-    def _allowed(self, context: Context, part: str, kind: str, term: Name) -> None:
+    def _allowed(self, context: Context, part: str, kind: str, term: syntax.Name) -> None:
         allowed = _ALLOWED.get((context.law, part))
         if allowed is None or kind in allowed:
             return
@@ -267,22 +238,22 @@ class Formulas:
             notes.append("a law that mentions an action is a dynamic law: `caused F after A`")
         raise located_error(message, term.span, *notes)
 
-    def atom(self, literal: Literal, context: Context, part: str,
+    def atom(self, literal: syntax.Literal, context: Context, part: str,
              step: rules.Term) -> tuple[rules.Atom | None, rules.Comparison | None]:
         """(atom, comparison): a literal is either a constant atom or a comparison."""
         term = literal.term
         symbols = self.symbols
-        is_constant = isinstance(term, Name) and (term.name in symbols.constants or term.name in symbols.abnormalities)
+        is_constant = isinstance(term, syntax.Name) and (term.name in symbols.constants or term.name in symbols.abnormalities)
         if not is_constant:
             if literal.value is None or literal.tilde:
-                if isinstance(term, Name) and term.name not in symbols.variables and term.name not in symbols.object_names:
+                if isinstance(term, syntax.Name) and term.name not in symbols.variables and term.name not in symbols.object_names:
                     raise located_error(f"undeclared constant {term.name!r}", term.span,
                                         *did_you_mean(term.name, [*symbols.constants, *symbols.abnormalities]),
                                         "declare it in `:- constants`" + known_note(symbols.constants))
                 raise located_error(f"{written_name(term)} is not a constant", getattr(term, "span", None),
                                     "a law's atoms are c, ~c or c = v with c a constant")
             left = self.term(term, context, None, "a comparison")
-            right = self.term(literal.value, context, None, "a comparison") if not isinstance(literal.value, Truth) \
+            right = self.term(literal.value, context, None, "a comparison") if not isinstance(literal.value, syntax.Truth) \
                 else rules.Ground(str(literal.value.value).lower())
             return None, rules.Comparison("=", left, right)
         constant, predicate, arguments = self.constant(term, context, part)
@@ -296,7 +267,7 @@ class Formulas:
                 raise located_error(f"{constant.describe()} is not Boolean: write {constant.name} = VALUE", literal.span,
                                     self.objects_note(constant.sort))
             value: rules.Term = rules.Ground("f" if literal.tilde else "t")
-        elif isinstance(literal.value, NotApplicable) and constant.kind == "observation":
+        elif isinstance(literal.value, syntax.NotApplicable) and constant.kind == "observation":
             value = rules.Ground("na")
         else:
             value = self.term(literal.value, context, constant.sort, what)
@@ -304,7 +275,7 @@ class Formulas:
 
     # --- formulas -----------------------------------------------------------------------
 
-    def dnf(self, formula: Formula, context: Context, part: str, step: rules.Term,
+    def dnf(self, formula: syntax.Formula, context: Context, part: str, step: rules.Term,
             depth: int = 0) -> list[list[rules.BodyElement]]:
         """Disjunctive normal form: a list of conjunctions of body literals.
 
@@ -312,12 +283,12 @@ class Formulas:
         by De Morgan's laws, which hold under the stable model semantics (logic of
         here-and-there).
         """
-        if isinstance(formula, Truth):
+        if isinstance(formula, syntax.Truth):
             return [[]] if formula.value == (depth % 2 == 0) else []
-        if isinstance(formula, Not):
+        if isinstance(formula, syntax.Not):
             return self.dnf(formula.operand, context, part, step, 1 if depth != 1 else 2)
-        if isinstance(formula, (And, Or)):
-            conjunctive = isinstance(formula, And) == (depth != 1)
+        if isinstance(formula, (syntax.And, syntax.Or)):
+            conjunctive = isinstance(formula, syntax.And) == (depth != 1)
             parts = [self.dnf(f, context, part, step, depth) for f in formula.operands]
             if conjunctive:
                 result: list[list[rules.BodyElement]] = [[]]
@@ -330,7 +301,7 @@ class Formulas:
                     result = [left + right for left in result for right in alternatives]
                 return result
             return [c for alternatives in parts for c in alternatives]
-        if isinstance(formula, Comparison):
+        if isinstance(formula, syntax.Comparison):
             left = self.term(formula.left, context, None, "a comparison")
             right = self.term(formula.right, context, None, "a comparison")
             operator = negated(formula.operator) if depth == 1 else formula.operator
@@ -341,13 +312,13 @@ class Formulas:
         assert atom is not None
         return [[rules.Literal(atom, depth)]]
 
-    def where(self, conditions: Sequence[Condition], context: Context) -> list[rules.BodyElement]:
+    def where(self, conditions: Sequence[syntax.Condition], context: Context) -> list[rules.BodyElement]:
         """The conditions as clingo comparisons; one that clingo cannot compute is evaluated
         here, where the conditions before it hold (as Python's `and`: `i < k, x == pos(i)`)."""
         return [self._tabulated(conditions[:j + 1], context) if computed_here(c, self.symbols)
                 else self._comparison(c, context) for j, c in enumerate(conditions)]
 
-    def _comparison(self, condition: Condition, context: Context) -> rules.Comparison:
+    def _comparison(self, condition: syntax.Condition, context: Context) -> rules.Comparison:
         """A `where` comparison; a non-integer constant against an integer expression is
         rewritten exactly (n > 3/2 is n > 1), since clingo compares integers only."""
         operator = "=" if condition.operator == "==" else condition.operator
@@ -355,7 +326,7 @@ class Formulas:
         sides = [(left, mentions_variables(left, self.symbols)), (right, mentions_variables(right, self.symbols))]
         constant_side = 1 if sides[0][1] else 0
         constant = (left, right)[constant_side]
-        is_object = (isinstance(constant, Reference) and constant.name in self.symbols.object_names
+        is_object = (isinstance(constant, syntax.Reference) and constant.name in self.symbols.object_names
                      and constant.name not in self.symbols.parameters)
         if sides[0][1] != sides[1][1] and not is_object:
             value = evaluate(constant, self.symbols)
@@ -371,7 +342,7 @@ class Formulas:
                 return rules.Comparison("=" if operator == "!=" else "!=", rules.Ground("0"), rules.Ground("0"))
         return rules.Comparison(operator, self.expression(left, context), self.expression(right, context))
 
-    def _tabulated(self, conditions: Sequence[Condition], context: Context) -> rules.Literal:
+    def _tabulated(self, conditions: Sequence[syntax.Condition], context: Context) -> rules.Literal:
         """The last condition, with variables that clingo cannot compute (a function, a
         table, a power): the translator evaluates it for every binding of the variables of
         the conditions up to it where the earlier ones hold, and gives clingo the bindings
@@ -402,21 +373,21 @@ class Formulas:
                     self.where_facts.append(rules.Rule(fact, span=condition.span))
         return rules.Literal(rules.Atom(predicate, tuple(rules.Variable(f"{USER}{n}") for n in names)))
 
-    def expression(self, expression: Expression, context: Context) -> rules.Term:
+    def expression(self, expression: syntax.Expression, context: Context) -> rules.Term:
         """An arithmetic expression as a clingo term (its exact value if it has no variables)."""
-        if isinstance(expression, Reference) and expression.name in self.symbols.object_names \
+        if isinstance(expression, syntax.Reference) and expression.name in self.symbols.object_names \
                 and expression.name not in self.symbols.parameters:
             return rules.Ground(self.symbols.object_names[expression.name])
         if not mentions_variables(expression, self.symbols):
             return rules.number(evaluate(expression, self.symbols))
-        if isinstance(expression, Reference):
+        if isinstance(expression, syntax.Reference):
             if expression.name in self.symbols.variables:
                 context.variables.setdefault(expression.name, self.symbols.variables[expression.name])
                 return rules.Variable(f"{USER}{expression.name}")
-            return self.term(Name(expression.name, (), expression.span), context, None, "an expression")
-        if isinstance(expression, Minus):
+            return self.term(syntax.Name(expression.name, (), expression.span), context, None, "an expression")
+        if isinstance(expression, syntax.Minus):
             return rules.Negative(self.expression(expression.operand, context))
-        if isinstance(expression, Arithmetic):
+        if isinstance(expression, syntax.Arithmetic):
             for operand in (expression.left, expression.right):
                 if not mentions_variables(operand, self.symbols) and evaluate(operand, self.symbols).denominator != 1:
                     raise located_error(f"{number_text(evaluate(operand, self.symbols)).strip(chr(34))} is not an integer, "
@@ -431,9 +402,9 @@ class Formulas:
                                    self.expression(expression.right, context))
         raise located_error("this expression cannot depend on variables", getattr(expression, "span", None))
 
-    def unless(self, term: Term, context: Context, step: rules.Term) -> rules.Literal:
+    def unless(self, term: syntax.Term, context: Context, step: rules.Term) -> rules.Literal:
         """`not ab(...)` for a term of an `unless` part."""
-        assert isinstance(term, Name)
+        assert isinstance(term, syntax.Name)
         arguments = [self.term(a, context, None, f"an argument of {term.name}") for a in term.arguments]
         return rules.Literal(atom_of(f"pbcp_ab_{term.name}", arguments, None, step), 1)
 

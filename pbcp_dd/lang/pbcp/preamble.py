@@ -33,8 +33,9 @@ def preamble(symbols: Symbols) -> tuple[list[Line], list[Line]]:
     step, next_step, first = Variable("I"), rules.Operation("+", Variable("I"), Ground("1"), spaced=False), Ground("0")
     lines: list[Line] = [
         Comment("% --- time steps, sorts and the implicit rules of every constant"),
-        Rule(Atom("pbcp_step", (rules.Interval(first, Ground("m")),))),
-        Rule(Atom("pbcp_astep", (rules.Interval(first, rules.Operation("-", Ground("m"), Ground("1"), spaced=False)),))),
+        Rule(Atom("pbcp_step", (rules.Operation("..", first, Ground("m"), spaced=False),))),
+        Rule(Atom("pbcp_astep", (rules.Operation("..", first, rules.Operation("-", Ground("m"), Ground("1"), spaced=False),
+                                                 spaced=False),))),
         Rule(Atom("pbcp_sort_boolean", (rules.Pool((Ground("t"), Ground("f"))),)))]
     for name, sorts in symbols.abnormalities.items():
         lines.append(Defined(f"pbcp_ab_{name}", len(sorts) + 1))

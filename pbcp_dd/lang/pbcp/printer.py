@@ -8,48 +8,16 @@ from __future__ import annotations
 
 from fractions import Fraction
 
-from .syntax import (
-    And,
-    Call,
-    Choice,
-    Comparison,
-    Condition,
-    ConstantGroup,
-    ConstantSignature,
-    Declaration,
-    Distribution,
-    Entry,
-    Expression,
-    Formula,
-    HeadItem,
-    Interval,
-    Kind,
-    Law,
-    Literal,
-    Minus,
-    Not,
-    NotApplicable,
-    Number,
-    ObjectGroup,
-    ObjectItem,
-    Or,
-    Parameter,
-    Program,
-    Reference,
-    SortName,
-    Term,
-    Truth,
-    VariableGroup,
-)
+from . import syntax
 
 
-def format_program(program: Program) -> str:
+def format_program(program: syntax.Program) -> str:
     """The text of a whole description, one statement per line."""
     return "".join(format_statement(statement) + "\n" for statement in program.statements)
 
 
-def format_statement(statement: Declaration | Law) -> str:
-    if isinstance(statement, Declaration):
+def format_statement(statement: syntax.Declaration | syntax.Law) -> str:
+    if isinstance(statement, syntax.Declaration):
         return _declaration(statement)
     return _law(statement)
 
@@ -74,55 +42,55 @@ def format_number(value: Fraction) -> str:
 # --- declarations ------------------------------------------------------------------------
 
 
-def _declaration(declaration: Declaration) -> str:
+def _declaration(declaration: syntax.Declaration) -> str:
     kind = declaration.kind
     groups = declaration.groups
     if kind == "sorts":
-        return ":- sorts " + ", ".join(g.name for g in groups if isinstance(g, SortName)) + "."
+        return ":- sorts " + ", ".join(g.name for g in groups if isinstance(g, syntax.SortName)) + "."
     if kind == "objects":
-        return ":- objects " + "; ".join(_object_group(g) for g in groups if isinstance(g, ObjectGroup)) + "."
+        return ":- objects " + "; ".join(_object_group(g) for g in groups if isinstance(g, syntax.ObjectGroup)) + "."
     if kind == "constants":
-        return ":- constants " + "; ".join(_constant_group(g) for g in groups if isinstance(g, ConstantGroup)) + "."
+        return ":- constants " + "; ".join(_constant_group(g) for g in groups if isinstance(g, syntax.ConstantGroup)) + "."
     if kind == "variables":
         return ":- variables " + "; ".join(
-            f"{', '.join(g.names)} :: {g.sort}" for g in groups if isinstance(g, VariableGroup)) + "."
+            f"{', '.join(g.names)} :: {g.sort}" for g in groups if isinstance(g, syntax.VariableGroup)) + "."
     if kind == "parameters":
         return ":- parameters " + ", ".join(
-            _parameter(p) for p in groups if isinstance(p, Parameter)) + "."
+            _parameter(p) for p in groups if isinstance(p, syntax.Parameter)) + "."
     if kind == "remove":
         return ":- remove " + ", ".join(format_term(t) for t in groups) + "."  # type: ignore[arg-type]
     raise ValueError(f"unknown declaration {kind}")
 
 
-def _object_group(group: ObjectGroup) -> str:
+def _object_group(group: syntax.ObjectGroup) -> str:
     return ", ".join(_object_item(item) for item in group.items) + f" :: {group.sort}"
 
 
-def _object_item(item: ObjectItem) -> str:
+def _object_item(item: syntax.ObjectItem) -> str:
     text = format_term(item.term)
     if item.condition is not None:
         text += " if " + format_condition(item.condition)
     return text
 
 
-def _constant_group(group: ConstantGroup) -> str:
+def _constant_group(group: syntax.ConstantGroup) -> str:
     return ", ".join(_signature(s) for s in group.signatures) + " :: " + _kind(group.kind)
 
 
-def _signature(signature: ConstantSignature) -> str:
+def _signature(signature: syntax.ConstantSignature) -> str:
     if not signature.argument_sorts:
         return signature.name
     return f"{signature.name}({', '.join(signature.argument_sorts)})"
 
 
-def _kind(kind: Kind) -> str:
+def _kind(kind: syntax.Kind) -> str:
     return kind.name if kind.sort is None else f"{kind.name}({kind.sort})"
 
 
 # --- laws --------------------------------------------------------------------------------
 
 
-def _law(law: Law) -> str:
+def _law(law: syntax.Law) -> str:
     kind = law.kind
     if kind == "noconcurrency":
         return "noconcurrency."
@@ -155,17 +123,17 @@ def _law(law: Law) -> str:
     return text + "."
 
 
-def _head_item(item: HeadItem) -> str:
-    if isinstance(item, Truth):
+def _head_item(item: syntax.HeadItem) -> str:
+    if isinstance(item, syntax.Truth):
         return "true" if item.value else "false"
-    if isinstance(item, Choice):
+    if isinstance(item, syntax.Choice):
         return "{" + _literal(item.literal) + "}"
-    if isinstance(item, Distribution):
+    if isinstance(item, syntax.Distribution):
         return format_term(item.constant) + " = {" + ", ".join(_entry(e) for e in item.entries) + "}"
     return _literal(item)
 
 
-def _entry(entry: Entry) -> str:
+def _entry(entry: syntax.Entry) -> str:
     text = f"{format_term(entry.value)}: {format_expression(entry.probability)}"
     if entry.where:
         text += " where " + " & ".join(format_condition(c) for c in entry.where)
@@ -174,63 +142,63 @@ def _entry(entry: Entry) -> str:
 
 # --- formulas ------------------------------------------------------------------------------
 
-_FORMULA_LEVEL = {Or: 1, And: 2, Not: 3}
+_FORMULA_LEVEL = {syntax.Or: 1, syntax.And: 2, syntax.Not: 3}
 
 
-def format_formula(formula: Formula, level: int = 0) -> str:
+def format_formula(formula: syntax.Formula, level: int = 0) -> str:
     own = _FORMULA_LEVEL.get(type(formula), 4)
-    if isinstance(formula, Or):
+    if isinstance(formula, syntax.Or):
         text = " | ".join(format_formula(f, own + 1) for f in formula.operands)
-    elif isinstance(formula, And):
+    elif isinstance(formula, syntax.And):
         text = " & ".join(format_formula(f, own + 1) for f in formula.operands)
-    elif isinstance(formula, Not):
+    elif isinstance(formula, syntax.Not):
         text = "not " + format_formula(formula.operand, own)
-    elif isinstance(formula, Truth):
+    elif isinstance(formula, syntax.Truth):
         text = "true" if formula.value else "false"
-    elif isinstance(formula, Comparison):
+    elif isinstance(formula, syntax.Comparison):
         text = f"{format_term(formula.left)} {formula.operator} {format_term(formula.right)}"
     else:
         text = _literal(formula)
     return f"({text})" if own < level else text
 
 
-def _literal(literal: Literal) -> str:
+def _literal(literal: syntax.Literal) -> str:
     term = format_term(literal.term)
     if literal.tilde:
         return "~" + term
     if literal.value is None:
         return term
-    if isinstance(literal.value, Truth):
+    if isinstance(literal.value, syntax.Truth):
         return f"{term} = {'true' if literal.value.value else 'false'}"
     return f"{term} = {format_term(literal.value)}"
 
 
-def format_condition(condition: Condition) -> str:
+def format_condition(condition: syntax.Condition) -> str:
     return f"{format_expression(condition.left)} {condition.operator} {format_expression(condition.right)}"
 
 
 # --- terms and expressions ------------------------------------------------------------------
 
 
-def format_term(term: Term) -> str:
-    if isinstance(term, Number):
+def format_term(term: syntax.Term) -> str:
+    if isinstance(term, syntax.Number):
         return format_number(term.value)
-    if isinstance(term, NotApplicable):
+    if isinstance(term, syntax.NotApplicable):
         return "NA"
-    if isinstance(term, Interval):
+    if isinstance(term, syntax.Interval):
         return f"{_bound(term.low)}..{_bound(term.high)}"
     if not term.arguments:
         return term.name
     return f"{term.name}({', '.join(format_term(a) for a in term.arguments)})"
 
 
-def _bound(expression: Expression) -> str:
-    if isinstance(expression, (Number, Reference)) or (isinstance(expression, Minus) and isinstance(expression.operand, Number)):
+def _bound(expression: syntax.Expression) -> str:
+    if isinstance(expression, (syntax.Number, syntax.Reference)) or (isinstance(expression, syntax.Minus) and isinstance(expression.operand, syntax.Number)):
         return format_expression(expression)
     return f"({format_expression(expression)})"
 
 
-def _parameter(parameter: Parameter) -> str:
+def _parameter(parameter: syntax.Parameter) -> str:
     indices = f"({', '.join(format_expression(i) for i in parameter.indices)})" if parameter.indices else ""
     return f"{parameter.name}{indices} = {format_expression(parameter.value)}"
 
@@ -238,15 +206,15 @@ def _parameter(parameter: Parameter) -> str:
 _EXPRESSION_LEVEL = {"+": 1, "-": 1, "*": 2, "/": 2, "**": 4}
 
 
-def format_expression(expression: Expression, level: int = 0) -> str:
-    if isinstance(expression, Number):
+def format_expression(expression: syntax.Expression, level: int = 0) -> str:
+    if isinstance(expression, syntax.Number):
         text = format_number(expression.value)
         return f"({text})" if level > 3 and expression.value < 0 else text
-    if isinstance(expression, Reference):
+    if isinstance(expression, syntax.Reference):
         return expression.name
-    if isinstance(expression, Call):
+    if isinstance(expression, syntax.Call):
         return f"{expression.name}({', '.join(format_expression(a) for a in expression.arguments)})"
-    if isinstance(expression, Minus):
+    if isinstance(expression, syntax.Minus):
         text = "-" + format_expression(expression.operand, 3)
         return f"({text})" if level > 3 else text
     own = _EXPRESSION_LEVEL[expression.operator]

@@ -70,7 +70,7 @@ _OPERATORS = {"+": ast.BinaryOperator.Plus, "-": ast.BinaryOperator.Minus,
 @dataclass(frozen=True)
 class Operation:
     """`left op right`: spaced and in parentheses for the description's arithmetic
-    (`(X_u_i + 1)`), tight for the translation's own (`X_I+1`)."""
+    (`(X_u_i + 1)`), tight for the translation's own (`X_I+1`, the interval `0..m`)."""
 
     operator: str
     left: Term
@@ -83,8 +83,10 @@ class Operation:
         return f"{self.left}{self.operator}{self.right}"
 
     def term(self, location: ast.Location) -> ast.AST:
-        return ast.BinaryOperation(location, _OPERATORS[self.operator], self.left.term(location),
-                                   self.right.term(location))
+        left, right = self.left.term(location), self.right.term(location)
+        if self.operator == "..":
+            return ast.Interval(location, left, right)
+        return ast.BinaryOperation(location, _OPERATORS[self.operator], left, right)
 
 
 @dataclass(frozen=True)
@@ -100,32 +102,17 @@ class Negative:
         return ast.UnaryOperation(location, ast.UnaryOperator.Minus, self.operand.term(location))
 
 
-@dataclass(frozen=True)
-class Interval:
-    low: Term
-    high: Term
-
-    def __str__(self) -> str:
-        return f"{self.low}..{self.high}"
-
-    def term(self, location: ast.Location) -> ast.AST:
-        return ast.Interval(location, self.low.term(location), self.high.term(location))
+Term = Variable | Ground | Function | Operation | Negative
 
 
 @dataclass(frozen=True)
 class Pool:
-    """`a; b; c` as the argument of a fact: one atom for each."""
+    """`a; b; c` as an argument of an atom: an atom for each."""
 
     alternatives: tuple[Term, ...]
 
     def __str__(self) -> str:
         return "; ".join(str(a) for a in self.alternatives)
-
-    def term(self, location: ast.Location) -> ast.AST:
-        raise TypeError("a pool is unpooled by its atom")
-
-
-Term = Variable | Ground | Function | Operation | Negative | Interval | Pool
 
 STEP = Variable("X_I")
 NEXT_STEP = Operation("+", STEP, Ground("1"), spaced=False)
@@ -136,7 +123,7 @@ def number(value: Fraction) -> Ground:
     return Ground(str(value.numerator) if value.denominator == 1 else f'"{value.numerator}/{value.denominator}"')
 
 
-def pool(alternatives: Sequence[Term]) -> Term:
+def pool(alternatives: Sequence[Term]) -> Term | Pool:
     return alternatives[0] if len(alternatives) == 1 else Pool(tuple(alternatives))
 
 
@@ -158,7 +145,7 @@ class Atom:
     """`predicate(arguments)`; `spaced` writes `, ` between the arguments."""
 
     predicate: str
-    arguments: tuple[Term, ...] = ()
+    arguments: tuple[Term | Pool, ...] = ()
     spaced: bool = False
 
     def __str__(self) -> str:

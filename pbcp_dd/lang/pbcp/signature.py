@@ -13,18 +13,7 @@ from ..hints import did_you_mean
 from ..source import Span, located_error
 from .expressions import FUNCTIONS, evaluate, holds, reference_names
 from .printer import format_expression
-from .symbols import (
-    BOOLEAN,
-    KINDS,
-    ConstantInfo,
-    Symbols,
-    Value,
-    clingo_name,
-    known_note,
-    number_text,
-    value_text,
-    written_name,
-)
+from .symbols import BOOLEAN, KINDS, ConstantInfo, Symbols, Value
 from .syntax import (
     ConstantGroup,
     Declaration,
@@ -39,6 +28,7 @@ from .syntax import (
     Term,
     VariableGroup,
 )
+from .written import clingo_name, known_note, number_text, value_text, written_name
 
 _RESERVED_OBJECTS = {
     "na": "the value NA of observation constants",
