@@ -14,10 +14,12 @@ A description declares sorts, objects, constants and variables, then states laws
     reward -1 after Listen.
 
 The stages: :mod:`.parser` (lark grammar -> the frozen nodes of :mod:`.syntax`, each with
-its source span), :mod:`.translate` (checks and the paper's translation into LPMLN text),
-:mod:`.printer` (syntax back to text).  :func:`load_pbcp` runs them and hands the LPMLN
-text to the LPMLN front end, then moves every location in the result back to the law it
-came from, so that errors found later (grounding, the Assumptions) point at `.pbcp` lines.
+its source span), :mod:`.translate` (checks and the paper's translation into the typed
+rules of :mod:`.rules`, each with the span of its law), :mod:`.printer` (syntax back to
+text).  :func:`load_pbcp` runs them and assembles clingo's AST of the rules as the LPMLN
+front end assembles a file; every node is located at its law, so that errors found later
+(grounding, the Assumptions) point at `.pbcp` lines.  The rules are written as LPMLN text
+only for `pbcp-dd translate`.
 """
 
 from __future__ import annotations
