@@ -1,12 +1,18 @@
-"""The translation of each kind of law (the paper's Figure 1, restated in DESIGN.md)."""
+"""The translation of each kind of law (the paper's Figure 1, the table in pbcp_dd/lang/pbcp/laws.py)."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import pytest
 
 from pbcp_dd.errors import UsageError
-from pbcp_dd.lang.pbcp import parse_pbcp
+from pbcp_dd.lang.lpmln import parse_lpmln
+from pbcp_dd.lang.pbcp import parse_pbcp, program_of, translate_files
 from pbcp_dd.lang.pbcp.translate import translate_programs
+from tests.conftest import DIALOG_PBCP, ELABORATIONS, ENCODINGS, TIGER_PBCP, TWO_TIGERS_PBCP
+
+ROCKSAMPLE = ENCODINGS / "rocksample" / "rocksample.pbcp"
 
 DECLARATIONS = """\
 :- sorts door.
@@ -176,3 +182,18 @@ def test_uniqueness_of_a_large_domain_is_one_count() -> None:
         return [line for line in text.splitlines() if "V1 != V2" in line or "#count" in line]
     assert uniqueness(32) == [":- fl_Pos(V1,I), fl_Pos(V2,I), V1 != V2."]
     assert uniqueness(33) == [":- pbcp_step(I), #count { V : fl_Pos(V,I) } >= 2."]
+
+
+@pytest.mark.parametrize("paths", [[TIGER_PBCP], [TWO_TIGERS_PBCP], [DIALOG_PBCP], [ROCKSAMPLE, ROCKSAMPLE.with_name("map_3_2.pbcp")],
+                                   *([DIALOG_PBCP, path] for path in ELABORATIONS.values())],
+                         ids=lambda paths: "+".join(Path(p).stem for p in paths))
+def test_the_text_is_the_program_the_grounder_gets(paths: list[Path]) -> None:
+    """`pbcp-dd translate` writes the rules as text, the grounder gets their AST: read back by
+    the LPMLN front end, the text gives the same statements and weights."""
+    translation = translate_files(paths, {"n_items": "4"} if DIALOG_PBCP in paths else {})
+    program = program_of(translation)
+    read = parse_lpmln(translation.text, translation.label)
+    assert [str(s) for s in read.statements] == [str(s) for s in program.statements]
+    assert [(r.index, r.weight, r.text, r.probability) for r in read.soft_rules] == \
+        [(r.index, r.weight, r.text, r.probability) for r in program.soft_rules]
+    assert len(program.statements) > 10 and program.soft_rules
