@@ -14,10 +14,12 @@ A description declares sorts, objects, constants and variables, then states laws
     reward -1 after Listen.
 
 The stages: :mod:`.parser` (lark grammar -> the frozen nodes of :mod:`.syntax`, each with
-its source span), :mod:`.translate` (checks and the paper's translation into LPMLN text),
-:mod:`.printer` (syntax back to text).  :func:`load_pbcp` runs them and hands the LPMLN
-text to the LPMLN front end, then moves every location in the result back to the law it
-came from, so that errors found later (grounding, the Assumptions) point at `.pbcp` lines.
+its source span), :mod:`.translate` (checks and the paper's translation into the typed
+rules of :mod:`.rules`, each with the span of its law), :mod:`.printer` (syntax back to
+text).  :func:`load_pbcp` runs them and assembles clingo's AST of the rules as the LPMLN
+front end assembles a file; every node is located at its law, so that errors found later
+(grounding, the Assumptions) point at `.pbcp` lines.  The rules are written as LPMLN text
+only for `pbcp-dd translate`.
 """
 
 from __future__ import annotations
@@ -25,18 +27,16 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
 
 from clingo import ast
-from clingo.ast import Location, Position
 
-from ...errors import PbcpError, SourceLocation
-from ..lpmln import parse_lpmln
+from ...errors import SourceLocation
+from ..lpmln import Assembly, Weight
 from ..program import LpmlnProgram
 from .declarations import check_declarations
 from .parser import load_pbcp_file, parse_pbcp
 from .printer import format_program
-from .syntax import Span
+from .rules import Rule
 from .translate import Translation, translate_programs
 
 PBCP_SUFFIXES = (".pbcp",)
@@ -57,65 +57,24 @@ def load_pbcp(paths: Sequence[str | Path], constants: Mapping[str, str] | None =
 
 
 def program_of(translation: Translation) -> LpmlnProgram:
-    """Parse a translation with the LPMLN front end and relocate it to the laws."""
-    label = translated_path(translation)
-    try:
-        program = parse_lpmln(translation.text, label)
-    except PbcpError as error:
-        error.location = _relocate_location(error.location, translation, label)
-        raise
-    program = _relocate_program(program, translation, label)
+    """The LPMLN program of a translation: its rules as clingo's AST, located at their laws,
+    assembled as the LPMLN front end assembles a file (the pf declarations' weights
+    becoming soft rules)."""
+    assembly = Assembly({})
+    for statement, rule in translation.statements():
+        assembly.add(statement, None if rule is None or rule.probability is None else _weight(rule, statement))
+    program = assembly.program((translation.label,), {})
     check_declarations(translation)
-    return program
+    return dataclasses.replace(program, sources=translation.sources)
 
 
-def translated_path(translation: Translation) -> str:
-    return f"<translation of {', '.join(translation.sources)}>"
-
-
-def _span_location(span: Span) -> SourceLocation:
-    return span.location()
-
-
-def _relocate_location(location: SourceLocation | None, translation: Translation, label: str) -> SourceLocation | None:
-    if location is None or location.path != label:
-        return location
-    span = translation.span_of(location.line)
-    return _span_location(span) if span is not None else location
-
-
-class _ToLaws(ast.Transformer):
-    """Every AST node's location becomes the span of the law its line was generated from."""
-
-    def __init__(self, translation: Translation, label: str) -> None:
-        self.translation = translation
-        self.label = label
-
-    def visit(self, ast: ast.AST, *args: Any, **kwargs: Any) -> ast.AST:
-        node = ast
-        update = self.visit_children(node)
-        if "location" in node.keys():  # noqa: SIM118 (AST is not a dict)
-            location = node.location
-            span = self.translation.span_of(location.begin.line) if location.begin.filename == self.label else None
-            if span is not None:
-                update["location"] = Location(Position(span.path, span.line, span.column),
-                                              Position(span.path, span.end_line, span.end_column))
-        return node.update(**update)
-
-
-def _relocate_program(program: LpmlnProgram, translation: Translation, label: str) -> LpmlnProgram:
-    to_laws = _ToLaws(translation, label)
-    statements = tuple(to_laws(statement) for statement in program.statements)
-    soft_rules = tuple(
-        dataclasses.replace(rule, location=_relocate_location(rule.location, translation, label) or rule.location)
-        for rule in program.soft_rules
-    )
-    head_locations = {
-        signature: _relocate_location(location, translation, label) or location
-        for signature, location in program.head_locations.items()
-    }
-    return dataclasses.replace(program, statements=statements, soft_rules=soft_rules,
-                               sources=translation.sources, head_locations=head_locations)
+def _weight(rule: Rule, statement: ast.AST) -> Weight:
+    """The weight @log(p) of a pf or initpf declaration's rule, as if it had been written."""
+    assert rule.weight is not None and rule.probability is not None
+    location = statement.location
+    return Weight(rule.weight, rule.weight[len("@log("):-1], SourceLocation(
+        location.begin.filename, location.begin.line, location.begin.column, location.end.line, location.end.column),
+        location.begin.line, location.begin.column, rule.probability)
 
 
 def is_pbcp(path: str | Path) -> bool:
