@@ -46,7 +46,7 @@ def compile_flat(
 
         return compile_compositional(program, discount, progress=progress, deadline=deadline, statistics=statistics)
     if method == "symbolic":
-        from .symbolic import compile_symbolic
+        from .symbolic_flat import compile_symbolic
 
         return compile_symbolic(program, discount, progress=progress, statistics=statistics)
     raise UsageError(f"unknown method {method!r}", notes=["choose one of " + ", ".join(METHODS)])

@@ -13,7 +13,7 @@ from ..errors import AssumptionViolation
 from ..ground.signature import Constant
 from ..lang.program import LpmlnProgram
 from . import violations
-from .engine import ConstantSlots
+from .decoder import ConstantSlots
 
 Satisfiable = Callable[[list[int]], bool]
 

@@ -48,18 +48,20 @@ from ..lang.program import LpmlnProgram
 from ..model.flat import FlatPomdp
 from ..progress import QUIET, Progress
 from .canonical import concurrency_violation
-from .definition import assemble
-from .engine import (
+from .decoder import (
     O1,
     PF,
     S0,
     S1,
     ConstantSlots,
-    D1Accumulator,
     Decoder,
+    symbol_rep,
+)
+from .definition import assemble
+from .engine import (
+    D1Accumulator,
     require_d1_models,
     solve_models,
-    symbol_rep,
     warn_never_executable,
 )
 from .enumerate import analyse_d0, feed, initial_weights

@@ -23,10 +23,7 @@ from ..lang.program import LpmlnProgram
 from ..model.flat import FlatPomdp
 from ..progress import QUIET, Progress
 from . import violations
-from .definition import assemble
-from .engine import (
-    D0_HINT,
-    D0_WITHOUT_MODELS,
+from .decoder import (
     INITPF,
     O0,
     O1,
@@ -34,9 +31,14 @@ from .engine import (
     S0,
     S1,
     ConstantSlots,
-    D1Accumulator,
     Decoder,
     Weight,
+)
+from .definition import assemble
+from .engine import (
+    D0_HINT,
+    D0_WITHOUT_MODELS,
+    D1Accumulator,
     decode_all,
     require_d1_models,
     solve_models,

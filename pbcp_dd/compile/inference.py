@@ -18,7 +18,8 @@ from ..errors import InputError
 from ..ground.grounder import Grounding
 from ..lang.program import UNSAT_PREDICATE, LpmlnProgram
 from ..progress import QUIET, Progress
-from .engine import solve_models, symbol_rep
+from .decoder import symbol_rep
+from .engine import solve_models
 
 
 @dataclass(frozen=True)

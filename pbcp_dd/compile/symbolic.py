@@ -27,7 +27,7 @@ import numpy as np
 from dd.cudd import Function
 
 from ..diagrams.add import AddManager, Node
-from ..diagrams.answer_sets import bdd_level, conjoin, threshold
+from ..diagrams.bdd_ops import bdd_level, conjoin, threshold
 from ..diagrams.counting import BlockWalker, KeptBlock, add_to_bdd, weighted_count
 from ..errors import InputError
 from ..ground.grounder import Grounding
@@ -38,10 +38,7 @@ from ..model.flat import FlatPomdp
 from ..progress import QUIET, Progress
 from . import violations
 from .canonical import concurrency_violation, lexmin
-from .definition import weights_underflow
-from .engine import (
-    D0_HINT,
-    D0_WITHOUT_MODELS,
+from .decoder import (
     INITPF,
     O0,
     O1,
@@ -51,6 +48,11 @@ from .engine import (
     ConstantSlots,
     Decoder,
     canonical_input_error,
+)
+from .definition import weights_underflow
+from .engine import (
+    D0_HINT,
+    D0_WITHOUT_MODELS,
     require_d0_models,
     require_d1_models,
     warn_never_executable,
@@ -590,16 +592,4 @@ def _add_name(constant: Constant, step: int) -> str:
     return f"{constant.kind.prefix}{constant}@{step}"
 
 
-def compile_symbolic(
-    program: LpmlnProgram,
-    discount: float,
-    *,
-    progress: Progress = QUIET,
-    statistics: Callable[[str, int], None] | Callable[[str, float], None] | None = None,
-) -> FlatPomdp:
-    """Definition 1 by weighted counting on diagrams (the flat model)."""
-    compilation = SymbolicCompilation(program, progress=progress, statistics=statistics)
-    return compilation.flat(discount)
-
-
-__all__ = ["NA", "O1", "PF", "S1", "CompiledProgram", "Diagrams", "SymbolicCompilation", "compile_symbolic"]
+__all__ = ["NA", "O1", "PF", "S1", "CompiledProgram", "Diagrams", "SymbolicCompilation"]

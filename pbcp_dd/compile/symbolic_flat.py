@@ -3,19 +3,19 @@ T, O and R read off the diagrams (the factored model is :mod:`pbcp_dd.compile.fa
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Callable
 
 import numpy as np
 
 from ..errors import ModelError
+from ..lang.program import LpmlnProgram
 from ..memory import guarded
 from ..model.flat import FlatPomdp
 from ..model.sparse import SparseTensor3
+from ..progress import QUIET, Progress
 from .room import check_flat_room
+from .symbolic import SymbolicCompilation
 from .vocabulary import Vocabulary, action_name
-
-if TYPE_CHECKING:
-    from .symbolic import SymbolicCompilation
 
 
 @guarded("the flat POMDP (every state, observation and entry of T, O and R)")
@@ -125,3 +125,15 @@ def flat_model(compilation: SymbolicCompilation, discount: float) -> FlatPomdp:
         observation_constants=tuple(str(c) for c in vocabulary.observation_constants),
         notes=tuple(compilation.d1.signature.warnings),
     )
+
+
+def compile_symbolic(
+    program: LpmlnProgram,
+    discount: float,
+    *,
+    progress: Progress = QUIET,
+    statistics: Callable[[str, int], None] | Callable[[str, float], None] | None = None,
+) -> FlatPomdp:
+    """Definition 1 by weighted counting on diagrams (the flat model)."""
+    compilation = SymbolicCompilation(program, progress=progress, statistics=statistics)
+    return compilation.flat(discount)

@@ -12,7 +12,7 @@ from clingo.symbol import Symbol
 
 from ..ground.program import Atom, GroundProgram, GroundRule, GroundWeightRule
 from ..ground.signature import Constant, ConstantAtom, Kind, Signature, UtilityAtom
-from .engine import ConstantSlots
+from .decoder import ConstantSlots
 from .programs import CompiledProgram
 from .vocabulary import Action
 

@@ -48,7 +48,7 @@ from .laws import (
 from .vocabulary import Action, ValueTuple, action_name
 
 if TYPE_CHECKING:
-    from .engine import ConstantSlots
+    from .decoder import ConstantSlots
 
 EVERY_STATE = ("every action must be executable in every state, for every value of the pf constants "
                "(a `nonexecutable` law or a constraint across steps breaks this)")

@@ -8,9 +8,9 @@ one level, not ten Boolean ones, and a diagram is 0 nowhere it should not be (no
 one-hot codes).
 
 Nodes are plain integers owned by an :class:`AddManager`; operations are manager methods
-with memo tables.  :class:`Add` wraps a node with operators for code that prefers
-``f + g`` (beliefs and alpha vectors in the solver).  The manager lives as long as one
-compilation or solver run; nothing is garbage collected before, unless its owner calls
+with memo tables (:class:`pbcp_dd.diagrams.add_operators.Add` wraps a node with operators
+for code that prefers ``f + g``).  The manager lives as long as one compilation or solver
+run; nothing is garbage collected before, unless its owner calls
 :meth:`AddManager.collect` with the roots it still needs.
 """
 
@@ -138,9 +138,6 @@ class AddManager:
         return self.node(var, [self.constant(v) for v in values])
 
     # --- inspection ---------------------------------------------------------------------
-
-    def is_terminal(self, f: Node) -> bool:
-        return self._var[f] == _TERMINAL
 
     def value(self, f: Node) -> float:
         """The value of a terminal."""
@@ -322,9 +319,6 @@ class AddManager:
 
     def max_value(self, f: Node) -> float:
         return max(self.terminal_values(f))
-
-    def min_value(self, f: Node) -> float:
-        return min(self.terminal_values(f))
 
     def max_abs_difference(self, f: Node, g: Node) -> float:
         """max |f - g| over all assignments."""
@@ -600,69 +594,3 @@ class AddManager:
         self._cache.clear()
         self._unary.clear()
         self._magnitude.clear()
-
-
-class Add:
-    """A diagram with its manager, for arithmetic with operators."""
-
-    __slots__ = ("manager", "node")
-
-    def __init__(self, manager: AddManager, node: Node) -> None:
-        self.manager = manager
-        self.node = node
-
-    def _other(self, other: Add | float) -> Node:
-        if isinstance(other, Add):
-            if other.manager is not self.manager:
-                raise ValueError("diagrams of different managers")
-            return other.node
-        return self.manager.constant(float(other))
-
-    def __add__(self, other: Add | float) -> Add:
-        return Add(self.manager, self.manager.add(self.node, self._other(other)))
-
-    __radd__ = __add__
-
-    def __mul__(self, other: Add | float) -> Add:
-        return Add(self.manager, self.manager.multiply(self.node, self._other(other)))
-
-    __rmul__ = __mul__
-
-    def __sub__(self, other: Add | float) -> Add:
-        return Add(self.manager, self.manager.subtract(self.node, self._other(other)))
-
-    def __rsub__(self, other: Add | float) -> Add:
-        return Add(self.manager, self.manager.subtract(self._other(other), self.node))
-
-    def __truediv__(self, other: Add | float) -> Add:
-        return Add(self.manager, self.manager.divide(self.node, self._other(other)))
-
-    def __neg__(self) -> Add:
-        return Add(self.manager, self.manager.scale(self.node, -1.0))
-
-    def __eq__(self, other: object) -> bool:
-        return isinstance(other, Add) and other.manager is self.manager and other.node == self.node
-
-    def __hash__(self) -> int:
-        return hash((id(self.manager), self.node))
-
-    def maximum(self, other: Add | float) -> Add:
-        return Add(self.manager, self.manager.maximum(self.node, self._other(other)))
-
-    def minimum(self, other: Add | float) -> Add:
-        return Add(self.manager, self.manager.minimum(self.node, self._other(other)))
-
-    def sum_out(self, *names: str) -> Add:
-        return Add(self.manager, self.manager.sum_out(self.node, [self.manager.variable(n) for n in names]))
-
-    def max_out(self, *names: str) -> Add:
-        return Add(self.manager, self.manager.max_out(self.node, [self.manager.variable(n) for n in names]))
-
-    def restrict(self, **values: int) -> Add:
-        return Add(self.manager, self.manager.restrict(self.node, {self.manager.variable(n): v for n, v in values.items()}))
-
-    def __call__(self, **values: int) -> float:
-        return self.manager.evaluate(self.node, {self.manager.variable(n): v for n, v in values.items()})
-
-    def __repr__(self) -> str:
-        return f"Add(node={self.node}, size={self.manager.size(self.node)})"

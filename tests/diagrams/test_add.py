@@ -8,7 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from pbcp_dd.diagrams.add import ADD, DIV, MAX, MIN, MUL, SUB, Add, AddManager
+from pbcp_dd.diagrams.add import ADD, DIV, MAX, MIN, MUL, SUB, AddManager
+from pbcp_dd.diagrams.add_operators import Add
 from tests.conftest import examples
 
 SIZES = (2, 3, 2)

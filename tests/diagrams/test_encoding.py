@@ -3,6 +3,7 @@ assumed, and the same answer sets, counts and models as the one-hot atoms."""
 
 from __future__ import annotations
 
+import gc
 from pathlib import Path
 
 import numpy as np
@@ -179,5 +180,7 @@ def test_a_constant_without_a_value_keeps_its_error() -> None:
             return str(error)
         raise AssertionError("the program gives X no value at step 1 and must be refused")
 
-    assert message(True) == message(False)
-    assert "gives fluent X no value at step 1" in message(True)
+    encoded, one_hot = message(True), message(False)
+    gc.collect()  # the tracebacks' frames hold BDDs: free them before CUDD's managers go
+    assert encoded == one_hot
+    assert "gives fluent X no value at step 1" in encoded
