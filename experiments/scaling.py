@@ -7,8 +7,8 @@ CPU seconds and peak resident memory), stopped at ``--cap`` seconds (default 600
 issue's 10 minutes) or ``--memory-gib``:
 
 * the dialog (``encodings/dialog/dialog.pbcp``) from 2i2p2r to 20i20p20r;
-* a deterministic corridor of N cells (no pf constant: the case where enumeration has
-  few models per state);
+* the deterministic corridor of N cells (``encodings/corridor/corridor.pbcp``, no pf
+  constant: the case where enumeration has few models per state);
 * RockSample(n, k) (``encodings/rocksample/rocksample.pbcp``), rocks at cells drawn with a
   fixed seed, the robot starting in the middle of the west column.
 
@@ -63,19 +63,6 @@ SIZES: dict[str, tuple[str, ...]] = {
 }
 QUICK_SIZES: dict[str, tuple[str, ...]] = {"dialog": ("2i2p2r",), "corridor": ("10", "20"), "rocksample": ("3x2",)}
 
-CORRIDOR = """\
-:- sorts cell.
-:- objects 1..{n} :: cell.
-:- constants Pos :: inertialFluent(cell); Left, Right :: exogenousAction.
-:- variables c, c1 :: cell.
-noconcurrency.
-caused Pos = c1 after Right & Pos = c where c1 = c + 1.
-caused Pos = c1 after Left & Pos = c where c1 = c - 1.
-reward 1 if Pos = {n} after Right.
-"""
-"""The corridor of N cells (pBC+): Left and Right move the robot, the east end pays."""
-
-
 def rocksample_map(n: int, k: int, seed: int = 0) -> str:
     """An elaboration of rocksample.pbcp: an n x n grid, k rocks at distinct cells drawn
     with `seed`, the robot at (0, n // 2) (RockSample(7, 8) keeps SARSOP's own map)."""
@@ -93,9 +80,7 @@ def inputs(family: str, size: str, directory: Path) -> tuple[list[Path], dict[st
         i, p, r = (int(x) for x in size.replace("i", " ").replace("p", " ").replace("r", "").split())
         return [ENCODINGS / "dialog" / "dialog.pbcp"], {"n_items": str(i), "n_persons": str(p), "n_rooms": str(r)}
     if family == "corridor":
-        path = directory / "corridor.pbcp"
-        path.write_text(CORRIDOR.format(n=int(size)))
-        return [path], {}
+        return [ENCODINGS / "corridor" / "corridor.pbcp"], {"n": size}
     if family == "rocksample":
         n, k = (int(x) for x in size.split("x"))
         files = [ENCODINGS / "rocksample" / "rocksample.pbcp"]

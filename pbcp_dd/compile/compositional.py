@@ -42,17 +42,13 @@ from ..ground.signature import (
     Signature,
     SoftAtom,
     UtilityAtom,
-    classify,
 )
 from ..lang.program import LpmlnProgram
 from ..model.flat import FlatPomdp
 from ..progress import QUIET, Progress
 from .canonical import concurrency_violation
 from .decoder import (
-    O1,
-    PF,
     S0,
-    S1,
     ConstantSlots,
     Decoder,
     symbol_rep,
@@ -60,12 +56,10 @@ from .decoder import (
 from .definition import assemble
 from .engine import (
     D1Accumulator,
-    require_d1_models,
     solve_models,
     warn_never_executable,
 )
-from .enumerate import analyse_d0, feed, initial_weights
-from .rigid import check_rigid_constants
+from .enumerate import feed, prepare_d1
 from .vocabulary import Action, ValueTuple, action_name, sort_actions
 
 
@@ -332,15 +326,9 @@ def compile_compositional(
     statistics: Callable[[str, int], None] | None = None,
 ) -> FlatPomdp:
     """Definition 1 by enumerating D1 per group of actions (see the module docstring)."""
-    d0 = analyse_d0(program, progress, deadline)
-    initial = initial_weights(program, d0, progress, deadline)
-    grounding = Grounding(program, 1)
-    check_rigid_constants(grounding, "D1")
-    require_d1_models(grounding)
+    setup = prepare_d1(program, progress, deadline)
+    d0, initial, grounding, signature, decoder = setup.d0, setup.initial, setup.grounding, setup.signature, setup.decoder
     ground = grounding.program
-    signature = classify(ground, program)
-    decoder = Decoder.build("D1", signature, program, d0.fluents, d0.observations,
-                            required={S0, S1, O1, PF}, utility_step=1)
     actions = action_atoms(signature)
     check_no_concurrency(grounding, actions, d0.fluents, decoder, sorted(d0.states))
     structure = _Structure(ground, signature, actions)

@@ -18,7 +18,7 @@ import clingo
 
 from ..errors import InputError
 from ..ground.grounder import Grounding
-from ..ground.signature import Kind, classify
+from ..ground.signature import Kind, Signature, classify
 from ..lang.program import LpmlnProgram
 from ..model.flat import FlatPomdp
 from ..progress import QUIET, Progress
@@ -138,6 +138,31 @@ def check_initpf_coverage(program: LpmlnProgram, chosen: dict[tuple[int, ...], s
             raise violations.no_initial_state(program, values, initpfs)
 
 
+@dataclass(frozen=True)
+class D1Setup:
+    """Where both enumerating methods start: D0's states and observations, b0's weights, and
+    D1 grounded (rigid constants checked, some model), classified and with its decoder."""
+
+    d0: D0Result
+    initial: dict[ValueTuple, Weight]
+    grounding: Grounding
+    signature: Signature
+    decoder: Decoder
+
+
+def prepare_d1(program: LpmlnProgram, progress: Progress = QUIET, deadline: float | None = None) -> D1Setup:
+    """D0 and D_init ∪ D0 enumerated, D1 grounded and checked (see :class:`D1Setup`)."""
+    d0 = analyse_d0(program, progress, deadline)
+    initial = initial_weights(program, d0, progress, deadline)
+    grounding = Grounding(program, 1)
+    check_rigid_constants(grounding, "D1")
+    require_d1_models(grounding)
+    signature = classify(grounding.program, program)
+    decoder = Decoder.build("D1", signature, program, d0.fluents, d0.observations,
+                            required={S0, S1, O1, PF}, utility_step=1)
+    return D1Setup(d0, initial, grounding, signature, decoder)
+
+
 def compile_enumerate(
     program: LpmlnProgram,
     discount: float,
@@ -147,14 +172,8 @@ def compile_enumerate(
     statistics: Callable[[str, int], None] | None = None,
 ) -> FlatPomdp:
     """Definition 1 by enumerating all stable models of D0, D1 and D_init ∪ D0."""
-    d0 = analyse_d0(program, progress, deadline)
-    initial = initial_weights(program, d0, progress, deadline)
-    grounding = Grounding(program, 1)
-    check_rigid_constants(grounding, "D1")
-    require_d1_models(grounding)
-    signature = classify(grounding.program, program)
-    decoder = Decoder.build("D1", signature, program, d0.fluents, d0.observations,
-                            required={S0, S1, O1, PF}, utility_step=1)
+    setup = prepare_d1(program, progress, deadline)
+    d0, initial, grounding, signature, decoder = setup.d0, setup.initial, setup.grounding, setup.signature, setup.decoder
     # Assumption 1 first, by one solver call: a program whose every model has two actions
     # (the prototype's group files read as one program) would otherwise be listed in full
     from .compositional import action_atoms, check_no_concurrency

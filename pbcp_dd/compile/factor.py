@@ -24,9 +24,10 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import networkx as nx
 import numpy as np
 import numpy.typing as npt
 
@@ -49,23 +50,6 @@ class _Group:
     combos: tuple[tuple[int, ...], ...]  # valid value combinations of the members
 
 
-def _union_find_groups(n: int, dependent: Sequence[tuple[int, int]]) -> list[list[int]]:
-    parent = list(range(n))
-
-    def find(x: int) -> int:
-        while parent[x] != x:
-            parent[x] = parent[parent[x]]
-            x = parent[x]
-        return x
-
-    for i, j in dependent:
-        parent[find(i)] = find(j)
-    groups: dict[int, list[int]] = {}
-    for i in range(n):
-        groups.setdefault(find(i), []).append(i)
-    return sorted(groups.values())
-
-
 def independent_groups(manager: AddManager, joint: Node, variables: Sequence[int]) -> list[list[int]]:
     """The finest partition of `variables` (positions) whose marginals multiply to `joint`.
 
@@ -86,25 +70,10 @@ def independent_groups(manager: AddManager, joint: Node, variables: Sequence[int
         pair = marginal([i, j])
         if manager.max_abs_difference(pair, manager.multiply(singles[i], singles[j])) > TOLERANCE:
             dependent.append((i, j))
-    groups = _union_find_groups(n, dependent)
-    while len(groups) > 1:
-        product = manager.one
-        for group in groups:
-            product = manager.multiply(product, marginal(group))
-        if manager.max_abs_difference(product, joint) <= TOLERANCE:
-            break
-        # not mutually independent although pairwise so: merge the first two that fail
-        merged = False
-        for a, b in itertools.combinations(range(len(groups)), 2):
-            both = groups[a] + groups[b]
-            if manager.max_abs_difference(marginal(both), manager.multiply(marginal(groups[a]), marginal(groups[b]))) > TOLERANCE:
-                groups = [g for k, g in enumerate(groups) if k not in (a, b)] + [sorted(both)]
-                merged = True
-                break
-        if not merged:
-            groups = [sorted(itertools.chain.from_iterable(groups))]
-        groups.sort()
-    return groups
+    graph = nx.Graph()
+    graph.add_nodes_from(range(n))
+    graph.add_edges_from(dependent)
+    return _coarsen(manager, joint, marginal, [sorted(c) for c in nx.connected_components(graph)])
 
 
 def product_groups(manager: AddManager, mask: Node, variables: Sequence[int], groups: list[list[int]]) -> list[list[int]]:
@@ -117,23 +86,29 @@ def product_groups(manager: AddManager, mask: Node, variables: Sequence[int], gr
     def projection(keep: Sequence[int]) -> Node:
         return manager.threshold(manager.sum_out(mask, [variables[i] for i in range(n) if i not in keep]))
 
-    groups = sorted(sorted(g) for g in groups)
-    while len(groups) > 1:
+    return _coarsen(manager, mask, projection, groups)
+
+
+def _coarsen(manager: AddManager, target: Node, part: Callable[[Sequence[int]], Node],
+             groups: Sequence[Sequence[int]]) -> list[list[int]]:
+    """Merge `groups` until `target` is the product of its parts on them: each round merges
+    the first pair whose joint part is not the product of their parts (all, if none is)."""
+    merged_groups = sorted(sorted(g) for g in groups)
+    while len(merged_groups) > 1:
         product = manager.one
-        for group in groups:
-            product = manager.multiply(product, projection(group))
-        if manager.max_abs_difference(product, mask) <= TOLERANCE:
+        for group in merged_groups:
+            product = manager.multiply(product, part(group))
+        if manager.max_abs_difference(product, target) <= TOLERANCE:
             break
-        merged = False
-        for a, b in itertools.combinations(range(len(groups)), 2):
-            both = groups[a] + groups[b]
-            if manager.max_abs_difference(projection(both), manager.multiply(projection(groups[a]), projection(groups[b]))) > TOLERANCE:
-                groups = sorted([g for k, g in enumerate(groups) if k not in (a, b)] + [sorted(both)])
-                merged = True
+        for a, b in itertools.combinations(range(len(merged_groups)), 2):
+            both = merged_groups[a] + merged_groups[b]
+            joint = manager.multiply(part(merged_groups[a]), part(merged_groups[b]))
+            if manager.max_abs_difference(part(both), joint) > TOLERANCE:
+                merged_groups = sorted([g for k, g in enumerate(merged_groups) if k not in (a, b)] + [sorted(both)])
                 break
-        if not merged:
-            groups = [sorted(itertools.chain.from_iterable(groups))]
-    return groups
+        else:
+            merged_groups = [sorted(itertools.chain.from_iterable(merged_groups))]
+    return merged_groups
 
 
 def reduce_parents(

@@ -157,8 +157,9 @@ class AddManager:
         """Nodes ever created by this manager."""
         return len(self._var)
 
-    def size(self, *roots: Node) -> int:
-        """Nodes reachable from `roots` (terminals included)."""
+    def reachable(self, *roots: Node) -> set[Node]:
+        """The nodes reachable from `roots`, terminals included (each wide node's children
+        once: a cell of 1000 values has a few distinct ones)."""
         seen: set[Node] = set()
         stack = list(roots)
         while stack:
@@ -166,23 +167,16 @@ class AddManager:
             if f in seen:
                 continue
             seen.add(f)
-            stack.extend(self._children[f])
-        return len(seen)
+            stack.extend(set(self._children[f]) - seen)
+        return seen
+
+    def size(self, *roots: Node) -> int:
+        """Nodes reachable from `roots` (terminals included)."""
+        return len(self.reachable(*roots))
 
     def support(self, f: Node) -> set[Var]:
         """The variables tested in `f`."""
-        seen: set[Node] = set()
-        found: set[Var] = set()
-        stack = [f]
-        while stack:
-            g = stack.pop()
-            if g in seen:
-                continue
-            seen.add(g)
-            if self._var[g] != _TERMINAL:
-                found.add(self._var[g])
-                stack.extend(self._children[g])
-        return found
+        return {self._var[g] for g in self.reachable(f)} - {_TERMINAL}
 
     def evaluate(self, f: Node, assignment: Mapping[Var, int]) -> float:
         """The value of `f` under a full assignment of the variables it tests."""
@@ -192,19 +186,7 @@ class AddManager:
 
     def terminal_values(self, f: Node) -> set[float]:
         """The distinct values `f` takes."""
-        values: set[float] = set()
-        seen: set[Node] = set()
-        stack = [f]
-        while stack:
-            g = stack.pop()
-            if g in seen:
-                continue
-            seen.add(g)
-            if self._var[g] == _TERMINAL:
-                values.add(self._value[g])
-            else:
-                stack.extend(self._children[g])
-        return values
+        return {self._value[g] for g in self.reachable(f) if self._var[g] == _TERMINAL}
 
     # --- apply ------------------------------------------------------------------------
 
@@ -557,14 +539,7 @@ class AddManager:
         long iteration that keeps only its current diagrams runs in bounded memory.  Node
         numbers held elsewhere become invalid: translate them through the returned mapping.
         Variables stay declared."""
-        keep: set[Node] = {self.zero, self.one}
-        stack = list(roots)
-        while stack:
-            g = stack.pop()
-            if g in keep:
-                continue
-            keep.add(g)
-            stack.extend(self._children[g])
+        keep = self.reachable(self.zero, self.one, *roots)
         mapping: dict[Node, Node] = {}
         var: list[int] = []
         children: list[tuple[Node, ...]] = []

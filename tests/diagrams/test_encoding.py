@@ -120,26 +120,12 @@ def test_random_value_programs_have_clingo_s_answer_sets_either_way(text: str) -
     assert encoded == clingo == one_hot, text
 
 
-CORRIDOR = """\
-:- sorts cell.
-:- objects 1..{n} :: cell.
-:- constants Pos :: inertialFluent(cell); Left, Right :: exogenousAction.
-:- variables c, c1 :: cell.
-noconcurrency.
-caused Pos = c1 after Right & Pos = c where c1 = c + 1.
-caused Pos = c1 after Left & Pos = c where c1 = c - 1.
-reward 1 if Pos = {n} after Right.
-"""
-
-
-def test_a_move_over_many_cells_is_a_bdd_linear_in_the_cells(tmp_path: Path) -> None:
+def test_a_move_over_many_cells_is_a_bdd_linear_in_the_cells() -> None:
     """One-hot, the corridor's D1 had n² nodes (104,651 at 320 cells); encoded, each cell
     costs a few nodes per bit."""
     sizes = {}
     for n in (64, 256):
-        path = tmp_path / f"corridor{n}.pbcp"
-        path.write_text(CORRIDOR.format(n=n))
-        compilation = SymbolicCompilation(load_program([path]))
+        compilation = SymbolicCompilation(load_program([ENCODINGS / "corridor" / "corridor.pbcp"], {"n": str(n)}))
         sizes[n] = compilation.d1.answer_sets.node_count
         assert compilation.d1.answer_sets.variable_count < 40
     assert sizes[256] < 12 * 256 and sizes[256] < 6 * sizes[64]

@@ -21,6 +21,7 @@ from pbcp_dd.model.factored import flatten
 from tests.conftest import DIALOG, TIGER, TWO_TIGERS
 
 GOLDEN = Path(__file__).parent / "golden"
+CORRIDOR = Path(__file__).resolve().parents[2] / "encodings" / "corridor" / "corridor.pbcp"
 
 
 def compiled(path: Path, **constants: str):
@@ -68,26 +69,12 @@ def test_large_action_sets_use_defaults_and_overrides() -> None:
         assert getattr(back, name).max_abs_difference(getattr(reference, name)) <= 1e-12, name
 
 
-CORRIDOR = """\
-:- sorts cell.
-:- objects 1..{n} :: cell.
-:- constants Pos :: inertialFluent(cell); Left, Right :: exogenousAction.
-:- variables c, c1 :: cell.
-noconcurrency.
-caused Pos = c1 after Right & Pos = c where c1 = c + 1.
-caused Pos = c1 after Left & Pos = c where c1 = c - 1.
-reward 1 if Pos = {n} after Right.
-"""
-
-
-def test_large_sparse_tables_are_written_entry_by_entry(tmp_path: Path) -> None:
+def test_large_sparse_tables_are_written_entry_by_entry() -> None:
     """A deterministic move over 300 cells: one entry per nonzero probability, 900 in all,
     not 270,000 numbers, and the reader gets the same model back."""
-    path = tmp_path / "corridor.pbcp"
-    path.write_text(CORRIDOR.format(n=300))
     from pbcp_dd.frontend import load_program
 
-    factored = factored_model(SymbolicCompilation(load_program([path])), 0.95)
+    factored = factored_model(SymbolicCompilation(load_program([CORRIDOR], {"n": "300"})), 0.95)
     out = io.StringIO()
     write_pomdpx(factored, out)
     text = out.getvalue()
