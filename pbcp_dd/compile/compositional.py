@@ -35,7 +35,6 @@ import clingo
 from ..ground.grounder import Grounding
 from ..ground.program import Atom, GroundProgram, GroundRule, GroundWeightRule
 from ..ground.signature import (
-    TRUE,
     Constant,
     ConstantAtom,
     Kind,
@@ -84,13 +83,7 @@ def action_atoms(signature: Signature) -> list[ActionAtoms]:
     """The step-0 atoms of every action constant, in canonical order."""
     result = []
     for constant in signature.of_kind(Kind.ACTION):
-        atoms = signature.constant_atoms(constant, 0)
-        if constant.by_presence:
-            result.append(ActionAtoms(constant, atoms.get(TRUE), None))
-        else:
-            true = next((a for v, a in atoms.items() if str(v) == "t"), None)
-            false = next((a for v, a in atoms.items() if str(v) == "f"), None)
-            result.append(ActionAtoms(constant, true, false))
+        result.append(ActionAtoms(constant, *signature.action_atoms(constant)))
     return result
 
 

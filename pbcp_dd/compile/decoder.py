@@ -19,7 +19,7 @@ from clingo.symbol import Symbol
 from ..errors import InputError
 from ..ground.signature import Constant, ConstantAtom, Kind, Signature, SoftAtom, UtilityAtom
 from ..lang.program import LpmlnProgram
-from .vocabulary import Action
+from .vocabulary import Action, domains_of
 
 S0, S1, O0, O1, ACT, PF, INITPF, UTILITY, SOFT, UNKNOWN_VALUE = range(10)
 _VALUE_SLOTS = (S0, S1, O0, O1, PF, INITPF)
@@ -131,8 +131,8 @@ class Decoder:
     ) -> Decoder:
         """Build the table; `required` are the slots (S0, S1, O0, O1, PF, INITPF) that must
         have exactly one value per constant in every model."""
-        pfs = ConstantSlots(*_constants(signature, Kind.PF))
-        initpfs = ConstantSlots(*_constants(signature, Kind.INITPF))
+        pfs = ConstantSlots(*domains_of(signature, Kind.PF))
+        initpfs = ConstantSlots(*domains_of(signature, Kind.INITPF))
         decoder = Decoder(program_name, fluents, observations, pfs, initpfs, required_slots=frozenset(required))
         slots_of = {S0: fluents, S1: fluents, O0: observations, O1: observations, PF: pfs, INITPF: initpfs}
         positions = {slot: {c: i for i, c in enumerate(slots.constants)} for slot, slots in slots_of.items()}
@@ -273,11 +273,6 @@ class Decoder:
             weight = float(np.prod(factors))
         self.weight_cache[key] = weight
         return weight
-
-
-def _constants(signature: Signature, kind: Kind) -> tuple[tuple[Constant, ...], tuple[tuple[Symbol, ...], ...]]:
-    constants = signature.of_kind(kind)
-    return constants, tuple(signature.domains[c] for c in constants)
 
 
 def canonical_input_error(decoder: Decoder, satisfiable: Callable[[list[int]], bool]) -> InputError | None:

@@ -194,7 +194,7 @@ def compile_program(name: str, grounding: Grounding, source: LpmlnProgram, exclu
     actions = {a for a, r in signature.roles.items() if isinstance(r, ConstantAtom) and r.constant.kind == Kind.ACTION}
     # the actions, then each fluent's and observation constant's values at one step
     care = [actions, *(set(block.atoms) for block in order.blocks
-                       if block.kind in (Kind.FLUENT.value, Kind.OBSERVATION.value) and len(block.atoms) > 1)]
+                       if block.holds(Kind.FLUENT, Kind.OBSERVATION) and len(block.atoms) > 1)]
     answer_sets = build_answer_sets(grounding.program, order, excluded=excluded, care=care,
                                     determined=determined or {}, name=name, encode=encode_values)
     return CompiledProgram(name, grounding, signature, order, answer_sets, excluded)

@@ -13,6 +13,7 @@ from collections import defaultdict
 import clingo
 from clingo.symbol import Symbol
 
+from ..consequences import consequences
 from ..errors import AssumptionViolation
 from ..ground.grounder import Grounding
 from ..ground.signature import RIGID_PREFIX
@@ -29,10 +30,10 @@ def check_rigid_constants(grounding: Grounding, label: str) -> dict[Symbol, bool
     rigid = [a.symbol for a in control.symbolic_atoms if _is_rigid(a.symbol)]
     if not rigid:
         return {}
-    brave = _consequences(control, "brave")
+    brave = consequences(control, "brave")
     if brave is None:
         return {}  # no stable model at all: reported by the compilers with more context
-    cautious = _consequences(control, "cautious") or set()
+    cautious = consequences(control, "cautious") or set()
     by_constant: dict[tuple[str, tuple[Symbol, ...]], set[Symbol]] = defaultdict(set)
     undetermined: set[tuple[str, tuple[Symbol, ...]]] = set()
     for symbol in rigid:
@@ -59,20 +60,3 @@ def check_rigid_constants(grounding: Grounding, label: str) -> dict[Symbol, bool
 def _is_rigid(symbol: Symbol) -> bool:
     return (symbol.type == clingo.SymbolType.Function and symbol.name.startswith(RIGID_PREFIX)
             and len(symbol.name) > len(RIGID_PREFIX) and len(symbol.arguments) >= 1)
-
-
-def _consequences(control: clingo.Control, mode: str) -> set[Symbol] | None:
-    """The brave or cautious consequences (as symbols), or None without a stable model."""
-    configuration = control.configuration.solve
-    previous_mode, previous_models = configuration.enum_mode, configuration.models  # type: ignore[union-attr]
-    configuration.enum_mode = mode  # type: ignore[union-attr]
-    configuration.models = 0  # type: ignore[union-attr]
-    last: set[Symbol] | None = None
-    try:
-        with control.solve(yield_=True) as handle:
-            for model in handle:
-                last = set(model.symbols(atoms=True))
-    finally:
-        configuration.enum_mode = previous_mode  # type: ignore[union-attr]
-        configuration.models = previous_models  # type: ignore[union-attr]
-    return last

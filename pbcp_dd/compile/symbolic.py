@@ -29,9 +29,10 @@ from dd.cudd import Function
 from ..diagrams.add import AddManager, Node
 from ..diagrams.bdd_ops import bdd_level, conjoin, threshold
 from ..diagrams.counting import BlockWalker, KeptBlock, add_to_bdd, weighted_count
+from ..diagrams.order import BlockKind
 from ..errors import InputError
 from ..ground.grounder import Grounding
-from ..ground.signature import TRUE, Constant, Kind, classify
+from ..ground.signature import Constant, Kind, classify
 from ..lang.program import LpmlnProgram
 from ..memory import guarded
 from ..model.flat import FlatPomdp
@@ -279,12 +280,12 @@ class _DiagramBuilder:
         manager = AddManager()
         wanted: list[tuple[str, int]] = []
         for block in self.d1.order.blocks:
-            if block.kind == "actions":
+            if block.kind is BlockKind.ACTIONS:
                 wanted.append(("action", max(1, len(self.actions))))
-            elif block.constant is not None and block.kind in (Kind.FLUENT.value, Kind.OBSERVATION.value):
-                if block.kind == Kind.OBSERVATION.value and block.step != 1:
+            elif block.constant is not None and block.holds(Kind.FLUENT, Kind.OBSERVATION):
+                if block.holds(Kind.OBSERVATION) and block.step != 1:
                     continue
-                slots = self.fluents if block.kind == Kind.FLUENT.value else self.observations_slots
+                slots = self.fluents if block.holds(Kind.FLUENT) else self.observations_slots
                 if block.constant in slots.constants:
                     wanted.append((_add_name(block.constant, block.step),
                                    len(slots.domains[slots.constants.index(block.constant)])))
@@ -568,12 +569,7 @@ class _DiagramBuilder:
         signature = self.d1.signature
         triples: list[tuple[Constant, int | None, int | None]] = []
         for constant in signature.of_kind(Kind.ACTION):
-            by_value = signature.constant_atoms(constant, 0)
-            if constant.by_presence:
-                triples.append((constant, by_value.get(TRUE), None))
-            else:
-                triples.append((constant, next((a for v, a in by_value.items() if str(v) == "t"), None),
-                                next((a for v, a in by_value.items() if str(v) == "f"), None)))
+            triples.append((constant, *signature.action_atoms(constant)))
         return triples
 
     def _obs_now_vars(self) -> list[int]:

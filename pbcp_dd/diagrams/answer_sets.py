@@ -34,7 +34,7 @@ from ..ground.program import Atom, GroundProgram, GroundRule, GroundWeightRule
 from ..memory import Growth, bdd_memory_cap, guard, quiet_cudd, stack_room
 from .bdd_ops import bdd_level, conjoin, threshold
 from .encoding import ValueCode, exactly_one_blocks
-from .order import ACTION_BLOCK, VariableOrder
+from .order import BlockKind, VariableOrder
 
 Rule = GroundRule | GroundWeightRule
 
@@ -209,7 +209,7 @@ def _largest_constants(order: VariableOrder, count: int = 3) -> str:
     atoms: dict[str, int] = defaultdict(int)
     for block in order.blocks:
         if block.constant is not None:
-            atoms[f"{block.kind} {block.constant.name}"] += len(block.atoms)
+            atoms[f"{block.constant.kind.description} {block.constant.name}"] += len(block.atoms)
     ranked = sorted(atoms.items(), key=lambda item: -item[1])[:count]
     return ", ".join(f"{constant} ({n:,} atoms)" for constant, n in ranked)
 
@@ -278,7 +278,7 @@ def _build_answer_sets(
     missing = {a for a in heads if a not in fixed} | set(program.free_externals)
     missing -= set(variables) | skip
     variables.extend(sorted(missing))
-    value_blocks = [block.atoms for block in order.blocks if block.constant is not None and block.kind != ACTION_BLOCK]
+    value_blocks = [block.atoms for block in order.blocks if block.kind is BlockKind.CONSTANT]
     codes = exactly_one_blocks(program, value_blocks, fixed) if encode else []
     names, level_of, encoded = _declare(variables, codes)
     stack_room(len(names), "the BDD of the answer sets", f"{len(rules):,} ground rules")

@@ -15,28 +15,40 @@ block sits next to the blocks its rules connect it with.
 
 from __future__ import annotations
 
+import enum
 from collections import defaultdict
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 from ..ground.program import Atom, GroundProgram, GroundWeightRule
-from ..ground.signature import TRUE, Constant, ConstantAtom, Kind, Signature
+from ..ground.signature import Constant, Kind, Signature
 
-ACTION_BLOCK = "actions"
+
+class BlockKind(enum.Enum):
+    """What a run of atoms holds: the actions, the values of one constant at one step (of
+    the constant's kind), or one auxiliary atom."""
+
+    ACTIONS = "actions"
+    CONSTANT = "constant"
+    AUXILIARY = "auxiliary"
 
 
 @dataclass(frozen=True)
 class Block:
     """A run of atoms: all values of one constant at one step, the actions, or one auxiliary."""
 
-    kind: str  # "actions", "fluent", "observation", "pf", "initpf", "auxiliary"
+    kind: BlockKind
     constant: Constant | None
     step: int
     atoms: tuple[Atom, ...]
 
+    def holds(self, *kinds: Kind) -> bool:
+        """Whether the block holds a constant of one of `kinds`."""
+        return self.constant is not None and self.constant.kind in kinds
+
     @property
     def label(self) -> str:
-        if self.kind == ACTION_BLOCK:
+        if self.kind is BlockKind.ACTIONS:
             return "actions"
         if self.constant is None:
             return f"aux({len(self.atoms)})"
@@ -58,7 +70,7 @@ class VariableOrder:
         parts = []
         aux = 0
         for block in self.blocks:
-            if block.kind == "auxiliary":
+            if block.kind is BlockKind.AUXILIARY:
                 aux += len(block.atoms)
                 continue
             if aux:
@@ -78,7 +90,7 @@ def constant_blocks(signature: Signature, kind: Kind, step: int, present: set[At
         atoms = signature.constant_atoms(constant, step)
         ordered = tuple(atoms[v] for v in sorted(atoms) if atoms[v] in present)
         if ordered:
-            blocks.append(Block(kind.value, constant, step, ordered))
+            blocks.append(Block(BlockKind.CONSTANT, constant, step, ordered))
     return blocks
 
 
@@ -95,14 +107,8 @@ def action_block(signature: Signature, present: set[Atom]) -> Block | None:
     for constant in constants:
         group_size[constant.name] += 1
     for constant in sorted(constants, key=lambda c: (-group_size[c.name], c.sort_key)):
-        by_value = signature.constant_atoms(constant, 0)
-        if constant.by_presence:
-            candidates = [by_value.get(TRUE)]
-        else:
-            candidates = [next((a for v, a in by_value.items() if str(v) == "t"), None),
-                          next((a for v, a in by_value.items() if str(v) == "f"), None)]
-        atoms.extend(a for a in candidates if a is not None and a in present)
-    return Block(ACTION_BLOCK, None, 0, tuple(atoms)) if atoms else None
+        atoms.extend(a for a in signature.action_atoms(constant) if a is not None and a in present)
+    return Block(BlockKind.ACTIONS, None, 0, tuple(atoms)) if atoms else None
 
 
 def choose_order(program: GroundProgram, signature: Signature, variables: Iterable[Atom]) -> VariableOrder:
@@ -118,7 +124,7 @@ def choose_order(program: GroundProgram, signature: Signature, variables: Iterab
             atoms = signature.constant_atoms(constant, step)
             ordered = tuple(atoms[v] for v in sorted(atoms) if atoms[v] in present)
             if ordered:
-                anchors.append(Block(Kind.FLUENT.value, constant, step, ordered))
+                anchors.append(Block(BlockKind.CONSTANT, constant, step, ordered))
     others: list[Block] = []
     others.extend(constant_blocks(signature, Kind.PF, 0, present))
     if horizon >= 1:
@@ -210,17 +216,9 @@ def _place_auxiliaries(blocks: list[Block], remaining: Sequence[Atom], program: 
     for i, block in enumerate(blocks):
         ordered.append(block)
         for atom in after.get(i, []):
-            ordered.append(Block("auxiliary", None, 0, (atom,)))
+            ordered.append(Block(BlockKind.AUXILIARY, None, 0, (atom,)))
     for atom in after.get(-1, []):
-        ordered.insert(0, Block("auxiliary", None, 0, (atom,)))
+        ordered.insert(0, Block(BlockKind.AUXILIARY, None, 0, (atom,)))
     if not blocks:
-        ordered = [Block("auxiliary", None, 0, (a,)) for a in remaining]
+        ordered = [Block(BlockKind.AUXILIARY, None, 0, (a,)) for a in remaining]
     return ordered
-
-
-def atom_role_kind(signature: Signature, atom: Atom) -> str:
-    """A short description of an atom's role, for statistics."""
-    role = signature.roles.get(atom)
-    if isinstance(role, ConstantAtom):
-        return role.constant.kind.value
-    return "aux" if role is None else type(role).__name__

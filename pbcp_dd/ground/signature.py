@@ -121,6 +121,14 @@ class Signature:
         """Value -> atom at `step` (values without an atom at that step are absent)."""
         return self.atoms.get((constant, step), {})
 
+    def action_atoms(self, constant: Constant, step: int = 0) -> tuple[Atom | None, Atom | None]:
+        """An action's atoms (`t` or presence, `f`) at `step`; None where there is none."""
+        by_value = self.constant_atoms(constant, step)
+        if constant.by_presence:
+            return by_value.get(TRUE), None
+        return (next((a for v, a in by_value.items() if str(v) == "t"), None),
+                next((a for v, a in by_value.items() if str(v) == "f"), None))
+
     def utility_atoms(self, step: int) -> dict[Atom, Fraction]:
         """The utility atoms of a step with their values."""
         return {a: r.value for a, r in self.roles.items() if isinstance(r, UtilityAtom) and r.step == step}

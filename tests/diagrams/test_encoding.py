@@ -15,7 +15,7 @@ from pbcp_dd.compile.factor import factored_model
 from pbcp_dd.compile.symbolic import SymbolicCompilation
 from pbcp_dd.diagrams.answer_sets import build_answer_sets
 from pbcp_dd.diagrams.encoding import ValueCode, exactly_one_blocks
-from pbcp_dd.diagrams.order import choose_order
+from pbcp_dd.diagrams.order import BlockKind, choose_order
 from pbcp_dd.errors import PbcpError
 from pbcp_dd.frontend import load_program
 from pbcp_dd.ground.grounder import Grounding
@@ -50,7 +50,7 @@ def encoded_blocks(text: str) -> list[ValueCode]:
     ground = Grounding(program, 0).program
     signature = classify(ground, program)
     bdd = build_answer_sets(ground, choose_order(ground, signature, ground.atoms()))
-    blocks = [b.atoms for b in bdd.order.blocks if b.constant is not None and b.kind != "actions"]
+    blocks = [b.atoms for b in bdd.order.blocks if b.kind is BlockKind.CONSTANT]
     return exactly_one_blocks(ground, blocks, bdd.fixed)
 
 

@@ -20,6 +20,7 @@ import clingo
 from clingo import ast
 from clingo.symbol import Symbol
 
+from ...consequences import consequences
 from ...errors import InputError
 from ..program import BASE_PART, INIT_PART
 from .translate import DECLARATION_PREDICATE, Translation
@@ -50,16 +51,10 @@ def _consequences(statements: list[ast.AST], horizon: int,
     control.ground([(BASE_PART, []), *([(INIT_PART, [])] if with_init else [])])
     result = []
     for mode in ("brave", "cautious"):
-        control.configuration.solve.enum_mode = mode  # type: ignore[union-attr]
-        control.configuration.solve.models = 0  # type: ignore[union-attr]
-        last: set[Symbol] | None = None
-        with control.solve(yield_=True) as handle:
-            for model in handle:
-                last = {s for s in model.symbols(atoms=True)
-                        if s.name == DECLARATION_PREDICATE and s.arguments[-1] == clingo.Number(0)}
-        if last is None:
+        found = consequences(control, mode)
+        if found is None:
             return None
-        result.append(last)
+        result.append({s for s in found if s.name == DECLARATION_PREDICATE and s.arguments[-1] == clingo.Number(0)})
     return result[0], result[1]
 
 
