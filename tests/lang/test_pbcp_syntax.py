@@ -24,7 +24,7 @@ from pbcp_dd.lang.pbcp.syntax import (
     Distribution,
     Entry,
     Interval,
-    Kind,
+    KindWord,
     Law,
     Literal,
     Minus,
@@ -98,7 +98,7 @@ def test_the_words_of_exactly_one_action_remain_names() -> None:
         ":- variables least, exactly :: one.\nexactly one action.\n").statements
     assert sorts == Declaration("sorts", (SortName("one"), SortName("at")))
     assert constants == Declaration("constants", (ConstantGroup(
-        (ConstantSignature("action"), ConstantSignature("Exactly", ("one",))), Kind("action")),))
+        (ConstantSignature("action"), ConstantSignature("Exactly", ("one",))), KindWord("action")),))
     assert variables == Declaration("variables", (VariableGroup(("least", "exactly"), "one"),))
     assert law == Law("exactly_one_action")
     (caused,) = parse_pbcp("caused action if one & exactly after at(least).").statements
@@ -195,7 +195,7 @@ declarations = st.one_of(
               st.lists(st.builds(ConstantGroup,
                                  st.lists(st.builds(ConstantSignature, NAMES, st.lists(SORT_NAMES, max_size=2).map(tuple)),
                                           min_size=1, max_size=2).map(tuple),
-                                 st.builds(Kind, st.sampled_from(["inertialFluent", "pf", "rigid"]), st.one_of(st.none(), SORT_NAMES))),
+                                 st.builds(KindWord, st.sampled_from(["inertialFluent", "pf", "rigid"]), st.one_of(st.none(), SORT_NAMES))),
                        min_size=1, max_size=2)),
     st.builds(lambda groups: Declaration("variables", tuple(groups)),
               st.lists(st.builds(VariableGroup, st.lists(NAMES, min_size=1, max_size=2).map(tuple), SORT_NAMES), min_size=1, max_size=2)),

@@ -8,6 +8,7 @@ import math
 import threading
 
 from ...errors import MemoryLimitError
+from ...lang.constants import Kind
 from ...lang.program import LpmlnProgram
 from ...memory import Growth, gib, limit_note
 from .fixpoint import SizeEstimate, estimate
@@ -26,8 +27,7 @@ REFUSE_FACTOR = 4.0
 limit leaves (the estimate is an upper bound, up to 3.5 times the real size for the dialog
 encodings); below that, the limit decides."""
 
-_KINDS = {"fl_": "fluent", "act_": "action", "obs_": "observation constant", "pf_": "pf constant",
-          "initpf_": "initpf constant", "rigid_": "rigid constant"}
+_KINDS = {kind.prefix: kind.description for kind in Kind}
 _SORT = "pbcp_sort_"
 
 

@@ -29,7 +29,7 @@ from .expressions import (
 )
 from .formulas import USER, Context, Formulas, atom_of, sort_atom, value_term
 from .rules import Rule
-from .symbols import BOOLEAN, KIND_WORDS, ConstantInfo, Symbols, Value
+from .symbols import BOOLEAN, ConstantInfo, PbcpKind, Symbols, Value
 from .syntax import Distribution, Law, Name, Number, Term, Truth
 from .written import clingo_name, shown_value, value_text
 
@@ -55,10 +55,10 @@ class Distributions:
         if not isinstance(term, Name) or term.name not in self.symbols.constants:
             raise located_error("a distribution c = {...} needs a pf or initpf constant", getattr(term, "span", None))
         constant = self.symbols.constants[term.name]
-        if constant.kind not in ("pf", "initpf"):
-            raise located_error(f"only pf and initpf constants have distributions; {constant.name} is a {KIND_WORDS[constant.kind]}",
+        if constant.kind not in (PbcpKind.PF, PbcpKind.INITPF):
+            raise located_error(f"only pf and initpf constants have distributions; {constant.name} is a {constant.kind.words}",
                                 distribution.span, "declare it as pf(SORT) or initpf(SORT)")
-        init = constant.kind == "initpf"
+        init = constant.kind is PbcpKind.INITPF
         context = Context("pf", law.span)
         step = rules.Ground("0") if init else rules.STEP
         _, predicate, arguments = self.formulas.constant(term, context, "head")
@@ -174,15 +174,15 @@ class Distributions:
         """Every instance of a pf or initpf constant (see `Translation.pf_instances`)."""
         instances = []
         for constant in self.symbols.constants.values():
-            if constant.kind not in ("pf", "initpf"):
+            if constant.kind not in (PbcpKind.PF, PbcpKind.INITPF):
                 continue
-            domains = [self.symbols.domain(ConstantInfo("", "regular", (), sort, False, constant.span))
+            domains = [self.symbols.domain(ConstantInfo("", PbcpKind.REGULAR, (), sort, False, constant.span))
                        for sort in constant.argument_sorts]
             for values in itertools.product(*domains):
                 arguments = str(rules.Function("", tuple(value_term(v) for v in values)))
                 written = [shown_value(v, self.symbols) for v in values]
                 name = constant.name + (f"({', '.join(written)})" if written else "")
-                instances.append((constant.prefix + constant.name, name, arguments, constant.kind == "initpf"))
+                instances.append((constant.prefix + constant.name, name, arguments, constant.kind is PbcpKind.INITPF))
         return tuple(instances)
 
 

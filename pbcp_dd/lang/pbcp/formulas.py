@@ -20,7 +20,7 @@ from ..source import Span, located_error
 from . import rules, syntax
 from .expressions import computed_here, distinct, evaluate, holds, mentions_variables, referenced
 from .printer import format_condition
-from .symbols import BOOLEAN, KIND_WORDS, ConstantInfo, Symbols, Value
+from .symbols import BOOLEAN, ConstantInfo, PbcpKind, Symbols, Value
 from .written import clingo_name, known_note, number_text, shown_value, written_name
 
 WHERE_PREDICATE = "pbcp_where_"
@@ -38,24 +38,24 @@ translation's own variables (X_I for the step, X_V for a value) can never be wri
 
 # where each kind of constant may occur: law -> part -> kinds
 _ALLOWED = {
-    ("static", "head"): {"regular", "sd", "rigid", "ab"},
-    ("static", "if"): {"regular", "sd", "rigid", "ab"},
-    ("constraint", "if"): {"regular", "sd", "rigid", "observation", "ab"},
-    ("rigid", "head"): {"rigid"},
-    ("rigid", "if"): {"rigid"},
-    ("dynamic", "head"): {"regular", "ab"},
-    ("dynamic", "if"): {"regular", "sd", "rigid", "ab"},
-    ("dynamic", "after"): {"regular", "sd", "rigid", "action", "pf", "ab"},
-    ("pf", "if"): {"rigid"},
-    ("initially", "head"): {"regular", "sd"},
-    ("initially", "if"): {"regular", "sd", "rigid", "initpf"},
-    ("observed", "head"): {"observation"},
-    ("observed", "if"): {"regular", "sd", "rigid"},
-    ("observed", "after"): {"action", "pf", "rigid"},
-    ("reward", "if"): {"regular", "sd", "rigid"},
-    ("reward", "after"): {"regular", "sd", "rigid", "action"},
-    ("nonexecutable", "formula"): {"regular", "sd", "rigid", "action", "pf"},
-    ("nonexecutable", "if"): {"regular", "sd", "rigid"},
+    ("static", "head"): {PbcpKind.REGULAR, PbcpKind.SD, PbcpKind.RIGID, PbcpKind.ABNORMALITY},
+    ("static", "if"): {PbcpKind.REGULAR, PbcpKind.SD, PbcpKind.RIGID, PbcpKind.ABNORMALITY},
+    ("constraint", "if"): {PbcpKind.REGULAR, PbcpKind.SD, PbcpKind.RIGID, PbcpKind.OBSERVATION, PbcpKind.ABNORMALITY},
+    ("rigid", "head"): {PbcpKind.RIGID},
+    ("rigid", "if"): {PbcpKind.RIGID},
+    ("dynamic", "head"): {PbcpKind.REGULAR, PbcpKind.ABNORMALITY},
+    ("dynamic", "if"): {PbcpKind.REGULAR, PbcpKind.SD, PbcpKind.RIGID, PbcpKind.ABNORMALITY},
+    ("dynamic", "after"): {PbcpKind.REGULAR, PbcpKind.SD, PbcpKind.RIGID, PbcpKind.ACTION, PbcpKind.PF, PbcpKind.ABNORMALITY},
+    ("pf", "if"): {PbcpKind.RIGID},
+    ("initially", "head"): {PbcpKind.REGULAR, PbcpKind.SD},
+    ("initially", "if"): {PbcpKind.REGULAR, PbcpKind.SD, PbcpKind.RIGID, PbcpKind.INITPF},
+    ("observed", "head"): {PbcpKind.OBSERVATION},
+    ("observed", "if"): {PbcpKind.REGULAR, PbcpKind.SD, PbcpKind.RIGID},
+    ("observed", "after"): {PbcpKind.ACTION, PbcpKind.PF, PbcpKind.RIGID},
+    ("reward", "if"): {PbcpKind.REGULAR, PbcpKind.SD, PbcpKind.RIGID},
+    ("reward", "after"): {PbcpKind.REGULAR, PbcpKind.SD, PbcpKind.RIGID, PbcpKind.ACTION},
+    ("nonexecutable", "formula"): {PbcpKind.REGULAR, PbcpKind.SD, PbcpKind.RIGID, PbcpKind.ACTION, PbcpKind.PF},
+    ("nonexecutable", "if"): {PbcpKind.REGULAR, PbcpKind.SD, PbcpKind.RIGID},
 }
 _PART_WORDS = {"head": "head", "if": "`if` part", "after": "`after` part", "formula": "formula"}
 _LAW_WORDS = {"static": "a static law", "constraint": "a static constraint", "rigid": "a rigid static law",
@@ -63,16 +63,16 @@ _LAW_WORDS = {"static": "a static law", "constraint": "a static constraint", "ri
               "initially": "an initial static law", "observed": "an observation law", "reward": "a utility law",
               "nonexecutable": "a nonexecutable law"}
 _WHY = {
-    "pf": "pf constants occur in the `after` part of dynamic laws and observation laws",
-    "initpf": "initpf constants occur only in initpf declarations and in the `if` part of `initially` laws",
-    "observation": "observation constants occur in the head of `observed` laws and in static constraints "
+    PbcpKind.PF: "pf constants occur in the `after` part of dynamic laws and observation laws",
+    PbcpKind.INITPF: "initpf constants occur only in initpf declarations and in the `if` part of `initially` laws",
+    PbcpKind.OBSERVATION: "observation constants occur in the head of `observed` laws and in static constraints "
                    "(`caused false if ...`)",
-    "action": "actions occur only in `after` parts (and in nonexecutable laws)",
-    "rigid": "rigid constants never change",
-    "sd": "statically determined fluents are defined by static laws on the same step",
-    "regular": "regular fluents belong to the state: they occur in heads of static and dynamic laws and in "
+    PbcpKind.ACTION: "actions occur only in `after` parts (and in nonexecutable laws)",
+    PbcpKind.RIGID: "rigid constants never change",
+    PbcpKind.SD: "statically determined fluents are defined by static laws on the same step",
+    PbcpKind.REGULAR: "regular fluents belong to the state: they occur in heads of static and dynamic laws and in "
                "`if` parts (and in the `after` part of dynamic laws)",
-    "ab": "abnormality atoms",
+    PbcpKind.ABNORMALITY: "abnormality atoms",
 }
 
 
@@ -195,7 +195,7 @@ class Formulas:
             raise located_error("expected a constant", getattr(term, "span", None))
         symbols = self.symbols
         if term.name in symbols.abnormalities:
-            self._allowed(context, part, "ab", term)
+            self._allowed(context, part, PbcpKind.ABNORMALITY, term)
             arity = len(symbols.abnormalities[term.name])
             if len(term.arguments) != arity:
                 raise located_error(f"the abnormality {term.name} has {arity} argument(s) in `unless`, "
@@ -219,12 +219,11 @@ class Formulas:
                      for i, (a, s) in enumerate(zip(term.arguments, constant.argument_sorts, strict=True))]
         return constant, constant.prefix + constant.name, arguments
 
-    def _allowed(self, context: Context, part: str, kind: str, term: syntax.Name) -> None:
+    def _allowed(self, context: Context, part: str, kind: PbcpKind, term: syntax.Name) -> None:
         allowed = _ALLOWED.get((context.law, part))
         if allowed is None or kind in allowed:
             return
-        word = "abnormality atom" if kind == "ab" else KIND_WORDS[kind]
-        message = f"the {word} {term.name} cannot occur in the {_PART_WORDS[part]} of {_LAW_WORDS[context.law]}"
+        message = f"the {kind.words} {term.name} cannot occur in the {_PART_WORDS[part]} of {_LAW_WORDS[context.law]}"
         if (context.law, part) in (("pf", "if"), ("rigid", "if")):
             note = ("the condition of a pf declaration mentions only rigid constants, so that it is true in all "
                     "states or in none" if context.law == "pf" else
@@ -232,9 +231,9 @@ class Formulas:
                     "same at every step and in every state")
             raise AssumptionViolation(4, message, notes=[note], location=term.span.location() if term.span.line else None)
         notes = [_WHY[kind]]
-        if context.law == "reward" and part == "if" and kind == "action":
+        if context.law == "reward" and part == "if" and kind is PbcpKind.ACTION:
             notes.append("the `if` part of a utility law is about the next state: write the action in the `after` part")
-        if context.law == "static" and kind == "action":
+        if context.law == "static" and kind is PbcpKind.ACTION:
             notes.append("a law that mentions an action is a dynamic law: `caused F after A`")
         raise located_error(message, term.span, *notes)
 
@@ -267,11 +266,11 @@ class Formulas:
                 raise located_error(f"{constant.describe()} is not Boolean: write {constant.name} = VALUE", literal.span,
                                     self.objects_note(constant.sort))
             value: rules.Term = rules.Ground("f" if literal.tilde else "t")
-        elif isinstance(literal.value, syntax.NotApplicable) and constant.kind == "observation":
+        elif isinstance(literal.value, syntax.NotApplicable) and constant.kind is PbcpKind.OBSERVATION:
             value = rules.Ground("na")
         else:
             value = self.term(literal.value, context, constant.sort, what)
-        return atom_of(predicate, arguments, value, None if constant.kind == "rigid" else step), None
+        return atom_of(predicate, arguments, value, None if constant.kind is PbcpKind.RIGID else step), None
 
     # --- formulas -----------------------------------------------------------------------
 

@@ -35,7 +35,7 @@ from .distributions import Distributions
 from .expressions import variables_in
 from .formulas import USER, Context, Formulas, atom_of, sort_atom
 from .rules import Rule
-from .symbols import BOOLEAN, KIND_WORDS
+from .symbols import BOOLEAN, PbcpKind
 from .syntax import (
     And,
     Choice,
@@ -71,7 +71,7 @@ class Laws:
 
     def _record_abnormality_cause(self, law: Law, choice: bool) -> None:
         """Remember what an abnormality atom depends on (Assumption 4 for pf `unless`)."""
-        kinds: set[str] = set()
+        kinds: set[PbcpKind] = set()
         abnormalities: set[str] = set()
         for formula in (law.if_, law.after):
             if formula is not None:
@@ -91,9 +91,9 @@ class Laws:
                     reason = "a choice (default)"
                 elif law.after is not None:
                     reason = "a dynamic law"
-                elif kinds - {"rigid"}:
-                    kind = sorted(kinds - {"rigid"})[0]
-                    reason = f"a law that mentions a {KIND_WORDS[kind]}"
+                elif kinds - {PbcpKind.RIGID}:
+                    kind = min(kinds - {PbcpKind.RIGID}, key=lambda k: k.value)
+                    reason = f"a law that mentions a {kind.words}"
                 self.ab_causes.setdefault(literal.term.name, []).append((law.span, reason, abnormalities))
 
     def check_abnormalities(self) -> None:
@@ -144,14 +144,15 @@ class Laws:
             if constant.name in self.caused:
                 continue
             kind = constant.kind
-            if kind == "pf" or kind == "initpf":
-                raise located_error(f"the {KIND_WORDS[kind]} {constant.name} has no declaration", constant.span,
+            if kind in (PbcpKind.PF, PbcpKind.INITPF):
+                raise located_error(f"the {kind.words} {constant.name} has no declaration", constant.span,
                                     f"give its distribution: `caused {constant.name} = {{v1: p1, ..., vn: pn}}.`")
-            if kind == "sd" or (kind == "rigid" and not constant.boolean) or (kind == "regular" and not constant.inertial):
-                raise located_error(f"the {KIND_WORDS[kind]} {constant.name} has no law that gives it a value",
+            if kind is PbcpKind.SD or (kind is PbcpKind.RIGID and not constant.boolean) or (
+                    kind is PbcpKind.REGULAR and not constant.inertial):
+                raise located_error(f"the {kind.words} {constant.name} has no law that gives it a value",
                                     constant.span,
                                     f"add a law such as `caused {constant.name} = v if ...` or `default {constant.name} = v`"
-                                    + ("" if kind != "regular" else ", or declare it as an inertialFluent"))
+                                    + ("" if kind is not PbcpKind.REGULAR else ", or declare it as an inertialFluent"))
 
     def _law_caused(self, law: Law) -> list[Rule]:
         distributions = [h for h in law.head if isinstance(h, Distribution)]
@@ -199,7 +200,7 @@ class Laws:
         if not isinstance(literal, Literal) or not isinstance(literal.term, Name):
             return False
         constant = self.symbols.constants.get(literal.term.name)
-        return constant is not None and constant.kind == "rigid"
+        return constant is not None and constant.kind is PbcpKind.RIGID
 
     def _bodies(self, law: Law, context: Context, if_step: rules.Term,
                 after_step: rules.Term) -> list[list[rules.BodyElement]]:
@@ -229,8 +230,8 @@ class Laws:
         for term in law.constants:
             context = Context("dynamic", law.span)
             constant, predicate, arguments = self.formulas.constant(term, context, "head")
-            if constant is None or constant.kind != "regular":
-                raise located_error(f"`inertial` takes regular fluents; {term.name} is {'an abnormality' if constant is None else 'a ' + KIND_WORDS[constant.kind]}",  # type: ignore[union-attr]
+            if constant is None or constant.kind is not PbcpKind.REGULAR:
+                raise located_error(f"`inertial` takes regular fluents; {term.name} is {'an abnormality' if constant is None else 'a ' + constant.kind.words}",  # type: ignore[union-attr]
                                     law.span, "inertial c says that c keeps its value unless a law changes it")
             value_sort = constant.sort
             now = atom_of(predicate, arguments, _VALUE, rules.STEP)
@@ -247,11 +248,11 @@ class Laws:
             if not isinstance(term, Name) or term.name not in self.symbols.constants:
                 raise located_error("`exogenous` takes actions or fluents", getattr(term, "span", None))
             constant = self.symbols.constants[term.name]
-            if constant.kind == "action":
+            if constant.kind is PbcpKind.ACTION:
                 self.formulas.constant(term, Context("dynamic", law.span), "after")
                 continue  # actions are exogenous already
-            if constant.kind not in ("regular", "sd"):
-                raise located_error(f"`exogenous` takes actions or fluents, not the {KIND_WORDS[constant.kind]} {constant.name}", law.span)
+            if constant.kind not in (PbcpKind.REGULAR, PbcpKind.SD):
+                raise located_error(f"`exogenous` takes actions or fluents, not the {constant.kind.words} {constant.name}", law.span)
             _, predicate, arguments = self.formulas.constant(term, context, "head")
             atom = atom_of(predicate, arguments, _VALUE, rules.STEP)
             result.append(Rule(rules.Choice((atom,)), (rules.EVERY_STEP, *self.formulas.sort_atoms(context),
@@ -321,7 +322,7 @@ class Laws:
         atoms of its arguments; a located error if the description has no actions."""
         atoms = []
         for constant in self.symbols.constants.values():
-            if constant.kind != "action":
+            if constant.kind is not PbcpKind.ACTION:
                 continue
             variables = [rules.Variable(f"Y{i}") for i in range(len(constant.argument_sorts))]
             atom = atom_of(constant.prefix + constant.name, variables, rules.Ground("t"), rules.STEP)

@@ -43,7 +43,7 @@ from .syntax import (
     Distribution,
     Entry,
     Interval,
-    Kind,
+    KindWord,
     Law,
     Literal,
     Minus,
@@ -223,7 +223,7 @@ class _ToSyntax(Transformer):  # type: ignore[type-arg,unused-ignore]
     @v_args(meta=True)
     def constant_group(self, meta: Any, children: list[Any]) -> ConstantGroup:
         signatures = tuple(c for c in children if isinstance(c, ConstantSignature))
-        kind = next(c for c in children if isinstance(c, Kind))
+        kind = next(c for c in children if isinstance(c, KindWord))
         return ConstantGroup(signatures, kind, self._span(meta))
 
     @v_args(meta=True)
@@ -232,9 +232,9 @@ class _ToSyntax(Transformer):  # type: ignore[type-arg,unused-ignore]
         return ConstantSignature(names[0], tuple(names[1:]), self._span(meta))
 
     @v_args(meta=True)
-    def kind(self, meta: Any, children: list[Any]) -> Kind:
+    def kind(self, meta: Any, children: list[Any]) -> KindWord:
         names = [str(c) for c in children if isinstance(c, Token) and c.type == "NAME"]
-        return Kind(names[0], names[1] if len(names) > 1 else None, self._span(meta))
+        return KindWord(names[0], names[1] if len(names) > 1 else None, self._span(meta))
 
     @v_args(meta=True)
     def variables(self, meta: Any, children: list[Any]) -> Declaration:

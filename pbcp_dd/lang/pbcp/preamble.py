@@ -21,7 +21,7 @@ from .rules import (
     Rule,
     Variable,
 )
-from .symbols import ConstantInfo, Symbols
+from .symbols import ConstantInfo, PbcpKind, Symbols
 
 PAIRWISE_UP_TO = 32
 """A constant with more values says "one value at a time" with one #count, not a rule per pair."""
@@ -42,9 +42,9 @@ def preamble(symbols: Symbols) -> tuple[list[Line], list[Line]]:
     # the front end has checked every name, so clingo's "atom does not occur in any rule
     # head" could only be about an implicit rule (a Boolean rigid constant no law makes true)
     for constant in symbols.constants.values():
-        if constant.kind == "initpf":
+        if constant.kind is PbcpKind.INITPF:
             continue  # D_init only
-        arity = len(constant.argument_sorts) + (1 if constant.kind == "rigid" else 2)
+        arity = len(constant.argument_sorts) + (1 if constant.kind is PbcpKind.RIGID else 2)
         lines.append(Defined(constant.prefix + constant.name, arity))
     for sort, objects in symbols.sorts.items():
         if objects:
@@ -54,7 +54,7 @@ def preamble(symbols: Symbols) -> tuple[list[Line], list[Line]]:
     for constant in symbols.constants.values():
         emitted = _constant_rules(constant, len(symbols.sorts.get(constant.sort, ())), step, next_step)
         located = [dataclasses.replace(r, span=constant.span) for r in emitted]
-        if constant.kind == "initpf":
+        if constant.kind is PbcpKind.INITPF:
             init_lines += [Comment(f"% {constant.describe()}"), *located]
         elif emitted:
             lines += [Comment(f"% {constant.describe()}"), *located]
@@ -92,33 +92,33 @@ def _constant_rules(constant: ConstantInfo, values: int, step: rules.Term, next_
 
     kind = constant.kind
     emitted: list[Rule] = []
-    if kind == "regular":
+    if kind is PbcpKind.REGULAR:
         emitted.append(rule(Choice((atom(value, first),)), sort_atom(sort, value)))
         if constant.inertial:
             emitted.append(rule(Choice((atom(value, next_step),)), Literal(atom(value, step)), action_steps))
-    if kind in ("regular", "sd", "observation"):
+    if kind in (PbcpKind.REGULAR, PbcpKind.SD, PbcpKind.OBSERVATION):
         emitted.append(unique(step, steps))
-        if kind == "observation":
+        if kind is PbcpKind.OBSERVATION:
             no_value = Conditional(Literal(atom(value, step), 1), (sort_atom(sort, value),), after_semicolon=True)
             emitted.append(rule(None, steps, Literal(atom(Ground("na"), step), 1), no_value))
             emitted.append(rule(Choice((atom(value, first),)), sort_atom(sort, value)))
             emitted.append(rule(Choice((atom(Ground("na"), step),)), steps))
         else:
             emitted.append(rule(None, steps, some_value(step)))
-    if kind == "action":
+    if kind is PbcpKind.ACTION:
         true, false = atom(Ground("t"), step), atom(Ground("f"), step)
         emitted.append(rule(Choice((true, false)), action_steps))
         emitted.append(rule(None, Literal(true), Literal(false)))
         emitted.append(rule(None, action_steps, Literal(true, 1), Literal(false, 1)))
-    if kind == "pf":
+    if kind is PbcpKind.PF:
         emitted.append(unique(step, action_steps))
         emitted.append(rule(None, action_steps, some_value(step)))
-    if kind == "rigid":
+    if kind is PbcpKind.RIGID:
         emitted.append(unique(None, None))
         emitted.append(rule(None, some_value(None)))
         if constant.boolean:
             emitted.append(rule(atom(Ground("f"), None), Literal(atom(Ground("t"), None), 1)))
-    if kind == "initpf":
+    if kind is PbcpKind.INITPF:
         emitted.append(unique(first, None))
         emitted.append(rule(None, some_value(first)))
     return emitted

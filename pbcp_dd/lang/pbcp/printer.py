@@ -83,7 +83,7 @@ def _signature(signature: syntax.ConstantSignature) -> str:
     return f"{signature.name}({', '.join(signature.argument_sorts)})"
 
 
-def _kind(kind: syntax.Kind) -> str:
+def _kind(kind: syntax.KindWord) -> str:
     return kind.name if kind.sort is None else f"{kind.name}({kind.sort})"
 
 

@@ -13,7 +13,7 @@ from ..hints import did_you_mean
 from ..source import Span, located_error
 from .expressions import FUNCTIONS, evaluate, holds, reference_names
 from .printer import format_expression
-from .symbols import BOOLEAN, KINDS, ConstantInfo, Symbols, Value
+from .symbols import BOOLEAN, DECLARED_KINDS, ConstantInfo, PbcpKind, Symbols, Value
 from .syntax import (
     ConstantGroup,
     Declaration,
@@ -277,16 +277,16 @@ _INTERVAL_LIMIT = 100_000
 
 def _declare_constants(group: ConstantGroup, symbols: Symbols) -> None:
     kind = group.kind
-    if kind.name not in KINDS:
-        raise located_error(f"unknown kind of constant {kind.name!r}", kind.span, *did_you_mean(kind.name, KINDS),
-                            "the kinds are " + ", ".join(KINDS))
-    pbcp_kind = KINDS[kind.name][0]
+    if kind.name not in DECLARED_KINDS:
+        raise located_error(f"unknown kind of constant {kind.name!r}", kind.span, *did_you_mean(kind.name, DECLARED_KINDS),
+                            "the kinds are " + ", ".join(DECLARED_KINDS))
+    pbcp_kind = DECLARED_KINDS[kind.name]
     sort = kind.sort or BOOLEAN
     if sort != BOOLEAN and sort not in symbols.sorts:
         raise located_error(f"unknown sort {sort!r} for the values of {', '.join(s.name for s in group.signatures)}", kind.span,
                             *did_you_mean(sort, [*symbols.sorts, BOOLEAN]),
                             "declare it with `:- sorts NAME.`" + known_note(symbols.sorts))
-    if pbcp_kind == "action" and sort != BOOLEAN:
+    if pbcp_kind is PbcpKind.ACTION and sort != BOOLEAN:
         raise located_error("actions are Boolean", kind.span, f"write `{kind.name}` without a sort")
     for signature in group.signatures:
         if signature.name in symbols.constants:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass, field
 from fractions import Fraction
 
@@ -9,23 +10,47 @@ from ..constants import Kind
 from ..source import Span
 
 BOOLEAN = "boolean"
-# declared kind -> (pBC+ kind, the kind of its LPMLN predicate)
-KINDS = {
-    "inertialFluent": ("regular", Kind.FLUENT),
-    "simpleFluent": ("regular", Kind.FLUENT),
-    "sdFluent": ("sd", Kind.FLUENT),
-    "rigid": ("rigid", Kind.RIGID),
-    "action": ("action", Kind.ACTION),
-    "exogenousAction": ("action", Kind.ACTION),
-    "pf": ("pf", Kind.PF),
-    "initpf": ("initpf", Kind.INITPF),
-    "observation": ("observation", Kind.OBSERVATION),
+
+
+class PbcpKind(enum.Enum):
+    """What a name of a pBC+ formula stands for: a constant of one of the paper's kinds, or
+    an abnormality atom (introduced by `unless`; no constant, but the tables of where names
+    may occur list it beside them)."""
+
+    REGULAR = "regular"
+    SD = "sd"
+    RIGID = "rigid"
+    ACTION = "action"
+    PF = "pf"
+    INITPF = "initpf"
+    OBSERVATION = "observation"
+    ABNORMALITY = "ab"
+
+    @property
+    def lpmln_kind(self) -> Kind:
+        """The kind of the constant's LPMLN predicate (its `fl_`, `act_`, ... prefix)."""
+        return _LPMLN_KIND[self]
+
+    @property
+    def words(self) -> str:
+        return _WORDS[self]
+
+
+_LPMLN_KIND = {
+    PbcpKind.REGULAR: Kind.FLUENT, PbcpKind.SD: Kind.FLUENT, PbcpKind.RIGID: Kind.RIGID, PbcpKind.ACTION: Kind.ACTION,
+    PbcpKind.PF: Kind.PF, PbcpKind.INITPF: Kind.INITPF, PbcpKind.OBSERVATION: Kind.OBSERVATION,
 }
-_LPMLN_KIND = {pbcp_kind: kind for pbcp_kind, kind in KINDS.values()}
-KIND_WORDS = {
-    "regular": "regular fluent", "sd": "statically determined fluent", "rigid": "rigid constant",
-    "action": "action", "pf": "pf constant", "initpf": "initpf constant", "observation": "observation constant",
+_WORDS = {
+    PbcpKind.REGULAR: "regular fluent", PbcpKind.SD: "statically determined fluent", PbcpKind.RIGID: "rigid constant",
+    PbcpKind.ACTION: "action", PbcpKind.PF: "pf constant", PbcpKind.INITPF: "initpf constant",
+    PbcpKind.OBSERVATION: "observation constant", PbcpKind.ABNORMALITY: "abnormality atom",
 }
+DECLARED_KINDS = {
+    "inertialFluent": PbcpKind.REGULAR, "simpleFluent": PbcpKind.REGULAR, "sdFluent": PbcpKind.SD,
+    "rigid": PbcpKind.RIGID, "action": PbcpKind.ACTION, "exogenousAction": PbcpKind.ACTION, "pf": PbcpKind.PF,
+    "initpf": PbcpKind.INITPF, "observation": PbcpKind.OBSERVATION,
+}
+"""The kind words of `:- constants` declarations."""
 
 
 @dataclass(frozen=True)
@@ -33,7 +58,7 @@ class ConstantInfo:
     """A declared constant: its kind, the sorts of its arguments and of its values."""
 
     name: str
-    kind: str  # regular, sd, rigid, action, pf, initpf, observation
+    kind: PbcpKind
     argument_sorts: tuple[str, ...]
     sort: str
     inertial: bool
@@ -41,14 +66,14 @@ class ConstantInfo:
 
     @property
     def prefix(self) -> str:
-        return _LPMLN_KIND[self.kind].prefix
+        return self.kind.lpmln_kind.prefix
 
     @property
     def boolean(self) -> bool:
         return self.sort == BOOLEAN
 
     def describe(self) -> str:
-        return f"{KIND_WORDS[self.kind]} {self.name}"
+        return f"{self.kind.words} {self.name}"
 
 
 Value = str | Fraction
@@ -71,6 +96,6 @@ class Symbols:
 
     def domain(self, constant: ConstantInfo) -> list[Value]:
         values: list[Value] = ["t", "f"] if constant.boolean else list(self.sorts[constant.sort])
-        if constant.kind == "observation":
+        if constant.kind is PbcpKind.OBSERVATION:
             values.append("na")
         return values

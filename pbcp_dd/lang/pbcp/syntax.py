@@ -16,7 +16,7 @@ from ..source import NO_SPAN, Span
 __all__ = [
     "NO_SPAN", "And", "Arithmetic", "Call", "Choice", "Comparison", "Condition", "ConstantGroup",
     "ConstantSignature", "Declaration", "Distribution", "Entry", "Expression", "Formula", "HeadItem",
-    "Interval", "Kind", "Law", "Literal", "Minus", "Name", "Not", "NotApplicable", "Number", "ObjectGroup",
+    "Interval", "KindWord", "Law", "Literal", "Minus", "Name", "Not", "NotApplicable", "Number", "ObjectGroup",
     "ObjectItem", "Or", "Parameter", "Program", "Reference", "SortName", "Span", "Statement", "Term",
     "Truth", "VariableGroup",
 ]
@@ -188,8 +188,9 @@ class ConstantSignature:
 
 
 @dataclass(frozen=True)
-class Kind:
-    """`inertialFluent(item)`, `action`, `pf(answer)` ..."""
+class KindWord:
+    """The kind of a constant as written, `inertialFluent(item)`, `action`, `pf(answer)` ...
+    (what it means: :class:`pbcp_dd.lang.pbcp.symbols.PbcpKind`)."""
 
     name: str
     sort: str | None = None
@@ -225,7 +226,7 @@ class ObjectGroup:
 @dataclass(frozen=True)
 class ConstantGroup:
     signatures: tuple[ConstantSignature, ...]
-    kind: Kind
+    kind: KindWord
     span: Span = field(default=NO_SPAN, compare=False, repr=False)
 
 
