@@ -175,15 +175,24 @@ class _Factoring:
 
     # --- tables -------------------------------------------------------------------------
 
-    def _table(self, f: Node, parents: Sequence[tuple[Parent, tuple[int, ...], Sequence[tuple[int, ...]]]],
+    def _table(self, f: Node | tuple[tuple[int, ...], npt.NDArray[np.float64]],
+               parents: Sequence[tuple[Parent, tuple[int, ...], Sequence[tuple[int, ...]]]],
                child: tuple[tuple[int, ...], Sequence[tuple[int, ...]]] | None) -> npt.NDArray[np.float64]:
-        """Dense array of `f` over the parents (and child); compound axes indexed by combos."""
+        """Dense array over the parents (and child), compound axes indexed by combos, of an ADD
+        `f` or of a table (its ADD variables, its array: a direct reward term, read without
+        the round trip through a diagram)."""
         m = self.m
         axes = [(variables, combos) for _, variables, combos in parents]
         if child is not None:
             axes.append(child)
         flat_vars = sorted(v for variables, _ in axes for v in variables)
-        dense = m.to_array(f, flat_vars)
+        if isinstance(f, tuple):
+            support, array = f
+            # the term's axes in flat_vars' order, broadcast along the variables it does not read
+            shape = [m.sizes[v] if v in support else 1 for v in flat_vars]
+            dense = np.broadcast_to(array.reshape(shape), tuple(m.sizes[v] for v in flat_vars))
+        else:
+            dense = m.to_array(f, flat_vars)
         position = {v: i for i, v in enumerate(flat_vars)}
         index_arrays = []
         for k, (variables, combos) in enumerate(axes):
@@ -323,7 +332,8 @@ class _Factoring:
         group_of_next = {v: k for k, g in enumerate(groups) for v in g.nxt}
         terms: dict[tuple[Parent, ...], npt.NDArray[np.float64]] = {}
 
-        def add_term(parents: list[tuple[Parent, tuple[int, ...], Sequence[tuple[int, ...]]]], f: Node) -> None:
+        def add_term(parents: list[tuple[Parent, tuple[int, ...], Sequence[tuple[int, ...]]]],
+                     f: Node | tuple[tuple[int, ...], npt.NDArray[np.float64]]) -> None:
             values = self._table(f, parents, None)
             key = tuple(p for p, _, _ in parents)
             if key in terms:
@@ -334,7 +344,7 @@ class _Factoring:
         for support, table in d.reward_terms:
             if not np.any(table):
                 continue
-            f = m.from_array(list(support), table) if support else m.constant(float(table))
+            f = (tuple(support), table) if support else m.constant(float(table))
             parents: list[tuple[Parent, tuple[int, ...], Sequence[tuple[int, ...]]]] = []
             if d.action in support:
                 parents.append(action_candidate)

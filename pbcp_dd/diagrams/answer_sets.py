@@ -376,25 +376,53 @@ def _care_closure(care: set[Atom], heads: Mapping[Atom, Sequence[Rule]], rule_at
                   rules: Sequence[Rule], rules_with: Mapping[Atom, Sequence[int]]) -> set[Atom]:
     """The care atoms and the atoms all of whose rules mention only care (or closure) atoms.
 
-    An atom joins when its last missing atom does, so only the heads of the rules that
-    mention a new member are looked at."""
+    An atom joins when its last missing atom does: it is looked at when an atom of its
+    rules joins, and then waits for the first atom of its rules still outside (its
+    blocker), so that an observation caused by thousands of actions is not checked again
+    for every action that joins."""
     if not care:
         return set()
     closure = set(care)
     frontier = list(care)
+    blocked_by: dict[Atom, Atom] = {}  # a candidate -> the atom outside the closure it waits for
+    waiting: dict[Atom, list[Atom]] = defaultdict(list)
+    never: set[Atom] = set()
+
+    def blocker(atom: Atom) -> Atom | bool | None:
+        """None: every rule of `atom` mentions the closure only; False: it never will; else
+        an atom outside the closure that one of its rules mentions."""
+        own = heads.get(atom)
+        if not own or not any(atom in rule_atoms[id(rule)] for rule in own):
+            return False
+        for rule in own:
+            rest = rule_atoms[id(rule)] - {atom}
+            if not rest:  # defined from the group only: every rule mentions something else
+                return False
+            for other in rest:
+                if other not in closure:
+                    return other
+        return None
+
     while frontier:
         member = frontier.pop()
-        for number in rules_with.get(member, ()):
-            for atom in rules[number].head:
-                if atom in closure:
-                    continue
-                own = heads.get(atom)
-                if not own or not any(atom in rule_atoms[id(rule)] for rule in own):
-                    continue
-                # defined from the group only: every rule mentions the group, and nothing else
-                if all(rule_atoms[id(rule)] - {atom} and rule_atoms[id(rule)] - {atom} <= closure for rule in own):
-                    closure.add(atom)
-                    frontier.append(atom)
+        candidates = [atom for number in rules_with.get(member, ()) for atom in rules[number].head]
+        candidates += waiting.pop(member, [])
+        for atom in candidates:
+            if atom in closure or atom in never:
+                continue
+            pending = blocked_by.get(atom)
+            if pending is not None and pending not in closure:
+                continue
+            found = blocker(atom)
+            if found is None:
+                closure.add(atom)
+                frontier.append(atom)
+                blocked_by.pop(atom, None)
+            elif found is False:
+                never.add(atom)
+            else:
+                blocked_by[atom] = found
+                waiting[found].append(atom)
     return closure
 
 

@@ -247,10 +247,10 @@ def _warn_unnormalized(program: GroundProgram, source: LpmlnProgram, roles: Mapp
     """Warn when the `@log(p)` facts of a pf or initpf instance give probabilities that do
     not sum to 1: LPMLN normalizes them, which is rarely what the author meant."""
     fact_probability: dict[Atom, Fraction] = {}
-    derived: set[Atom] = set()
-    for rule in program.rules:
+    rules_of: dict[Atom, set[int]] = {}  # the rules deriving each atom (by index)
+    for index, rule in enumerate(program.rules):
         for head in rule.head:
-            derived.add(head)
+            rules_of.setdefault(head, set()).add(index)
         if len(rule.head) != 1 or rule.choice or len(rule.body) != 1 or rule.body[0] > 0:
             continue
         role = roles.get(-rule.body[0])
@@ -266,7 +266,7 @@ def _warn_unnormalized(program: GroundProgram, source: LpmlnProgram, roles: Mapp
         instance = [by_value.get(v) for v in domains[constant]]
         if any(a is None or a not in fact_probability for a in instance):
             continue
-        if sum(1 for rule in program.rules if any(h in instance for h in rule.head)) != len(instance):
+        if len(set().union(*(rules_of.get(a, set()) for a in instance if a is not None))) != len(instance):
             continue  # other rules derive the values too: not a plain distribution
         total = sum((fact_probability[a] for a in instance if a is not None), Fraction(0))
         if abs(total - 1) > Fraction(1, 10**9):
