@@ -45,6 +45,7 @@ from ..ground.signature import (
 from ..lang.program import LpmlnProgram
 from ..model.flat import FlatPomdp
 from ..progress import QUIET, Progress
+from ..union_find import UnionFind
 from .canonical import concurrency_violation
 from .decoder import (
     S0,
@@ -101,34 +102,6 @@ def fixed_literals(actions: Sequence[ActionAtoms], free: Iterable[Constant]) -> 
     return fixed
 
 
-class _UnionFind:
-    def __init__(self, size: int) -> None:
-        self.parent = list(range(size))
-
-    def copy(self) -> _UnionFind:
-        clone = _UnionFind(0)
-        clone.parent = list(self.parent)
-        return clone
-
-    def find(self, x: int) -> int:
-        parent = self.parent
-        while parent[x] != x:
-            parent[x] = parent[parent[x]]
-            x = parent[x]
-        return x
-
-    def union_all(self, atoms: Iterable[int]) -> None:
-        iterator = iter(atoms)
-        first = next(iterator, None)
-        if first is None:
-            return
-        root = self.find(first)
-        for atom in iterator:
-            other = self.find(atom)
-            if other != root:
-                self.parent[other] = root
-
-
 def _rule_atoms(rule: GroundRule | GroundWeightRule) -> list[int]:
     if isinstance(rule, GroundRule):
         return [*rule.head, *(abs(literal) for literal in rule.body)]
@@ -161,14 +134,14 @@ class _Structure:
         self.action_atom_set = {a for x in actions for a in (x.true, x.false) if a is not None}
         self.rules: list[GroundRule | GroundWeightRule] = [r for r in program.all_rules()]
         self.with_actions: list[int] = []
-        base = _UnionFind(program.atom_count + 1)
+        base = UnionFind(program.atom_count + 1)
         facts = program.facts
         for index, rule in enumerate(self.rules):
             atoms = _rule_atoms(rule)
             if any(a in self.action_atom_set for a in atoms):
                 self.with_actions.append(index)
             elif not (isinstance(rule, GroundRule) and not rule.body and not rule.choice and len(rule.head) == 1):
-                base.union_all(a for a in atoms if a not in facts)
+                base.union(a for a in atoms if a not in facts)
         self.base = base
         self.interesting_static: set[int] = set()
         self.pf_atoms: dict[int, int] = {}  # atom -> pf position
@@ -186,7 +159,7 @@ class _Structure:
 
     def analyse(
         self, free: Sequence[Constant], *, exactly_one: bool
-    ) -> tuple[_UnionFind, dict[Atom, bool], list[int], set[int]]:
+    ) -> tuple[UnionFind, dict[Atom, bool], list[int], set[int]]:
         """Components with the actions outside `free` fixed false; with `exactly_one` and a
         single free action, that action is fixed true."""
         fixed = fixed_literals(self.actions, free)
@@ -203,7 +176,7 @@ class _Structure:
             rule = self.rules[index]
             if _alive(rule, fixed):
                 alive_action_rules.append(index)
-                components.union_all(a for a in _rule_atoms(rule) if a not in fixed and a not in facts)
+                components.union(a for a in _rule_atoms(rule) if a not in fixed and a not in facts)
         interesting = {components.find(a) for a in self.interesting_static}
         interesting |= {components.find(a) for x in self.actions if x.constant in free
                         for a in (x.true, x.false) if a is not None and a not in fixed}
@@ -373,7 +346,7 @@ def compile_compositional(
 
 def _split(
     structure: _Structure,
-    components: _UnionFind,
+    components: UnionFind,
     fixed: dict[Atom, bool],
     alive_action_rules: list[int],
     interesting: set[int],

@@ -19,6 +19,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ...errors import ModelError
+from ...union_find import UnionFind
 from ..factored import ACTION_PARENT, FactoredPomdp, Parent, Slice
 from ..sparse import FloatArray, IntArray
 from .data import (
@@ -35,7 +36,6 @@ from .source import Source
 from .symmetries import block_symmetries
 from .tables import (
     Factor,
-    UnionFind,
     effective,
     factor_rows,
     joint_likelihood,

@@ -14,9 +14,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ...union_find import UnionFind
 from ..factored import FactoredPomdp, Slice, Variable
 from .data import Block
-from .tables import UnionFind
 
 
 def word_pattern(names: Sequence[str]) -> re.Pattern[str]:

@@ -131,23 +131,3 @@ def is_identity(m: Matrix) -> bool:
     m = m.tocsr()
     return bool(np.all(np.diff(m.indptr) == 1) and np.all(m.indices == np.arange(m.shape[0]))
                 and np.all(np.abs(m.data - 1.0) <= 1e-12))
-
-
-class UnionFind:
-    """Disjoint sets over 0..n-1; each set is represented by its least member."""
-
-    def __init__(self, n: int) -> None:
-        self.parent = list(range(n))
-
-    def find(self, i: int) -> int:
-        while self.parent[i] != i:
-            self.parent[i] = self.parent[self.parent[i]]
-            i = self.parent[i]
-        return i
-
-    def union(self, items: Sequence[int]) -> None:
-        items = list(items)
-        for other in items[1:]:
-            a, b = self.find(items[0]), self.find(other)
-            if a != b:
-                self.parent[max(a, b)] = min(a, b)
