@@ -17,6 +17,7 @@ never reached under a) get the all-NA observation and are listed.
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 
@@ -97,37 +98,56 @@ def assemble(
     observation = {
         (a, s2, o): float(w / weights.w_as2[a, s2]) for (a, s2, o), w in weights.w_as2o.items() if w > 0
     }
-    filled: list[tuple[int, int]] = []
-    na = vocabulary.all_na_observation()
-    for a in range(n_a):
-        for s2 in range(n_s):
-            if weights.w_as2.get((a, s2), 0) > 0:
-                continue
-            if na is None or na not in vocabulary.observation_index:
-                raise ModelError(
-                    f"the observation of next state {{{vocabulary.describe_state(vocabulary.states[s2])}}} "
-                    f"under action {action_name(vocabulary.actions[a])} is undefined (the state is not "
-                    "reachable by the action), and the all-NA observation that fills such rows is not in Ω",
-                    notes=["allow every observation constant to be NA at once in D0"],
-                )
-            observation[a, s2, vocabulary.observation_index[na]] = 1.0
-            filled.append((a, s2))
+    filled, na = undefined_observation_rows(vocabulary, lambda a, s2: weights.w_as2.get((a, s2), 0) > 0)
+    for a, s2 in filled:
+        observation[a, s2, na] = 1.0
     total = sum(initial_weights.values())
     if total <= 0:
         raise AssumptionViolation(3, "D_init ∪ D0 has no stable model: there is no initial state")
     initial = np.zeros(n_s, dtype=np.float64)
     for s, w in initial_weights.items():
         initial[s] += float(w / total)
+    return flat_from_vocabulary(
+        vocabulary, discount, initial,
+        SparseTensor3.from_entries((n_a, n_s, n_s), trans),
+        SparseTensor3.from_entries((n_a, n_s, n_o), observation),
+        SparseTensor3.from_entries((n_a, n_s, n_s), reward),
+        filled, notes,
+    )
+
+
+def undefined_observation_rows(vocabulary: Vocabulary, defined: Callable[[int, int], bool]) -> tuple[list[tuple[int, int]], int]:
+    """The rows (a, s2) Definition 1 leaves undefined (s2 is never reached under a), in order,
+    and the index of the all-NA observation that fills them; an error names the first such
+    row when that observation is not in Ω."""
+    n_s, n_a = len(vocabulary.states), len(vocabulary.actions)
+    na = vocabulary.all_na_observation()
+    rows = [(a, s2) for a in range(n_a) for s2 in range(n_s) if not defined(a, s2)]
+    if rows and (na is None or na not in vocabulary.observation_index):
+        a, s2 = rows[0]
+        raise ModelError(
+            f"the observation of next state {{{vocabulary.describe_state(vocabulary.states[s2])}}} "
+            f"under action {action_name(vocabulary.actions[a])} is undefined (the state is not "
+            "reachable by the action), and the all-NA observation that fills such rows is not in Ω",
+            notes=["allow every observation constant to be NA at once in D0"],
+        )
+    return rows, (vocabulary.observation_index[na] if na is not None and na in vocabulary.observation_index else -1)
+
+
+def flat_from_vocabulary(vocabulary: Vocabulary, discount: float, initial: np.ndarray, trans: SparseTensor3,
+                         observation: SparseTensor3, reward: SparseTensor3, filled: Sequence[tuple[int, int]],
+                         notes: tuple[str, ...]) -> FlatPomdp:
+    """The flat POMDP of a compiled vocabulary (states, actions and observations named by it)."""
     return FlatPomdp(
         discount=discount,
-        states=tuple(vocabulary.state_assignment(i) for i in range(n_s)),
+        states=tuple(vocabulary.state_assignment(i) for i in range(len(vocabulary.states))),
         actions=vocabulary.action_names(),
-        observations=tuple(vocabulary.observation_assignment(i) for i in range(n_o)),
+        observations=tuple(vocabulary.observation_assignment(i) for i in range(len(vocabulary.observations))),
         initial=initial,
-        trans_a_s_s2=SparseTensor3.from_entries((n_a, n_s, n_s), trans),
-        obs_a_s2_o=SparseTensor3.from_entries((n_a, n_s, n_o), observation),
-        reward_a_s_s2=SparseTensor3.from_entries((n_a, n_s, n_s), reward),
-        filled_observation_rows=tuple(filled),
+        trans_a_s_s2=trans,
+        obs_a_s2_o=observation,
+        reward_a_s_s2=reward,
+        filled_observation_rows=tuple(sorted(filled)),
         state_constants=tuple(str(c) for c in vocabulary.fluents),
         observation_constants=tuple(str(c) for c in vocabulary.observation_constants),
         notes=notes,

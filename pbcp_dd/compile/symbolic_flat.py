@@ -7,15 +7,15 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..errors import ModelError
 from ..lang.program import LpmlnProgram
 from ..memory import guarded
 from ..model.flat import FlatPomdp
 from ..model.sparse import SparseTensor3
 from ..progress import QUIET, Progress
+from .definition import flat_from_vocabulary, undefined_observation_rows
 from .room import check_flat_room
 from .symbolic import SymbolicCompilation
-from .vocabulary import Vocabulary, action_name
+from .vocabulary import Vocabulary
 
 
 @guarded("the flat POMDP (every state, observation and entry of T, O and R)")
@@ -87,22 +87,10 @@ def flat_model(compilation: SymbolicCompilation, discount: float) -> FlatPomdp:
         s2 = tuple(key[at[v]] for v in d.fluent_next)
         if s2 in state_index:
             defined.add((key[at[d.action]], state_index[s2]))
-    filled = []
-    na = vocabulary.all_na_observation()
-    for a in range(n_a):
-        for target in range(n_s):
-            if (a, target) in defined:
-                continue
-            if na is None or na not in observation_index:
-                raise ModelError(
-                    f"the observation of next state {{{vocabulary.describe_state(vocabulary.states[target])}}} "
-                    f"under action {action_name(vocabulary.actions[a])} is undefined (the state is not "
-                    "reachable by the action), and the all-NA observation that fills such rows is not in Ω",
-                    notes=["allow every observation constant to be NA at once in D0"],
-                )
-            entries_o.append((a, target, observation_index[na]))
-            values_o.append(1.0)
-            filled.append((a, target))
+    filled, na = undefined_observation_rows(vocabulary, lambda a, s2: (a, s2) in defined)
+    for a, target in filled:
+        entries_o.append((a, target, na))
+        values_o.append(1.0)
     observation = SparseTensor3.from_arrays((n_a, n_s, n_o), np.array(entries_o, dtype=np.int64).reshape(-1, 3), np.array(values_o))
     initial = np.zeros(n_s, dtype=np.float64)
     total = 0.0
@@ -111,20 +99,8 @@ def flat_model(compilation: SymbolicCompilation, discount: float) -> FlatPomdp:
             initial[state_index[key]] += w
             total += w
     initial /= total
-    return FlatPomdp(
-        discount=discount,
-        states=tuple(vocabulary.state_assignment(i) for i in range(n_s)),
-        actions=vocabulary.action_names(),
-        observations=tuple(vocabulary.observation_assignment(i) for i in range(n_o)),
-        initial=initial,
-        trans_a_s_s2=trans,
-        obs_a_s2_o=observation,
-        reward_a_s_s2=reward,
-        filled_observation_rows=tuple(sorted(filled)),
-        state_constants=tuple(str(c) for c in vocabulary.fluents),
-        observation_constants=tuple(str(c) for c in vocabulary.observation_constants),
-        notes=tuple(compilation.d1.signature.warnings),
-    )
+    return flat_from_vocabulary(vocabulary, discount, initial, trans, observation, reward, filled,
+                                tuple(compilation.d1.signature.warnings))
 
 
 def compile_symbolic(
