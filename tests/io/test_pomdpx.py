@@ -72,9 +72,10 @@ def test_large_action_sets_use_defaults_and_overrides() -> None:
 def test_large_sparse_tables_are_written_entry_by_entry() -> None:
     """A deterministic move over 300 cells: one entry per nonzero probability, 900 in all,
     not 270,000 numbers, and the reader gets the same model back."""
+    from pbcp_dd.compile import compile_factored
     from pbcp_dd.frontend import load_program
 
-    factored = factored_model(SymbolicCompilation(load_program([CORRIDOR], {"n": "300"})), 0.95)
+    factored = compile_factored(load_program([CORRIDOR], {"n": "300"}), 0.95)
     out = io.StringIO()
     write_pomdpx(factored, out)
     text = out.getvalue()
