@@ -95,7 +95,13 @@ class CompiledProgram:
         atoms = self.signature.constant_atoms(constant, step)
         if constant.by_presence:
             return value_cubes([None, atoms.get(TRUE)], True)
-        return value_cubes([atoms.get(v) for v in domain], False)
+        value_atoms = [atoms.get(v) for v in domain]
+        encoded = self.answer_sets.encoded
+        if all(a is not None and a in encoded for a in value_atoms):
+            # the atom alone: its code rules out every other value (k literals per value
+            # made the cubes of a large constant quadratic)
+            return [[a] for a in value_atoms]  # type: ignore[list-item]
+        return value_cubes(value_atoms, False)
 
     def block(self, variable: int, literal_cubes: Sequence[Sequence[int]],
               also: Iterable[int] = ()) -> tuple[KeptBlock | None, list[bool]]:

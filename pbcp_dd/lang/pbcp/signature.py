@@ -88,6 +88,7 @@ def collect_symbols(programs: Sequence[Program], constants: Mapping[str, str]) -
                     raise located_error(f"the sort {sort.name} is declared twice", sort.span)
                 symbols.sorts[sort.name] = []
                 symbols.sort_spans[sort.name] = sort.span
+    declared: dict[str, set[Value]] = {}  # the objects of each sort so far (a list search was quadratic)
     for declaration in declarations:
         if declaration.kind == "objects":
             for group in declaration.groups:
@@ -95,12 +96,14 @@ def collect_symbols(programs: Sequence[Program], constants: Mapping[str, str]) -
                 if group.sort not in symbols.sorts:
                     raise located_error(f"unknown sort {group.sort!r}", group.span, *did_you_mean(group.sort, symbols.sorts),
                                         "declare it with `:- sorts NAME.`" + known_note(symbols.sorts))
+                seen = declared.setdefault(group.sort, set(symbols.sorts[group.sort]))
                 for item in group.items:
                     if item.condition is not None and not holds(item.condition, symbols):
                         continue
                     for value in _expand_object(item.term, symbols):
-                        if value in symbols.sorts[group.sort]:
+                        if value in seen:
                             raise located_error(f"{value} is declared twice as an object of {group.sort}", item.span)
+                        seen.add(value)
                         symbols.sorts[group.sort].append(value)
     removed: set[Value] = set()
     for declaration in declarations:
