@@ -365,12 +365,10 @@ class CodeWalker:
         self.flat = flat
         self.first = block.levels[0]
         self.end = self.first + len(block.levels)
-        self.width = len(block.levels)
         self.value_of: dict[int, list[int]] = {}
         for value, code in enumerate(block.codes):
             if code is not None:
                 self.value_of.setdefault(code, []).append(value)
-        self.values = len(block.codes)
 
     def reached(self, entry: int) -> dict[int, int]:
         """Code -> the edge below the block, for the codes that do not lead to false."""
@@ -399,12 +397,6 @@ class CodeWalker:
         for code, edge in self.reached(entry).items():
             for value in value_of.get(code, ()):
                 result.append((value, edge))
-        return result
-
-    def endpoints(self, entry: int) -> list[int]:
-        result = [1] * self.values
-        for value, edge in self.sparse_endpoints(entry):
-            result[value] = edge
         return result
 
 
