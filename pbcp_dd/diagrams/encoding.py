@@ -58,7 +58,8 @@ class ValueCode:
 
 @dataclass(frozen=True)
 class _Body:
-    """A rule body with the literals known true dropped (None: a literal is known false)."""
+    """A rule body with the literals known true dropped (`_simplify` gives None for a body with
+    a literal known false: it never holds)."""
 
     positive: frozenset[Atom]
     negative: frozenset[Atom]
