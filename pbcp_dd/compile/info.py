@@ -52,7 +52,7 @@ def describe(program: LpmlnProgram, *, progress: Progress = QUIET) -> ProgramInf
         sizes.append(GroundSize(
             compiled.name, len(ground.symbols), len(ground.rules) + len(ground.weight_rules),
             compiled.answer_sets.count(), compiled.answer_sets.variable_count, compiled.answer_sets.node_count,
-            compiled.order.describe(),
+            compiled.order.describe(bits={a: len(code.levels) for a, code in compiled.answer_sets.encoded.items()}),
         ))
     signature = compilation.d1.signature
     constants = []

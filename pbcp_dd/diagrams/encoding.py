@@ -153,9 +153,31 @@ def _forbidden(program: GroundProgram, fixed: Mapping[Atom, bool]) -> tuple[
     forbidden_atoms: set[Atom] = set()
     required: dict[Atom, list[GroundRule | GroundWeightRule]] = {}
 
+    free = program.free_externals
+
+    def definition(atom: Atom) -> tuple[int, ...] | None:
+        """The body of an atom's only rule, if that is a normal rule (then the atom is true
+        exactly when the body is, in every answer set)."""
+        own = heads.get(atom, [])
+        if len(own) != 1 or atom in facts or atom in free:
+            return None
+        rule = own[0]
+        if not isinstance(rule, GroundRule) or rule.choice or rule.head != (atom,):
+            return None
+        return rule.body
+
+    def unfolded(literals: tuple[int, ...]) -> tuple[int, ...]:
+        """`literals` with each positive auxiliary atom replaced by its definition (clingo
+        grounds `:- not a, not b : p(...)` as `:- not a, x.` and `x :- not b1, not b2.`)."""
+        result: list[int] = []
+        for literal in literals:
+            inner = definition(literal) if literal > 0 and literal not in program.symbols else None
+            result.extend(inner if inner is not None else (literal,))
+        return tuple(result)
+
     def add(rule: GroundRule | GroundWeightRule) -> None:
         if isinstance(rule, GroundRule):
-            body = _simplify(rule.body, facts, fixed)
+            body = _simplify(unfolded(rule.body), facts, fixed)
             if body is not None:
                 normal.append(body)
         else:

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import enum
 from collections import defaultdict
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 from ..ground.program import Atom, GroundProgram, GroundWeightRule
@@ -65,8 +65,10 @@ class VariableOrder:
     def atoms(self) -> tuple[Atom, ...]:
         return tuple(a for block in self.blocks for a in block.atoms)
 
-    def describe(self, limit: int = 12) -> str:
-        """A one-line summary: ``actions(36) | 0:ItemReq(4) 1:ItemReq(4) | ...``."""
+    def describe(self, limit: int = 12, bits: Mapping[Atom, int] | None = None) -> str:
+        """A one-line summary: ``actions(36) aux(1) 0:Pos(320 in 9 bits) ...``; `bits` gives
+        the width of the atoms of logarithmically encoded blocks."""
+        bits = bits or {}
         parts = []
         aux = 0
         for block in self.blocks:
@@ -76,7 +78,8 @@ class VariableOrder:
             if aux:
                 parts.append(f"aux({aux})")
                 aux = 0
-            parts.append(f"{block.label}({len(block.atoms)})")
+            width = next((bits[a] for a in block.atoms if a in bits), None)
+            parts.append(f"{block.label}({len(block.atoms)}{'' if width is None else f' in {width} bits'})")
         if aux:
             parts.append(f"aux({aux})")
         shown = parts if len(parts) <= limit else [*parts[: limit - 1], f"... {len(parts) - limit + 1} more"]

@@ -63,6 +63,8 @@ def encoded_blocks(text: str) -> list[ValueCode]:
     EXISTENCE,
     ":- not 1 { fl_X(V, I) : v(V) }, step(I).",
     ":- #count { V : fl_X(V, I) } = 0, step(I).",
+    # a literal beside a conditional literal: clingo grounds the condition into an auxiliary atom
+    ":- not fl_X(a, I), not fl_X(V, I) : v(V), V != a; step(I).",
 ])
 def test_exactly_one_is_read_off_the_constraints_clingo_grounds(uniqueness: str, existence: str) -> None:
     text = "\n".join([VALUES, CHOICE, uniqueness, existence])
