@@ -384,7 +384,8 @@ def plot(rows: Sequence[dict[str, Any]], path: Path) -> None:
 
 
 def summary(rows: Sequence[dict[str, Any]], command: str, timeout: float, quick: bool) -> str:
-    notes = [f"policies: pbcp-dd's solver, precision 0.01, stopped after {timeout:g} s wall (the paper: APPL, 120 s)",
+    notes = [f"policies: pbcp-dd's solver, precision 0.01, stopped after {timeout:g} s wall (the paper: APPL, 120 s); "
+             "a cell computed by an earlier run keeps the limit it ran under (`timeout` in its JSON)",
              "generation = compile + solve CPU seconds of the policy's own model",
              "E3's discount sweep is ours (0.8-0.99): the paper's figure is an image missing from its text",
              "not run: the cell has no result yet (the study was stopped before it; rerun the command to compute it)"]
