@@ -113,8 +113,67 @@ def direct_reward_terms(
             member[action_index[constant]] = True
         action_members[constant] = member
     value_members: dict[tuple[int, Symbol], np.ndarray] = {}
+    value_index = {(position, value): i for position, domain in enumerate(fluents.domains)
+                   for i, value in enumerate(domain)}
     terms: dict[tuple[int, ...], np.ndarray] = {}
+    # single points (one body of positive literals, one value per variable) wait here per
+    # support and are added with np.add.at, in the atoms' order, before anything else
+    # touches their table: the same additions cell by cell as the general path below
+    pending: dict[tuple[int, ...], tuple[list[tuple[int, ...]], list[float]]] = {}
+
+    def table_of(support: tuple[int, ...]) -> np.ndarray:
+        table = terms.get(support)
+        if table is None:
+            table = np.zeros(tuple(sizes[v] for v in support), dtype=np.float64)
+            terms[support] = table
+        waiting = pending.pop(support, None)
+        if waiting is not None and support:
+            axes = tuple(np.array(axis, dtype=np.intp) for axis in zip(*waiting[0], strict=True))
+            np.add.at(table, axes, np.array(waiting[1], dtype=np.float64))
+        elif waiting is not None:
+            for value in waiting[1]:
+                table[()] += value
+        return table
+
+    def point_of(body: tuple[int, ...]) -> dict[int, int] | None:
+        """The body as one value per variable, or None where it needs the general path (a
+        negative literal, a false action atom); a body that never holds is {-1: -1}."""
+        point: dict[int, int] = {}
+        for literal in body:
+            if literal < 0:
+                return None
+            role = signature.roles[literal]
+            assert isinstance(role, ConstantAtom)
+            constant = role.constant
+            if constant.kind == Kind.FLUENT:
+                position = fluent_index.get(constant)
+                if position is None:
+                    return {-1: -1}
+                number = value_index.get((position, role.value))
+                variable = (now if role.step == 0 else nxt)[position]
+            else:
+                if not (constant.by_presence or str(role.value) == "t"):
+                    return None
+                number = action_index.get(constant)
+                variable = action_var
+            if number is None or point.setdefault(variable, number) != number:
+                return {-1: -1}
+        return point
+
     for _atom, utility in sorted(direct.items()):
+        if len(utility.bodies) == 1:
+            point = point_of(utility.bodies[0])
+            if point is not None:
+                if -1 in point:
+                    continue
+                support = tuple(sorted(v for v in point if sizes[v] > 1))
+                if support in terms:
+                    table_of(support)[tuple(point[v] for v in support)] += float(utility.value)
+                else:
+                    points, amounts = pending.setdefault(support, ([], []))
+                    points.append(tuple(point[v] for v in support))
+                    amounts.append(float(utility.value))
+                continue
         masks_per_body = []
         for body in utility.bodies:
             masks: dict[int, np.ndarray] = {}
@@ -160,11 +219,10 @@ def direct_reward_terms(
         indicator = np.zeros(tuple(len(values) for values in box), dtype=bool)
         for index in boxes:
             indicator[np.ix_(*(position_in_box[i][values] for i, values in enumerate(index)))] = True
-        table = terms.get(support)
-        if table is None:
-            table = np.zeros(shape, dtype=np.float64)
-            terms[support] = table
+        table = table_of(support)
         table[np.ix_(*box)] += float(utility.value) * indicator
+    for support in list(pending):
+        table_of(support)
     if constant_reward:
         terms.setdefault((), np.zeros((), dtype=np.float64))
         terms[()] += constant_reward

@@ -426,6 +426,11 @@ def _care_closure(care: set[Atom], heads: Mapping[Atom, Sequence[Rule]], rule_at
     return closure
 
 
+CHAIN_MINIMUM = 8
+"""Rules with one care below which a completion conjoins the care into each body (the chain
+of :meth:`_Builder._cared_disjunctions` pays for its exclusivity check from about here)."""
+
+
 class _Builder:
     def __init__(self, target: AnswerSetBdd, free: Iterable[Atom]) -> None:
         self.t = target
@@ -436,6 +441,7 @@ class _Builder:
         self.locals: Sequence[Function] = ()
         self.rule_atoms: Mapping[int, frozenset[Atom]] = {}
         self._care_cache: dict[frozenset[int], Function] = {}
+        self._exclusive: dict[tuple[int, frozenset[Atom]], bool] = {}
 
     def care_of(self, rule: Rule) -> Function | None:
         """The conjoined subprograms of the care groups `rule` mentions (None: none)."""
@@ -509,19 +515,95 @@ class _Builder:
         supports = self.bdd.true if atom in self.free else self.bdd.false
         forcing = self.bdd.false
         cares: list[Function] = []
+        by_care: dict[int, tuple[Function, list[tuple[Rule, Function]]]] = {}
         for rule in rules:
             body = self.support(atom, rule)
             care = self.care_of(rule)
-            if care is not None:
-                body &= care
-                cares.append(care)
-            supports |= body
-            if not rule.choice and len(rule.head) == 1:
-                forcing |= body
+            if care is None:
+                supports |= body
+                if not rule.choice and len(rule.head) == 1:
+                    forcing |= body
+                continue
+            cares.append(care)
+            by_care.setdefault(int(care), (care, []))[1].append((rule, body))
+        for care, bodies in by_care.values():
+            care_supports, care_forcing = self._cared_disjunctions(care, bodies)
+            supports |= care_supports
+            forcing |= care_forcing
         part = (~forcing | a) & (~a | supports)
         for care in dict.fromkeys(cares):
             part &= care
         return part
+
+    def _cared_disjunctions(self, care: Function, bodies: Sequence[tuple[Rule, Function]]) -> tuple[Function, Function]:
+        """care ∧ ∨ bodies, and the same over the forcing rules (normal, one head).
+
+        Conjoining the care into every body costs rules × |care|: quadratic in the actions when
+        each action causes the atom.  Where every body has a positive atom with its own BDD
+        variable (the action, usually) and the care makes those atoms mutually exclusive
+        (checked here: care ∧ "two of them" is false), ∨ (p_i ∧ x_i) equals the chain
+        ITE(p_1, x_1, ITE(p_2, x_2, ...)) under the care, and the chain costs one node per atom
+        when the atoms sit above the rest of the bodies.  Both give the same BDD."""
+        forcing_rules = [not rule.choice and len(rule.head) == 1 for rule, _ in bodies]
+        conditions = [self._condition(rule) for rule, _ in bodies]
+        if len(bodies) < CHAIN_MINIMUM or any(c is None for c in conditions):
+            supports, forcing = self.bdd.false, self.bdd.false
+            for (_, body), forces in zip(bodies, forcing_rules, strict=True):
+                body &= care
+                supports |= body
+                if forces:
+                    forcing |= body
+            return supports, forcing
+        levels = {c: self.t.level_of[c] for c in conditions if c is not None}
+        key = (int(care), frozenset(levels))
+        exclusive = self._exclusive.get(key)
+        if exclusive is None:
+            exclusive = self._mutually_exclusive(care, sorted(levels, key=levels.__getitem__, reverse=True))
+            self._exclusive[key] = exclusive
+        if not exclusive:
+            supports, forcing = self.bdd.false, self.bdd.false
+            for (_, body), forces in zip(bodies, forcing_rules, strict=True):
+                body &= care
+                supports |= body
+                if forces:
+                    forcing |= body
+            return supports, forcing
+        rest_all: dict[Atom, Function] = {}
+        rest_forcing: dict[Atom, Function] = {}
+        for (_, body), forces, condition in zip(bodies, forcing_rules, conditions, strict=True):
+            assert condition is not None
+            rest = self.bdd.let({variable_name(condition): self.bdd.true}, body)
+            rest_all[condition] = rest_all.get(condition, self.bdd.false) | rest
+            if forces:
+                rest_forcing[condition] = rest_forcing.get(condition, self.bdd.false) | rest
+        return care & self._chain(rest_all, levels), care & self._chain(rest_forcing, levels)
+
+    def _condition(self, rule: Rule) -> Atom | None:
+        """The topmost positive body atom of `rule` with a BDD variable of its own in a care group."""
+        best: Atom | None = None
+        level_of = self.t.level_of
+        literals = rule.body if isinstance(rule, GroundRule) else [lit for lit, _ in rule.body]
+        if not isinstance(rule, GroundRule) and rule.lower_bound < sum(w for _, w in rule.body):
+            return None  # a weight rule whose literals are not all needed: none is a conjunct
+        for literal in literals:
+            if literal > 0 and literal in self.group_of and literal in level_of and (
+                    best is None or level_of[literal] < level_of[best]):
+                best = literal
+        return best
+
+    def _chain(self, rests: Mapping[Atom, Function], levels: Mapping[Atom, int]) -> Function:
+        result = self.bdd.false
+        for condition in sorted(rests, key=levels.__getitem__, reverse=True):
+            result = self.bdd.ite(self.bdd.var(variable_name(condition)), rests[condition], result)
+        return result
+
+    def _mutually_exclusive(self, care: Function, bottom_up: Sequence[Atom]) -> bool:
+        """Whether `care` allows at most one of the atoms true (given bottom level first)."""
+        one, two = self.bdd.false, self.bdd.false
+        for atom in bottom_up:
+            p = self.bdd.var(variable_name(atom))
+            one, two = self.bdd.ite(p, self.bdd.true, one), self.bdd.ite(p, one, two)
+        return (care & two) == self.bdd.false
 
     def founded(self, component: frozenset[Atom], heads: Mapping[Atom, Sequence[Rule]]) -> Function:
         """∧_{a ∈ C} (a → d_a), d the least fixpoint of derivations inside the component."""

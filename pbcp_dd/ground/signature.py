@@ -156,13 +156,14 @@ def classify(program: GroundProgram, source: LpmlnProgram) -> Signature:
     shapes: dict[tuple[Kind, str, tuple[Symbol, ...]], tuple[bool, Symbol]] = {}
     outside: dict[str, int] = defaultdict(int)
     unread: set[str] = set()
+    utilities: dict[tuple[Symbol, Symbol], UtilityAtom] = {}
 
     for atom, symbol in sorted(program.symbols.items()):
         if symbol.type != SymbolType.Function or symbol.negative:
             continue
         name = symbol.name
         if name == UTILITY_PREDICATE:
-            roles[atom] = _utility(symbol, source)
+            roles[atom] = _utility(symbol, source, utilities)
             continue
         if name == UNSAT_PREDICATE:
             roles[atom] = SoftAtom(symbol.arguments[0].number)
@@ -286,9 +287,16 @@ def _kind_of(name: str) -> Kind | None:
     return None
 
 
-def _utility(symbol: Symbol, source: LpmlnProgram) -> UtilityAtom:
-    where: SourceLocation | None = source.location_of(symbol.name, len(symbol.arguments))
+def _utility(symbol: Symbol, source: LpmlnProgram,
+             known: dict[tuple[Symbol, Symbol], UtilityAtom]) -> UtilityAtom:
+    """The reward and step of a utility atom; `known` holds those of the (reward, step) pairs
+    already read (a large domain has hundreds of thousands of utility atoms, few pairs)."""
     arguments = symbol.arguments
+    if len(arguments) >= 2:
+        cached = known.get((arguments[0], arguments[1]))
+        if cached is not None:
+            return cached
+    where: SourceLocation | None = source.location_of(symbol.name, len(arguments))
     if len(arguments) < 2:
         raise InputError(
             f"utility atom {symbol} needs a value and a time step", where,
@@ -303,7 +311,8 @@ def _utility(symbol: Symbol, source: LpmlnProgram) -> UtilityAtom:
     if arguments[1].type != SymbolType.Number:
         raise InputError(f"the time step {arguments[1]} of {symbol} is not an integer", where,
                          notes=["the second argument of utility(V, T, ...) is the step T"])
-    return UtilityAtom(value, arguments[1].number)
+    known[arguments[0], arguments[1]] = UtilityAtom(value, arguments[1].number)
+    return known[arguments[0], arguments[1]]
 
 
 def utility_value(symbol: Symbol) -> Fraction | None:
