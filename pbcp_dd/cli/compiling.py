@@ -184,8 +184,10 @@ def _factored_statistics(model: Any) -> list[str]:
     lines.append("observation variables: " + ", ".join(f"{v.name} ({v.size})" for v in model.observation_variables))
     for label, tables in (("transition", model.transitions), ("observation", model.observations),
                           ("reward", model.rewards), ("initial", model.initial)):
-        entries = sum(int(t.values.size) for t in tables)
-        lines.append(f"{label} tables: {len(tables)}, {entries} entries")
+        entries = sum(t.stored_entries() for t in tables)
+        per_action = sum(t.cases is not None for t in tables)
+        lines.append(f"{label} tables: {len(tables)}, {entries} entries"
+                     + (f" ({per_action} given per action)" if per_action else ""))
     return lines
 
 

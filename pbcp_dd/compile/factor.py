@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -32,11 +33,22 @@ import numpy as np
 import numpy.typing as npt
 
 from ..diagrams.add import AddManager, Node
-from ..model.factored import ACTION_PARENT, FactoredPomdp, Parent, Table, Variable
+from ..model.factored import (
+    ACTION_PARENT,
+    ActionCase,
+    FactoredPomdp,
+    Parent,
+    SparseEntries,
+    Table,
+    Variable,
+)
 from .symbolic import Diagrams, SymbolicCompilation
 from .vocabulary import NA, action_name
 
 TOLERANCE = 1e-12
+CASE_MINIMUM = 1 << 22
+"""Cells from which a CPT that has the action as a parent is given per action (4M cells, 32
+MiB as one array): 10i10p10r's observation of a confirmation has 6 million."""
 _BIG = 1e30
 
 
@@ -209,12 +221,48 @@ class _Factoring:
 
     def _cpt(self, joint: Node, child_vars: tuple[int, ...], child_combos: Sequence[tuple[int, ...]], mask: Node,
              candidates: Sequence[tuple[Parent, tuple[int, ...], Sequence[tuple[int, ...]]]], fill: str,
-             na_value: int | None = None) -> Table:
-        """A CPT: marginal of the child, parents reduced under `mask`, empty rows filled."""
+             na_value: int | None = None, *, child_name: str) -> Table:
+        """A CPT: marginal of the child, parents reduced under `mask`, empty rows filled; per
+        action (one case per distinct rows) where the action is a parent and the whole array
+        would have CASE_MINIMUM cells or more."""
         m = self.m
         kept, reduced = reduce_parents(m, joint, mask, [variables for _, variables, _ in candidates])
         parents = [candidates[i] for i in kept]
-        values = self._table(reduced, parents, (child_vars, child_combos))
+        child = (child_vars, child_combos)
+        shape = (*(len(combos) for _, _, combos in parents), len(child_combos))
+        names = tuple(p for p, _, _ in parents)
+        if names and names[0] == ACTION_PARENT and math.prod(shape) >= CASE_MINIMUM:
+            return Table(names, None, child_name, cases=self._cases(reduced, parents, child, fill, na_value),
+                         shape=shape)
+        return Table(names, self._filled(self._table(reduced, parents, child), fill, na_value), child_name)
+
+    def _cases(self, f: Node, parents: Sequence[tuple[Parent, tuple[int, ...], Sequence[tuple[int, ...]]]],
+               child: tuple[tuple[int, ...], Sequence[tuple[int, ...]]], fill: str,
+               na_value: int | None) -> list[ActionCase]:
+        """The rows of `f` per action, actions with the same diagram (the same function: ADDs
+        are canonical) in one case over the parents that diagram reads.  Each case holds
+        exactly the rows of the whole array for its actions."""
+        m = self.m
+        (action_var,) = parents[0][1]
+        count = len(parents[0][2])
+        if m.top(f) == action_var:
+            rows = list(m.children(f))
+        else:
+            rows = [m.restrict(f, {action_var: a}) for a in range(count)]
+        actions_of: dict[Node, list[int]] = {}
+        for action, node in enumerate(rows):
+            actions_of.setdefault(node, []).append(action)
+        cases = []
+        for node, actions in actions_of.items():
+            support = m.support(node)
+            own = [p for p in parents[1:] if support.intersection(p[1])]
+            values = self._filled(self._table(node, own, child), fill, na_value)
+            cases.append(ActionCase(tuple(actions), tuple(p for p, _, _ in own), values))
+        return cases
+
+    @staticmethod
+    def _filled(values: npt.NDArray[np.float64], fill: str, na_value: int | None) -> npt.NDArray[np.float64]:
+        """`values` with the rows that hold no probability filled: uniform, or all on NA."""
         sums = values.sum(axis=-1)
         empty = np.abs(sums) <= TOLERANCE
         if np.any(empty):
@@ -226,8 +274,7 @@ class _Factoring:
                 rows = np.nonzero(empty)
                 cells = (*rows, np.full(len(rows[0]), na_value))
                 values[cells] = 1.0
-        child_name = None
-        return Table(tuple(p for p, _, _ in parents), values, child_name)
+        return values
 
     # --- the model ----------------------------------------------------------------------
 
@@ -245,9 +292,8 @@ class _Factoring:
         for group, variable in zip(groups, variables, strict=True):
             others = [v for v in d.fluent_next if v not in group.nxt]
             marginal = m.sum_out(d.transition, others)
-            table = self._cpt(marginal, group.nxt, group.combos, d.states,
-                              [action_candidate, *state_candidates], "uniform")
-            transitions.append(Table(table.parents, table.values, variable.name))
+            transitions.append(self._cpt(marginal, group.nxt, group.combos, d.states,
+                                         [action_candidate, *state_candidates], "uniform", child_name=variable.name))
 
         # observations (rows left undefined by Definition 1 are NA)
         defined = m.threshold(d.observation_weight)
@@ -271,10 +317,10 @@ class _Factoring:
             others = [v for v in d.observation_next if v not in obs_vars]
             marginal = m.sum_out(full, others)
             na_combo = self._na_combo(members, combos)
-            table = self._cpt(marginal, obs_vars, combos, next_mask, [action_candidate, *next_candidates],
-                              "na" if na_combo is not None else "uniform", na_combo)
             observation_variables.append(variable)
-            observations.append(Table(table.parents, table.values, variable.name))
+            observations.append(self._cpt(marginal, obs_vars, combos, next_mask, [action_candidate, *next_candidates],
+                                          "na" if na_combo is not None else "uniform", na_combo,
+                                          child_name=variable.name))
 
         rewards = self._rewards(groups, variables, action_candidate)
         initial = self._initial(groups, variables)
@@ -328,31 +374,32 @@ class _Factoring:
     def _rewards(self, groups: Sequence[_Group], variables: Sequence[Variable],
                  action_candidate: tuple[Parent, tuple[int, ...], Sequence[tuple[int, ...]]]) -> list[Table]:
         d, m = self.d, self.m
-        group_of_now = {v: k for k, g in enumerate(groups) for v in g.now}
-        group_of_next = {v: k for k, g in enumerate(groups) for v in g.nxt}
-        terms: dict[tuple[Parent, ...], npt.NDArray[np.float64]] = {}
+        terms: dict[tuple[Parent, ...], npt.NDArray[np.float64] | SparseEntries] = {}
 
         def add_term(parents: list[tuple[Parent, tuple[int, ...], Sequence[tuple[int, ...]]]],
                      f: Node | tuple[tuple[int, ...], npt.NDArray[np.float64]]) -> None:
             values = self._table(f, parents, None)
             key = tuple(p for p, _, _ in parents)
             if key in terms:
-                terms[key] = terms[key] + values
+                terms[key] = _dense(terms[key]) + values
             else:
                 terms[key] = values
 
         for support, table in d.reward_terms:
+            if isinstance(table, SparseEntries):
+                if not len(table.amounts):
+                    continue
+                parents = self._term_parents(support, groups, variables, action_candidate)
+                key = tuple(p for p, _, _ in parents)
+                moved = None if key in terms else _sparse_on_parents(table, support, parents, m.sizes)
+                if moved is not None:
+                    terms[key] = moved
+                    continue
+                table = _dense(table)
             if not np.any(table):
                 continue
             f = (tuple(support), table) if support else m.constant(float(table))
-            parents: list[tuple[Parent, tuple[int, ...], Sequence[tuple[int, ...]]]] = []
-            if d.action in support:
-                parents.append(action_candidate)
-            for k in sorted({group_of_now[v] for v in support if v in group_of_now}):
-                parents.append((Parent.state(variables[k].name), groups[k].now, groups[k].combos))
-            for k in sorted({group_of_next[v] for v in support if v in group_of_next}):
-                parents.append((Parent.next(variables[k].name), groups[k].nxt, groups[k].combos))
-            add_term(parents, f)
+            add_term(self._term_parents(support, groups, variables, action_candidate), f)
         if m.max_abs_difference(d.indirect_reward, m.zero) > 0.0:
             mask = m.threshold(d.transition)
             candidates = [action_candidate,
@@ -360,7 +407,24 @@ class _Factoring:
                           *[(Parent.next(v.name), g.nxt, g.combos) for g, v in zip(groups, variables, strict=True)]]
             kept, reduced = reduce_parents(m, d.indirect_reward, mask, [c[1] for c in candidates])
             add_term([candidates[i] for i in kept], reduced)
-        return [Table(parents, values) for parents, values in sorted(terms.items(), key=lambda t: [str(p) for p in t[0]])]
+        return [Table(parents, sparse=values) if isinstance(values, SparseEntries) else Table(parents, values)
+                for parents, values in sorted(terms.items(), key=lambda t: [str(p) for p in t[0]])]
+
+    @staticmethod
+    def _term_parents(support: Sequence[int], groups: Sequence[_Group], variables: Sequence[Variable],
+                      action_candidate: tuple[Parent, tuple[int, ...], Sequence[tuple[int, ...]]],
+                      ) -> list[tuple[Parent, tuple[int, ...], Sequence[tuple[int, ...]]]]:
+        """The parents of a reward term over the ADD variables `support`."""
+        group_of_now = {v: k for k, g in enumerate(groups) for v in g.now}
+        group_of_next = {v: k for k, g in enumerate(groups) for v in g.nxt}
+        parents: list[tuple[Parent, tuple[int, ...], Sequence[tuple[int, ...]]]] = []
+        if action_candidate[1][0] in support:
+            parents.append(action_candidate)
+        for k in sorted({group_of_now[v] for v in support if v in group_of_now}):
+            parents.append((Parent.state(variables[k].name), groups[k].now, groups[k].combos))
+        for k in sorted({group_of_next[v] for v in support if v in group_of_next}):
+            parents.append((Parent.next(variables[k].name), groups[k].nxt, groups[k].combos))
+        return parents
 
     def _initial(self, groups: Sequence[_Group], variables: Sequence[Variable]) -> list[Table]:
         d, m = self.d, self.m
@@ -398,6 +462,32 @@ class _Factoring:
             tables.append(Table(tuple(p for p, _, _ in parents), values, variable.name))
             del earlier
         return tables
+
+
+def _dense(table: npt.NDArray[np.float64] | SparseEntries) -> npt.NDArray[np.float64]:
+    if not isinstance(table, SparseEntries):
+        return table
+    dense = np.zeros(table.shape, dtype=np.float64)
+    if len(table.amounts):
+        dense[tuple(table.coordinates.T)] = table.amounts
+    return dense
+
+
+def _sparse_on_parents(entries: SparseEntries, support: Sequence[int],
+                       parents: Sequence[tuple[Parent, tuple[int, ...], Sequence[tuple[int, ...]]]],
+                       sizes: Sequence[int]) -> SparseEntries | None:
+    """The cells of a sparse term over ADD variables as cells over the table's parents, when
+    each parent is one ADD variable with all its values (None otherwise: then it goes dense)."""
+    columns = []
+    for _, variables, combos in parents:
+        if len(variables) != 1 or list(combos) != [(i,) for i in range(sizes[variables[0]])]:
+            return None
+        columns.append(list(support).index(variables[0]))
+    if len(columns) != len(support):
+        return None
+    coordinates = entries.coordinates[:, columns]
+    order = np.lexsort(coordinates.T[::-1]) if len(coordinates) else np.arange(0)
+    return SparseEntries(tuple(len(combos) for _, _, combos in parents), coordinates[order], entries.amounts[order])
 
 
 def _mark_fully_observable(variables: Sequence[Variable], transitions: Sequence[Table],

@@ -35,6 +35,7 @@ from ..ground.grounder import Grounding
 from ..ground.signature import Constant, Kind, classify
 from ..lang.program import LpmlnProgram
 from ..memory import guarded
+from ..model.factored import SparseEntries
 from ..model.flat import FlatPomdp
 from ..progress import QUIET, Progress
 from . import violations
@@ -95,7 +96,8 @@ class Diagrams:
     indirect_reward: Node
     observation: Node
     observation_weight: Node
-    reward_terms: tuple[tuple[tuple[int, ...], np.ndarray], ...]
+    reward_terms: tuple[tuple[tuple[int, ...], np.ndarray | SparseEntries], ...]
+    """Direct reward terms over ADD variables: arrays, or the nonzero cells of a large one."""
     actions: tuple[Action, ...]
     pfs: ConstantSlots
 

@@ -3,12 +3,13 @@ T, O and R read off the diagrams (the factored model is :mod:`pbcp_dd.compile.fa
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from ..lang.program import LpmlnProgram
 from ..memory import guarded
+from ..model.factored import SparseEntries
 from ..model.flat import FlatPomdp
 from ..model.sparse import SparseTensor3
 from ..progress import QUIET, Progress
@@ -61,10 +62,12 @@ def flat_model(compilation: SymbolicCompilation, discount: float) -> FlatPomdp:
             columns[d.fluent_now[i]] = state_array[trans.index[:, 1], i]
             columns[d.fluent_next[i]] = state_array[trans.index[:, 2], i]
         for support, table in d.reward_terms:
-            if not support:
+            if isinstance(table, SparseEntries):
+                reward_values += _sparse_lookup(table, [columns[v] for v in support])
+            elif not support:
                 reward_values += float(table)
-                continue
-            reward_values += table[tuple(columns[v] for v in support)]
+            else:
+                reward_values += table[tuple(columns[v] for v in support)]
     reward = SparseTensor3.from_arrays((n_a, n_s, n_s), trans.index, reward_values)
     # observations; undefined rows get the all-NA observation
     obs_vars = sorted([d.action, *d.fluent_next, *d.observation_next])
@@ -113,3 +116,15 @@ def compile_symbolic(
     """Definition 1 by weighted counting on diagrams (the flat model)."""
     compilation = SymbolicCompilation(program, progress=progress, statistics=statistics)
     return compilation.flat(discount)
+
+
+def _sparse_lookup(entries: SparseEntries, index: Sequence[np.ndarray]) -> np.ndarray:
+    """The cells of a sparse term at the given index arrays (zero where it has none)."""
+    flat = np.ravel_multi_index(tuple(index), entries.shape)
+    cells = np.ravel_multi_index(tuple(entries.coordinates.T), entries.shape)  # sorted: C order
+    found = np.clip(np.searchsorted(cells, flat), 0, max(len(cells) - 1, 0))
+    result = np.zeros(len(flat), dtype=np.float64)
+    if len(cells):
+        hit = cells[found] == flat
+        result[hit] = entries.amounts[found[hit]]
+    return result

@@ -3,6 +3,7 @@ tables outside the diagrams; the others are summed in the weighted count of D1."
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
@@ -12,6 +13,7 @@ from clingo.symbol import Symbol
 
 from ..ground.program import Atom, GroundProgram, GroundRule, GroundWeightRule
 from ..ground.signature import Constant, ConstantAtom, Kind, Signature, UtilityAtom
+from ..model.factored import SparseEntries
 from .decoder import ConstantSlots
 from .programs import CompiledProgram
 from .vocabulary import Action
@@ -91,6 +93,11 @@ def indirect_utilities(d1: CompiledProgram, direct: Mapping[Atom, DirectUtility]
     return utilities, constant
 
 
+SPARSE_MINIMUM = 1 << 22
+"""Cells from which a reward term that only single points reach is kept by its nonzero cells
+(20i20p20r's delivery rewards: 8,000 cells of 129 million)."""
+
+
 def direct_reward_terms(
     direct: Mapping[Atom, DirectUtility],
     signature: Signature,
@@ -101,9 +108,10 @@ def direct_reward_terms(
     now: Sequence[int],
     nxt: Sequence[int],
     constant_reward: float = 0.0,
-) -> list[tuple[tuple[int, ...], np.ndarray]]:
+) -> list[tuple[tuple[int, ...], np.ndarray | SparseEntries]]:
     """Σ of the direct utility atoms (and `constant_reward`) as tables, one per set of ADD
-    variables they read; `sizes` are the ADD variables' domain sizes."""
+    variables they read; `sizes` are the ADD variables' domain sizes.  A large table that
+    only single points reach is given by its nonzero cells."""
     fluent_index = {c: i for i, c in enumerate(fluents.constants)}
     action_index = {a: i for i, a in enumerate(actions)}
     action_members: dict[Constant, np.ndarray] = {}
@@ -221,9 +229,26 @@ def direct_reward_terms(
             indicator[np.ix_(*(position_in_box[i][values] for i, values in enumerate(index)))] = True
         table = table_of(support)
         table[np.ix_(*box)] += float(utility.value) * indicator
+    result: dict[tuple[int, ...], np.ndarray | SparseEntries] = dict(terms)
     for support in list(pending):
-        table_of(support)
+        shape = tuple(sizes[v] for v in support)
+        if math.prod(shape) >= SPARSE_MINIMUM:
+            result[support] = _sparse_points(shape, *pending.pop(support))
+        else:
+            result[support] = table_of(support)
     if constant_reward:
-        terms.setdefault((), np.zeros((), dtype=np.float64))
-        terms[()] += constant_reward
-    return sorted(terms.items())
+        constant_table = result.setdefault((), np.zeros((), dtype=np.float64))
+        assert isinstance(constant_table, np.ndarray)
+        constant_table += constant_reward
+    return sorted(result.items())
+
+
+def _sparse_points(shape: tuple[int, ...], points: Sequence[tuple[int, ...]], amounts: Sequence[float]) -> SparseEntries:
+    """The cells of a term that only single points reach, each the sum of its points' rewards
+    in their order (the same additions as into a zero table), zeros left out, in C order."""
+    cells: dict[tuple[int, ...], float] = {}
+    for point, amount in zip(points, amounts, strict=True):
+        cells[point] = cells.get(point, 0.0) + amount
+    kept = sorted(point for point, total in cells.items() if total != 0.0)
+    coordinates = np.array(kept, dtype=np.int64).reshape(len(kept), len(shape))
+    return SparseEntries(shape, coordinates, np.array([cells[p] for p in kept], dtype=np.float64))

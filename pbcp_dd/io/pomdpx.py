@@ -20,6 +20,7 @@ model; :func:`pbcp_dd.model.factored.flatten` turns it into a flat one.
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from collections import Counter
 from collections.abc import Callable, Sequence
@@ -88,7 +89,12 @@ def _with_required_parents(model: FactoredPomdp) -> list[Table]:
             continue
         k = next(i for i, t in enumerate(tables) if t.child == variable.name)
         table = tables[k]
-        values = np.broadcast_to(table.values[..., None, :], (*table.values.shape[:-1], variable.size, table.values.shape[-1])).copy()
+        shape = (*table.shape[:-1], variable.size, table.shape[-1])
+        if table.cases is not None:
+            # the cases do not read the new parent: they are broadcast along it
+            tables[k] = Table((*table.parents, needed), None, table.child, cases=table.cases, shape=shape)
+            continue
+        values = np.broadcast_to(table.values[..., None, :], shape).copy()
         tables[k] = Table((*table.parents, needed), values, table.child)
     return tables
 
@@ -166,38 +172,59 @@ def _write_cpt(write: Callable[[str], object], model: FactoredPomdp, names: _Nam
     out = write  # a callable
     parents = " ".join(names.parent(p) for p in table.parents) or "null"
     out(f"<CondProb><Var>{var}</Var><Parent>{parents}</Parent><Parameter type=\"TBL\">\n")
-    values = table.values
     k = len(table.parents)
     axes = [names.parent_values(model, p) for p in table.parents]
     if table.child is not None:
         axes.append(names.values[table.child])
-    if k and table.parents[0] == ACTION_PARENT and (overlap or _sparse(values)) and values.size > _DENSE_LIMIT:
-        blocks = [values[a] for a in range(values.shape[0])]
-        keys = [b.tobytes() for b in blocks]
+    size = math.prod(table.shape)
+    if k and table.parents[0] == ACTION_PARENT and (overlap or _sparse(table.values)) and size > _DENSE_LIMIT:
+        blocks, keys, nonzero = _action_blocks(table)
         common_key, _ = Counter(keys).most_common(1)[0]
         common = blocks[keys.index(common_key)]
-        written: list[tuple[int | None, npt.NDArray[np.float64]]] = [(None, common)] if overlap else []
-        written += [(a, block) for a, (block, key) in enumerate(zip(blocks, keys, strict=True))
+        written: list[tuple[int | None, npt.NDArray[np.float64], bytes]] = [(None, common, common_key)] if overlap else []
+        written += [(a, block, key) for a, (block, key) in enumerate(zip(blocks, keys, strict=True))
                     if not overlap or key != common_key]
-        reduced = [(a, *_free_parents(block)) for a, block in written]
+        free: dict[bytes, tuple[str, npt.NDArray[np.float64]]] = {}  # per distinct block: one pass each
+        for _, block, key in written:
+            if key not in free:
+                free[key] = _free_parents(block)
+        reduced = [(a, *free[key]) for a, _, key in written]
         dense_cost = sum(r.size for _, _, r in reduced)
-        sparse_cost = int(np.count_nonzero(values)) * (k + 1)
+        sparse_cost = nonzero * (k + 1)
         if sparse_cost < dense_cost:
             # each action's nonzero entries (no default block: later entries would not clear it)
-            for index, block in enumerate(blocks):
-                pattern, rows = _free_parents(block)
+            for index, (block, key) in enumerate(zip(blocks, keys, strict=True)):
+                if key not in free:
+                    free[key] = _free_parents(block)
+                pattern, rows = free[key]
                 _write_sparse(out, [names.actions[index]], pattern.split(), rows, axes[1:])
         else:
             # a default row block for all actions, then the actions that differ (later entries win)
             for a, pattern, rows in reduced:
                 action = "*" if a is None else names.actions[a]
                 out(f"<Entry><Instance>{action} {pattern}</Instance><ProbTable>{_numbers(rows)}</ProbTable></Entry>\n")
-    elif _sparse(values):
-        _write_sparse(out, [], ["-"] * (k + 1), values, axes)
+    elif _sparse(table.values):
+        _write_sparse(out, [], ["-"] * (k + 1), table.values, axes)
     else:
         dashes = " ".join(["-"] * (k + 1))
-        out(f"<Entry><Instance>{dashes}</Instance><ProbTable>{_numbers(values)}</ProbTable></Entry>\n")
+        out(f"<Entry><Instance>{dashes}</Instance><ProbTable>{_numbers(table.values)}</ProbTable></Entry>\n")
     out("</Parameter></CondProb>\n")
+
+
+def _action_blocks(table: Table) -> tuple[list[npt.NDArray[np.float64]], list[bytes], int]:
+    """Each action's rows, a key that is equal exactly where the rows are, and the nonzero
+    count of the whole table; a table given per action is read case by case (the blocks
+    are views of its cases: the whole array is never built)."""
+    if table.cases is None:
+        values = table.values
+        blocks = [values[a] for a in range(values.shape[0])]
+        return blocks, [b.tobytes() for b in blocks], int(np.count_nonzero(values))
+    expanded = [table.expanded(case) for case in table.cases]
+    case_keys = [np.ascontiguousarray(block).tobytes() for block in expanded]
+    nonzero = sum(int(np.count_nonzero(block)) * len(case.actions)
+                  for block, case in zip(expanded, table.cases, strict=True))
+    chosen = [table.case_of(a) for a in range(table.shape[0])]
+    return [expanded[c] for c in chosen], [case_keys[c] for c in chosen], nonzero
 
 
 def _sparse(values: npt.NDArray[np.float64]) -> bool:
@@ -237,19 +264,23 @@ def _write_reward(write: Callable[[str], object], model: FactoredPomdp, names: _
     out = write
     parents = " ".join(names.parent(p) for p in table.parents)
     out(f"<Func><Var>{var}</Var><Parent>{parents or 'null'}</Parent><Parameter type=\"TBL\">\n")
-    values = table.values
-    nonzero = np.argwhere(values != 0.0)
+    size = math.prod(table.shape)
+    if table.sparse is not None:
+        nonzero, amounts = table.sparse.coordinates, table.sparse.amounts  # C order, as argwhere
+    else:
+        nonzero = np.argwhere(table.values != 0.0)
+        amounts = table.values[tuple(nonzero.T)]
     if not table.parents:
-        out(f"<Entry><Instance>-</Instance><ValueTable>{format_number(float(values))}</ValueTable></Entry>\n")
-    elif values.size <= _DENSE_LIMIT or len(nonzero) * (len(table.parents) + 1) > values.size:
+        out(f"<Entry><Instance>-</Instance><ValueTable>{format_number(float(table.values))}</ValueTable></Entry>\n")
+    elif size <= _DENSE_LIMIT or len(nonzero) * (len(table.parents) + 1) > size:
         dashes = " ".join(["-"] * len(table.parents))
-        out(f"<Entry><Instance>{dashes}</Instance><ValueTable>{_numbers(values)}</ValueTable></Entry>\n")
+        out(f"<Entry><Instance>{dashes}</Instance><ValueTable>{_numbers(table.values)}</ValueTable></Entry>\n")
     else:
         value_names = [names.parent_values(model, p) for p in table.parents]
-        for index in nonzero:
+        for index, amount in zip(nonzero, amounts, strict=True):
             instance = " ".join(value_names[i][int(v)] for i, v in enumerate(index))
             out(f"<Entry><Instance>{instance}</Instance>"
-                f"<ValueTable>{format_number(float(values[tuple(index)]))}</ValueTable></Entry>\n")
+                f"<ValueTable>{format_number(float(amount))}</ValueTable></Entry>\n")
     out("</Parameter></Func>\n")
 
 

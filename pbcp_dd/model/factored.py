@@ -90,17 +90,145 @@ ACTION_PARENT = Parent(Slice.ACTION)
 
 
 @dataclass(frozen=True, eq=False)
-class Table:
-    """A CPT (`child` set, last axis over its values) or a reward term (`child` None)."""
+class ActionCase:
+    """The rows of a table shared by some actions, over the parents they depend on.
 
+    `parents` are a subsequence of the table's parents after the action; `values` has one axis
+    per parent and, for a CPT, a last axis over the child's values."""
+
+    actions: tuple[int, ...]
     parents: tuple[Parent, ...]
     values: npt.NDArray[np.float64]
-    child: str | None = None
 
     def __post_init__(self) -> None:
         values = np.array(self.values, dtype=np.float64)
         values.flags.writeable = False
         object.__setattr__(self, "values", values)
+
+
+@dataclass(frozen=True, eq=False)
+class SparseEntries:
+    """The nonzero cells of a table: `coordinates[i]` (one index per axis) holds `amounts[i]`;
+    the coordinates are distinct and in C order."""
+
+    shape: tuple[int, ...]
+    coordinates: npt.NDArray[np.int64]
+    amounts: npt.NDArray[np.float64]
+
+
+class Table:
+    """A CPT (`child` set, last axis over its values) or a reward term (`child` None).
+
+    The array `values` has one axis per parent.  A large table can be given without it:
+    per action (`cases`, with the full `shape`: the actions that share rows, each case over
+    the parents it needs; the action is then the first parent) or by its nonzero cells
+    (`sparse`).  `values` is then built when first read, so every consumer sees the same
+    array; the POMDPX writer, the checks and the statistics read the compact form and never
+    build it (a dialog with 8,000 deliveries has observation tables of 400 million cells)."""
+
+    __slots__ = ("_case_of", "_shape", "_values", "cases", "child", "parents", "sparse")
+    parents: tuple[Parent, ...]
+    child: str | None
+    cases: tuple[ActionCase, ...] | None
+    sparse: SparseEntries | None
+    _shape: tuple[int, ...]
+    _values: npt.NDArray[np.float64] | None
+    _case_of: dict[int, int] | None
+
+    def __init__(self, parents: Sequence[Parent], values: npt.ArrayLike | None = None, child: str | None = None, *,
+                 cases: Sequence[ActionCase] | None = None, shape: Sequence[int] | None = None,
+                 sparse: SparseEntries | None = None) -> None:
+        given = sum(x is not None for x in (values, cases, sparse))
+        if given != 1:
+            raise TypeError("a Table takes exactly one of values, cases and sparse")
+        parents = tuple(parents)
+        dense = None
+        if values is not None:
+            dense = np.array(values, dtype=np.float64)
+            dense.flags.writeable = False
+            full = tuple(dense.shape)
+        elif sparse is not None:
+            full = tuple(sparse.shape)
+        else:
+            if not parents or parents[0] != ACTION_PARENT or shape is None:
+                raise TypeError("a Table given per action has the action as its first parent and a shape")
+            full = tuple(shape)
+        setter = object.__setattr__
+        setter(self, "parents", parents)
+        setter(self, "child", child)
+        setter(self, "cases", None if cases is None else tuple(cases))
+        setter(self, "sparse", sparse)
+        setter(self, "_shape", full)
+        setter(self, "_values", dense)
+        setter(self, "_case_of", None)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError(f"Table is immutable (cannot set {name})")
+
+    def __repr__(self) -> str:
+        form = "per action" if self.cases is not None else "sparse" if self.sparse is not None else "dense"
+        return f"Table(parents={[str(p) for p in self.parents]}, child={self.child!r}, {form})"
+
+    @property
+    def is_dense(self) -> bool:
+        """Whether the table was given as one array (not per action nor by its nonzero cells)."""
+        return self.cases is None and self.sparse is None
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """The shape of `values` (known without building it)."""
+        return self._shape
+
+    @property
+    def values(self) -> npt.NDArray[np.float64]:
+        """The whole array (built from the cases or the sparse cells the first time)."""
+        if self._values is None:
+            dense = self._build()
+            dense.flags.writeable = False
+            object.__setattr__(self, "_values", dense)
+        assert self._values is not None
+        return self._values
+
+    def stored_entries(self) -> int:
+        """The numbers the table holds: its size, or those of its cases or nonzero cells."""
+        if self.sparse is not None:
+            return len(self.sparse.amounts)
+        if self.cases is not None:
+            return sum(int(c.values.size) for c in self.cases)
+        return int(np.prod(self._shape, dtype=np.int64))
+
+    def block(self, action: int) -> npt.NDArray[np.float64]:
+        """The rows of `action` over the parents after the action (and the child), read-only
+        (a broadcast view for a table given per action); the first parent is the action."""
+        if self.cases is not None:
+            return self.expanded(self.cases[self.case_of(action)])
+        return self.values[action]
+
+    def case_of(self, action: int) -> int:
+        """The index of the case that holds `action`'s rows (a table given per action)."""
+        if self._case_of is None:
+            assert self.cases is not None
+            object.__setattr__(self, "_case_of", {a: k for k, case in enumerate(self.cases) for a in case.actions})
+        assert self._case_of is not None
+        return self._case_of[action]
+
+    def expanded(self, case: ActionCase) -> npt.NDArray[np.float64]:
+        """`case.values` as a read-only view over all the parents after the action."""
+        rest = self.parents[1:]
+        tail = case.values.shape[len(case.parents):]
+        axes = [case.values.shape[case.parents.index(p)] if p in case.parents else 1 for p in rest]
+        return np.broadcast_to(case.values.reshape((*axes, *tail)), self._shape[1:])
+
+    def _build(self) -> npt.NDArray[np.float64]:
+        dense = np.zeros(self._shape, dtype=np.float64)
+        if self.sparse is not None:
+            if len(self.sparse.amounts):
+                dense[tuple(self.sparse.coordinates.T)] = self.sparse.amounts
+            return dense
+        assert self.cases is not None
+        for case in self.cases:
+            dense[list(case.actions)] = self.expanded(case)
+        return dense
 
     def index(self, action: int, now: Sequence[int] | None, nxt: Sequence[int] | None,
               position: Mapping[str, int]) -> tuple[int, ...]:
@@ -150,8 +278,8 @@ class FactoredPomdp:
         return int(np.prod([v.size for v in self.state_variables], dtype=np.float64))
 
     def table_entries(self) -> int:
-        """The number of cells in all tables."""
-        return sum(t.values.size for t in (*self.initial, *self.transitions, *self.observations, *self.rewards))
+        """The numbers all tables hold (cells, or those of their cases or nonzero cells)."""
+        return sum(t.stored_entries() for t in (*self.initial, *self.transitions, *self.observations, *self.rewards))
 
 
 def check_factored(model: FactoredPomdp, tolerance: float = ROW_TOLERANCE) -> None:
@@ -172,19 +300,29 @@ def check_factored(model: FactoredPomdp, tolerance: float = ROW_TOLERANCE) -> No
             if table.child not in children:
                 raise ModelError(f"unknown variable {table.child} in the {kind} function")
             shape = (*shape, children[table.child].size)
-        if table.values.shape != shape:
-            raise ModelError(f"the {kind} table of {table.child} has shape {table.values.shape}, expected {shape}")
-        if not np.all(np.isfinite(table.values)):
+        if table.shape != shape:
+            raise ModelError(f"the {kind} table of {table.child} has shape {table.shape}, expected {shape}")
+        for actions, parents, values in _parts(table):
+            check_part(table, kind, children is not None, actions, parents, values)
+
+    def check_part(table: Table, kind: str, distribution: bool, actions: Sequence[int] | None,
+                   parents: Sequence[Parent], values: npt.NDArray[np.float64]) -> None:
+        """One array of a table: the whole of it, one case (`actions`, over `parents`) or the
+        nonzero cells (`parents` empty, a flat vector)."""
+        if not np.all(np.isfinite(values)):
             raise ModelError(f"the {kind} table of {table.child} has a value that is not finite")
-        if children is not None:
-            if np.any(table.values < 0):
-                raise ModelError(f"the {kind} table of {table.child} has a negative probability")
-            sums = table.values.sum(axis=-1)
-            bad = np.argwhere(np.abs(sums - 1.0) > tolerance)
-            if len(bad):
-                index = tuple(int(i) for i in bad[0])
-                where = ", ".join(f"{p}={_parent_value(model, p, i)}" for p, i in zip(table.parents, index, strict=True))
-                raise ModelError(f"the {kind} row of {table.child} for {{{where}}} sums to {float(sums[index])!r}, not 1")
+        if not distribution:
+            return
+        if np.any(values < 0):
+            raise ModelError(f"the {kind} table of {table.child} has a negative probability")
+        sums = values.sum(axis=-1)
+        bad = np.argwhere(np.abs(sums - 1.0) > tolerance)
+        if len(bad):
+            index = tuple(int(i) for i in bad[0])
+            pairs = [] if actions is None else [f"action={model.actions[actions[0]]}"]
+            pairs += [f"{p}={_parent_value(model, p, i)}" for p, i in zip(parents, index, strict=True)]
+            raise ModelError(f"the {kind} row of {table.child} for {{{', '.join(pairs)}}} sums to "
+                             f"{float(sums[index])!r}, not 1")
 
     for kind, tables, allowed, children in (
         ("initial", model.initial, {Slice.STATE}, states),
@@ -198,6 +336,41 @@ def check_factored(model: FactoredPomdp, tolerance: float = ROW_TOLERANCE) -> No
             check_table(table, kind, allowed, children)
     for table in model.rewards:
         check_table(table, "reward", {Slice.ACTION, Slice.STATE, Slice.NEXT}, None)
+
+
+def _parts(table: Table) -> Iterator[tuple[Sequence[int] | None, Sequence[Parent], npt.NDArray[np.float64]]]:
+    """The arrays a table is given by, with the actions and parents they are over."""
+    if table.sparse is not None:
+        if table.child is not None:
+            raise ModelError(f"the table of {table.child} is a distribution: give it whole or per action, not sparse")
+        entries = table.sparse
+        coordinates = entries.coordinates
+        if coordinates.shape != (len(entries.amounts), len(entries.shape)) or (
+                len(coordinates) and (coordinates.min() < 0 or np.any(coordinates.max(axis=0) >= entries.shape))):
+            raise ModelError("the sparse cells of a reward table lie outside its shape")
+        if len(coordinates) > 1:
+            cells = np.ravel_multi_index(tuple(coordinates.T), entries.shape)
+            if not np.all(np.diff(cells) > 0):
+                raise ModelError("the sparse cells of a reward table are not distinct and in C order")
+        yield None, (), entries.amounts
+    elif table.cases is not None:
+        seen = sorted(a for case in table.cases for a in case.actions)
+        if seen != list(range(table.shape[0])):
+            raise ModelError(f"the cases of the table of {table.child} do not give every action exactly once")
+        rest = list(table.parents[1:])
+        tail = table.shape[len(table.parents):]
+        for case in table.cases:
+            positions = [rest.index(p) if p in rest else -1 for p in case.parents]
+            if -1 in positions or positions != sorted(set(positions)):
+                raise ModelError(f"a case of the table of {table.child} has parents that are not among the "
+                                 "table's, in its order")
+            expected = (*(table.shape[1 + i] for i in positions), *tail)
+            if case.values.shape != expected:
+                raise ModelError(f"a case of the table of {table.child} has shape {case.values.shape}, "
+                                 f"expected {expected}")
+            yield case.actions, case.parents, case.values
+    else:
+        yield None, table.parents, table.values
 
 
 def _parent_value(model: FactoredPomdp, parent: Parent, index: int) -> str:
