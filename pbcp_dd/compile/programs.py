@@ -193,8 +193,12 @@ def determined_atoms(grounding: Grounding, values: Mapping[Symbol, bool]) -> dic
 
 
 def compile_program(name: str, grounding: Grounding, source: LpmlnProgram, excluded: frozenset[Atom] = frozenset(),
-             determined: Mapping[Atom, bool] | None = None, *, encode_values: bool = True) -> CompiledProgram:
-    signature = classify(grounding.program, source)
+             determined: Mapping[Atom, bool] | None = None, *, encode_values: bool = True,
+             signature: Signature | None = None) -> CompiledProgram:
+    """Classify (unless `signature`, the grounding's classification, is given), order and
+    compile the answer sets of one ground program."""
+    if signature is None:
+        signature = classify(grounding.program, source)
     variables = [a for a in grounding.program.atoms() if a not in excluded]
     order = choose_order(grounding.program, signature, variables)
     actions = {a for a, r in signature.roles.items() if isinstance(r, ConstantAtom) and r.constant.kind == Kind.ACTION}

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from collections import defaultdict
 
-import clingo
 from clingo.symbol import Symbol
 
 from ..consequences import consequences
@@ -27,7 +26,11 @@ def check_rigid_constants(grounding: Grounding, label: str) -> dict[Symbol, bool
     symbolic compiler uses as constants instead of diagram variables.
     """
     control = grounding.control
-    rigid = [a.symbol for a in control.symbolic_atoms if _is_rigid(a.symbol)]
+    atoms = control.symbolic_atoms
+    # by signature: looking at every atom's name cost seconds on large groundings
+    rigid = [a.symbol for name, arity, positive in atoms.signatures
+             if arity >= 1 and name.startswith(RIGID_PREFIX) and len(name) > len(RIGID_PREFIX)
+             for a in atoms.by_signature(name, arity, positive)]
     if not rigid:
         return {}
     brave = consequences(control, "brave")
@@ -56,7 +59,3 @@ def check_rigid_constants(grounding: Grounding, label: str) -> dict[Symbol, bool
         )
     return {symbol: symbol in brave for symbol in rigid}
 
-
-def _is_rigid(symbol: Symbol) -> bool:
-    return (symbol.type == clingo.SymbolType.Function and symbol.name.startswith(RIGID_PREFIX)
-            and len(symbol.name) > len(RIGID_PREFIX) and len(symbol.arguments) >= 1)

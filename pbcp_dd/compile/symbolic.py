@@ -134,7 +134,8 @@ class SymbolicCompilation:
                      if g_init is not None else None)
         signature1 = classify(g1.program, source)
         self.direct = direct_utilities(g1.program, signature1, rigid1)
-        self.d1 = compile_program("D1", g1, source, frozenset(self.direct), rigid1, encode_values=encode_values)
+        self.d1 = compile_program("D1", g1, source, frozenset(self.direct), rigid1, encode_values=encode_values,
+                                  signature=signature1)
         self.statistics("bdd_seconds", time.perf_counter() - started)
         for name, compiled in (("d0", self.d0), ("init", self.init), ("d1", self.d1)):
             if compiled is not None:

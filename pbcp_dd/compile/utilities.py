@@ -143,6 +143,26 @@ def direct_reward_terms(
                 table[()] += value
         return table
 
+    literal_points: dict[int, tuple[int, int] | None] = {}  # (variable, value); (-1, -1): never
+
+    def literal_point(literal: int) -> tuple[int, int] | None:
+        """A positive literal as (ADD variable, value); None where it needs the general path."""
+        role = signature.roles[literal]
+        assert isinstance(role, ConstantAtom)
+        constant = role.constant
+        if constant.kind == Kind.FLUENT:
+            position = fluent_index.get(constant)
+            if position is None:
+                return -1, -1
+            number = value_index.get((position, role.value))
+            variable = (now if role.step == 0 else nxt)[position]
+        else:
+            if not (constant.by_presence or str(role.value) == "t"):
+                return None
+            number = action_index.get(constant)
+            variable = action_var
+        return (-1, -1) if number is None else (variable, number)
+
     def point_of(body: tuple[int, ...]) -> dict[int, int] | None:
         """The body as one value per variable, or None where it needs the general path (a
         negative literal, a false action atom); a body that never holds is {-1: -1}."""
@@ -150,21 +170,14 @@ def direct_reward_terms(
         for literal in body:
             if literal < 0:
                 return None
-            role = signature.roles[literal]
-            assert isinstance(role, ConstantAtom)
-            constant = role.constant
-            if constant.kind == Kind.FLUENT:
-                position = fluent_index.get(constant)
-                if position is None:
-                    return {-1: -1}
-                number = value_index.get((position, role.value))
-                variable = (now if role.step == 0 else nxt)[position]
+            if literal in literal_points:
+                found = literal_points[literal]
             else:
-                if not (constant.by_presence or str(role.value) == "t"):
-                    return None
-                number = action_index.get(constant)
-                variable = action_var
-            if number is None or point.setdefault(variable, number) != number:
+                found = literal_points[literal] = literal_point(literal)
+            if found is None:
+                return None
+            variable, number = found
+            if variable < 0 or point.setdefault(variable, number) != number:
                 return {-1: -1}
         return point
 

@@ -275,10 +275,15 @@ def weighted_count(
     scaled = _Scaled(manager)
     results: dict[int, tuple[Node, Node, int]] = {0: (one, zero, 0), 1: (zero, zero, 0)}
 
+    node_level = flat.level
+
     def lifted(edge: int, start: int) -> tuple[Node, Node, int]:
         """F(edge, start): the result for `edge` with the levels from `start` down."""
+        here = node_level[edge >> 1]
+        if here == start:  # no level skipped: segment(start, start) is the identity
+            return results[edge]
         w, v, e = results[edge]
-        p, q, k = segment(start, flat.edge_level(edge))
+        p, q, k = segment(start, here)
         if p == 1.0 and q == 0.0:
             return w, v, e + k
         scaled_w = manager.scale(w, p)
@@ -340,7 +345,11 @@ def weighted_count(
         else:
             w0, w1 = weights.get(level, (1.0, 1.0))
             u = utilities.get(level, 0.0)
-            ((lw, lv), (hw, hv)), e = scaled.align([lifted(deps[0], level + 1), lifted(deps[1], level + 1)])
+            low, high = lifted(deps[0], level + 1), lifted(deps[1], level + 1)
+            if low[2] == high[2]:  # what align gives: nothing to shift
+                (lw, lv, e), (hw, hv, _) = low, high
+            else:
+                ((lw, lv), (hw, hv)), e = scaled.align([low, high])
             w = manager.add(manager.scale(lw, w0), manager.scale(hw, w1))
             v = manager.add(manager.scale(lv, w0), manager.scale(hv, w1))
             if u != 0.0:
