@@ -583,8 +583,9 @@ class _Builder:
         best: Atom | None = None
         level_of = self.t.level_of
         literals = rule.body if isinstance(rule, GroundRule) else [lit for lit, _ in rule.body]
-        if not isinstance(rule, GroundRule) and rule.lower_bound < sum(w for _, w in rule.body):
-            return None  # a weight rule whose literals are not all needed: none is a conjunct
+        if not isinstance(rule, GroundRule) and (rule.lower_bound < sum(w for _, w in rule.body)
+                                                  or any(w <= 0 for _, w in rule.body)):
+            return None  # a weight rule that some literal may miss: none is surely a conjunct
         for literal in literals:
             if literal > 0 and literal in self.group_of and literal in level_of and (
                     best is None or level_of[literal] < level_of[best]):

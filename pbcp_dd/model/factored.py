@@ -165,6 +165,14 @@ class Table:
     def __setattr__(self, name: str, value: object) -> None:
         raise AttributeError(f"Table is immutable (cannot set {name})")
 
+    def __reduce__(self) -> tuple[object, ...]:
+        # pickle and copy rebuild through the constructor (the slots are not settable)
+        if self.cases is not None:
+            return (_table_per_action, (self.parents, self.child, self.cases, self._shape))
+        if self.sparse is not None:
+            return (_table_sparse, (self.parents, self.child, self.sparse))
+        return (Table, (self.parents, self._values, self.child))
+
     def __repr__(self) -> str:
         form = "per action" if self.cases is not None else "sparse" if self.sparse is not None else "dense"
         return f"Table(parents={[str(p) for p in self.parents]}, child={self.child!r}, {form})"
@@ -246,6 +254,15 @@ class Table:
                 assert nxt is not None
                 index.append(nxt[position[parent.variable]])
         return tuple(index)
+
+
+def _table_per_action(parents: tuple[Parent, ...], child: str | None, cases: tuple[ActionCase, ...],
+                      shape: tuple[int, ...]) -> Table:
+    return Table(parents, None, child, cases=cases, shape=shape)
+
+
+def _table_sparse(parents: tuple[Parent, ...], child: str | None, sparse: SparseEntries) -> Table:
+    return Table(parents, None, child, sparse=sparse)
 
 
 @dataclass(frozen=True, eq=False)

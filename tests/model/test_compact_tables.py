@@ -116,3 +116,21 @@ def test_sparse_reward_cells(dialog: FactoredPomdp) -> None:
     with pytest.raises(ModelError, match="outside its shape"):
         check_factored(dataclasses.replace(dialog, rewards=(Table(term.parents, sparse=SparseEntries(
             term.shape, outside, term.values[tuple(coordinates.T)])),)))
+
+
+def test_tables_pickle_and_copy_in_every_form(dialog: FactoredPomdp) -> None:
+    import copy
+    import pickle
+
+    confirmed = next(t for t in dialog.observations if t.child == "Confirmed")
+    term = max(dialog.rewards, key=lambda t: t.values.size)
+    coordinates = np.argwhere(term.values != 0.0)
+    forms = [confirmed, _per_action(confirmed),
+             Table(term.parents, sparse=SparseEntries(term.shape, coordinates, term.values[tuple(coordinates.T)]))]
+    for table in forms:
+        for again in (pickle.loads(pickle.dumps(table)), copy.deepcopy(table), copy.copy(table)):
+            assert again.parents == table.parents and again.child == table.child and again.shape == table.shape
+            assert again.is_dense == table.is_dense
+            assert np.array_equal(again.values, table.values)
+    restored = pickle.loads(pickle.dumps(dialog))
+    check_factored(restored)
