@@ -134,3 +134,35 @@ def test_tables_pickle_and_copy_in_every_form(dialog: FactoredPomdp) -> None:
             assert np.array_equal(again.values, table.values)
     restored = pickle.loads(pickle.dumps(dialog))
     check_factored(restored)
+
+
+def test_a_table_per_action_that_gets_a_required_parent_is_written_as_the_dense_one(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """SARSOP needs every previous-state variable as a parent of some transition table; the
+    writer adds it to a table given per action by broadcasting the cases along it."""
+    import io
+
+    from pbcp_dd.io import pomdpx
+    from pbcp_dd.io.pomdpx import write_pomdpx
+    from pbcp_dd.model.factored import Variable
+
+    monkeypatch.setattr(pomdpx, "_DENSE_LIMIT", 0)  # each action's rows, as large tables are written
+
+    x = Variable("X", ("a", "b"), ("X",), (("a",), ("b",)))
+    actions = ("Reset", "Keep")
+    dense = np.array([[0.5, 0.5], [0.9, 0.1]])  # X' does not read X: no X@0 parent anywhere
+    per_action = Table((ACTION_PARENT,), None, "X", cases=[ActionCase((0,), (), dense[0]), ActionCase((1,), (), dense[1])],
+                       shape=(2, 2))
+    observation = Variable("O", ("o",), ("O",), (("o",),))
+
+    def model(transition: Table) -> FactoredPomdp:
+        return FactoredPomdp(0.9, actions, (x,), (observation,), (Table((), [1.0, 0.0], "X"),), (transition,),
+                             (Table((ACTION_PARENT,), np.ones((2, 1)), "O"),), (Table((ACTION_PARENT,), [1.0, -1.0]),))
+
+    texts = []
+    for transition in (Table((ACTION_PARENT,), dense, "X"), per_action):
+        out = io.StringIO()
+        write_pomdpx(model(transition), out)
+        texts.append(out.getvalue())
+    assert "<Var>X_1</Var><Parent>action X_0</Parent>" in texts[0]
+    assert texts[0] == texts[1]
