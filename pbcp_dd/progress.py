@@ -1,4 +1,5 @@
-"""Progress reporting for long enumerations (tqdm on stderr, silent by default in library use)."""
+"""Progress reporting for long runs: counters for enumerations, the stage a compile is in
+(tqdm on stderr when it is a terminal; silent by default in library use)."""
 
 from __future__ import annotations
 
@@ -24,6 +25,19 @@ class Progress:
 
         with tqdm(desc=description, unit=unit, unit_scale=True, mininterval=0.5, leave=False, file=sys.stderr) as bar:
             yield bar.update
+
+
+    @contextmanager
+    def stage(self, description: str) -> Iterator[None]:
+        """Show `description` while the block runs (cleared after it): the symbolic compile
+        of a large domain spends a minute in a few long stages."""
+        if not self.enabled or not sys.stderr.isatty():
+            yield
+            return
+        from tqdm import tqdm
+
+        with tqdm(desc=description, bar_format="{desc} ...", leave=False, file=sys.stderr):
+            yield
 
 
 def _ignore(_n: int) -> None:

@@ -527,4 +527,6 @@ def _rename(manager: AddManager, f: Node, mapping: dict[int, int]) -> Node:
 
 def factored_model(compilation: SymbolicCompilation, discount: float) -> FactoredPomdp:
     """The factored POMDP of a symbolic compilation (see the module docstring)."""
-    return _Factoring(compilation, discount).model()
+    factoring = _Factoring(compilation, discount)
+    with compilation.progress.stage("factored tables"):
+        return factoring.model()

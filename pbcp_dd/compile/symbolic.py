@@ -116,26 +116,29 @@ class SymbolicCompilation:
         self.progress = progress
         self.statistics: Callable[[str, float], None] = statistics or (lambda _key, _value: None)  # type: ignore[assignment]
         started = time.perf_counter()
-        g0 = Grounding(source, 0)
-        g_init = Grounding(source, 0, with_init=True) if source.has_init else None
-        g1 = Grounding(source, 1)
-        rigid0 = determined_atoms(g0, check_rigid_constants(g0, "D0"))
-        rigid1 = determined_atoms(g1, check_rigid_constants(g1, "D1"))
-        require_d0_models(g0)
-        require_d1_models(g1)
+        with progress.stage("grounding D0 and D1"):
+            g0 = Grounding(source, 0)
+            g_init = Grounding(source, 0, with_init=True) if source.has_init else None
+            g1 = Grounding(source, 1)
+            rigid0 = determined_atoms(g0, check_rigid_constants(g0, "D0"))
+            rigid1 = determined_atoms(g1, check_rigid_constants(g1, "D1"))
+            require_d0_models(g0)
+            require_d1_models(g1)
         self.statistics("ground_seconds", time.perf_counter() - started)
 
         started = time.perf_counter()
-        self.d0 = compile_program("D0", g0, source, determined=rigid0, encode_values=encode_values)
-        signature0 = self.d0.signature
-        self.fluents = ConstantSlots(*domains_of(signature0, Kind.FLUENT))
-        self.observations_slots = ConstantSlots(*domains_of(signature0, Kind.OBSERVATION))
-        self.init = (compile_program("D_init ∪ D0", g_init, source, encode_values=encode_values)
-                     if g_init is not None else None)
-        signature1 = classify(g1.program, source)
-        self.direct = direct_utilities(g1.program, signature1, rigid1)
-        self.d1 = compile_program("D1", g1, source, frozenset(self.direct), rigid1, encode_values=encode_values,
-                                  signature=signature1)
+        with progress.stage("answer sets of D0 as a BDD"):
+            self.d0 = compile_program("D0", g0, source, determined=rigid0, encode_values=encode_values)
+            signature0 = self.d0.signature
+            self.fluents = ConstantSlots(*domains_of(signature0, Kind.FLUENT))
+            self.observations_slots = ConstantSlots(*domains_of(signature0, Kind.OBSERVATION))
+            self.init = (compile_program("D_init ∪ D0", g_init, source, encode_values=encode_values)
+                         if g_init is not None else None)
+        with progress.stage("answer sets of D1 as a BDD"):
+            signature1 = classify(g1.program, source)
+            self.direct = direct_utilities(g1.program, signature1, rigid1)
+            self.d1 = compile_program("D1", g1, source, frozenset(self.direct), rigid1,
+                                      encode_values=encode_values, signature=signature1)
         self.statistics("bdd_seconds", time.perf_counter() - started)
         for name, compiled in (("d0", self.d0), ("init", self.init), ("d1", self.d1)):
             if compiled is not None:
@@ -152,8 +155,9 @@ class SymbolicCompilation:
         """Check the assumptions and compute all ADDs (once)."""
         if self._diagrams is None:
             started = time.perf_counter()
-            builder = _DiagramBuilder(self)
-            self._diagrams = builder.build()
+            with self.progress.stage("weighted counts: T, O, R and b0 as ADDs"):
+                builder = _DiagramBuilder(self)
+                self._diagrams = builder.build()
             self.statistics("diagram_seconds", time.perf_counter() - started)
             self.statistics("add_nodes", builder.manager.node_count())
         return self._diagrams
