@@ -380,10 +380,11 @@ class _Factoring:
                      f: Node | tuple[tuple[int, ...], npt.NDArray[np.float64]]) -> None:
             values = self._table(f, parents, None)
             key = tuple(p for p, _, _ in parents)
-            if key in terms:
-                terms[key] = _dense(terms[key]) + values
-            else:
+            held = terms.get(key)
+            if held is None:
                 terms[key] = values
+            else:
+                terms[key] = (held.dense() if isinstance(held, SparseEntries) else held) + values
 
         for support, table in d.reward_terms:
             if isinstance(table, SparseEntries):
@@ -395,7 +396,7 @@ class _Factoring:
                 if moved is not None:
                     terms[key] = moved
                     continue
-                table = _dense(table)
+                table = table.dense()
             if not np.any(table):
                 continue
             f = (tuple(support), table) if support else m.constant(float(table))
@@ -462,15 +463,6 @@ class _Factoring:
             tables.append(Table(tuple(p for p, _, _ in parents), values, variable.name))
             del earlier
         return tables
-
-
-def _dense(table: npt.NDArray[np.float64] | SparseEntries) -> npt.NDArray[np.float64]:
-    if not isinstance(table, SparseEntries):
-        return table
-    dense = np.zeros(table.shape, dtype=np.float64)
-    if len(table.amounts):
-        dense[tuple(table.coordinates.T)] = table.amounts
-    return dense
 
 
 def _sparse_on_parents(entries: SparseEntries, support: Sequence[int],

@@ -426,6 +426,11 @@ def _care_closure(care: set[Atom], heads: Mapping[Atom, Sequence[Rule]], rule_at
     return closure
 
 
+def _forces(rule: Rule) -> bool:
+    """Whether a rule's body forces its head (a normal rule, not a choice or a disjunction)."""
+    return not rule.choice and len(rule.head) == 1
+
+
 CHAIN_MINIMUM = 8
 """Rules with one care below which a completion conjoins the care into each body (the chain
 of :meth:`_Builder._cared_disjunctions` pays for its exclusivity check from about here)."""
@@ -514,24 +519,22 @@ class _Builder:
         a = self.t.var(atom)
         supports = self.bdd.true if atom in self.free else self.bdd.false
         forcing = self.bdd.false
-        cares: list[Function] = []
         by_care: dict[int, tuple[Function, list[tuple[Rule, Function]]]] = {}
         for rule in rules:
             body = self.support(atom, rule)
             care = self.care_of(rule)
             if care is None:
                 supports |= body
-                if not rule.choice and len(rule.head) == 1:
+                if _forces(rule):
                     forcing |= body
                 continue
-            cares.append(care)
             by_care.setdefault(int(care), (care, []))[1].append((rule, body))
         for care, bodies in by_care.values():
             care_supports, care_forcing = self._cared_disjunctions(care, bodies)
             supports |= care_supports
             forcing |= care_forcing
         part = (~forcing | a) & (~a | supports)
-        for care in dict.fromkeys(cares):
+        for care, _ in by_care.values():
             part &= care
         return part
 
@@ -544,39 +547,34 @@ class _Builder:
         (checked here: care ∧ "two of them" is false), ∨ (p_i ∧ x_i) equals the chain
         ITE(p_1, x_1, ITE(p_2, x_2, ...)) under the care, and the chain costs one node per atom
         when the atoms sit above the rest of the bodies.  Both give the same BDD."""
-        forcing_rules = [not rule.choice and len(rule.head) == 1 for rule, _ in bodies]
         conditions = [self._condition(rule) for rule, _ in bodies]
-        if len(bodies) < CHAIN_MINIMUM or any(c is None for c in conditions):
-            supports, forcing = self.bdd.false, self.bdd.false
-            for (_, body), forces in zip(bodies, forcing_rules, strict=True):
-                body &= care
-                supports |= body
-                if forces:
-                    forcing |= body
-            return supports, forcing
         levels = {c: self.t.level_of[c] for c in conditions if c is not None}
+        if len(bodies) >= CHAIN_MINIMUM and None not in conditions and self._exclusive_under(care, levels):
+            rest_all: dict[Atom, Function] = {}
+            rest_forcing: dict[Atom, Function] = {}
+            for (rule, body), condition in zip(bodies, conditions, strict=True):
+                assert condition is not None
+                rest = self.bdd.let({variable_name(condition): self.bdd.true}, body)
+                rest_all[condition] = rest_all.get(condition, self.bdd.false) | rest
+                if _forces(rule):
+                    rest_forcing[condition] = rest_forcing.get(condition, self.bdd.false) | rest
+            return care & self._chain(rest_all, levels), care & self._chain(rest_forcing, levels)
+        supports, forcing = self.bdd.false, self.bdd.false
+        for rule, body in bodies:
+            body &= care
+            supports |= body
+            if _forces(rule):
+                forcing |= body
+        return supports, forcing
+
+    def _exclusive_under(self, care: Function, levels: Mapping[Atom, int]) -> bool:
+        """Whether `care` allows at most one of the atoms (keys of `levels`) true, cached."""
         key = (int(care), frozenset(levels))
         exclusive = self._exclusive.get(key)
         if exclusive is None:
             exclusive = self._mutually_exclusive(care, sorted(levels, key=levels.__getitem__, reverse=True))
             self._exclusive[key] = exclusive
-        if not exclusive:
-            supports, forcing = self.bdd.false, self.bdd.false
-            for (_, body), forces in zip(bodies, forcing_rules, strict=True):
-                body &= care
-                supports |= body
-                if forces:
-                    forcing |= body
-            return supports, forcing
-        rest_all: dict[Atom, Function] = {}
-        rest_forcing: dict[Atom, Function] = {}
-        for (_, body), forces, condition in zip(bodies, forcing_rules, conditions, strict=True):
-            assert condition is not None
-            rest = self.bdd.let({variable_name(condition): self.bdd.true}, body)
-            rest_all[condition] = rest_all.get(condition, self.bdd.false) | rest
-            if forces:
-                rest_forcing[condition] = rest_forcing.get(condition, self.bdd.false) | rest
-        return care & self._chain(rest_all, levels), care & self._chain(rest_forcing, levels)
+        return exclusive
 
     def _condition(self, rule: Rule) -> Atom | None:
         """The topmost positive body atom of `rule` with a BDD variable of its own in a care group."""

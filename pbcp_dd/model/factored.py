@@ -115,6 +115,13 @@ class SparseEntries:
     coordinates: npt.NDArray[np.int64]
     amounts: npt.NDArray[np.float64]
 
+    def dense(self) -> npt.NDArray[np.float64]:
+        """The whole array, zero outside the cells."""
+        array = np.zeros(self.shape, dtype=np.float64)
+        if len(self.amounts):
+            array[tuple(self.coordinates.T)] = self.amounts
+        return array
+
 
 class Table:
     """A CPT (`child` set, last axis over its values) or a reward term (`child` None).
@@ -228,11 +235,9 @@ class Table:
         return np.broadcast_to(case.values.reshape((*axes, *tail)), self._shape[1:])
 
     def _build(self) -> npt.NDArray[np.float64]:
-        dense = np.zeros(self._shape, dtype=np.float64)
         if self.sparse is not None:
-            if len(self.sparse.amounts):
-                dense[tuple(self.sparse.coordinates.T)] = self.sparse.amounts
-            return dense
+            return self.sparse.dense()
+        dense = np.zeros(self._shape, dtype=np.float64)
         assert self.cases is not None
         for case in self.cases:
             dense[list(case.actions)] = self.expanded(case)
