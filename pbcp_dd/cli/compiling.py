@@ -70,7 +70,7 @@ def compile_command(arguments: argparse.Namespace) -> int:
         notes = model.notes
         summary = (f"{len(model.state_variables)} state variables ({model.state_space_size} states), "
                    f"{len(model.actions)} actions, {len(model.observation_variables)} observation variables")
-        filled = 0
+        filled = model.filled_observation_rows
         if arguments.verbose:
             statistics = _factored_statistics(model)
     else:

@@ -154,7 +154,7 @@ class _Structure:
                     self.interesting_static.add(atom)
                 elif kind == Kind.PF:
                     self.pf_atoms[atom] = pf_position[role.constant]
-            elif isinstance(role, UtilityAtom) and role.step == 1:
+            elif isinstance(role, UtilityAtom):
                 self.interesting_static.add(atom)
 
     def analyse(

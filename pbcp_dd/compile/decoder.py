@@ -127,10 +127,11 @@ class Decoder:
         observations: ConstantSlots,
         *,
         required: Iterable[int],
-        utility_step: int | None = None,
+        utilities: bool = False,
     ) -> Decoder:
         """Build the table; `required` are the slots (S0, S1, O0, O1, PF, INITPF) that must
-        have exactly one value per constant in every model."""
+        have exactly one value per constant in every model.  With `utilities` the utility atoms
+        of every step count (U_{D1} of Definition 1 sums all the utility atoms of a model)."""
         pfs = ConstantSlots(*domains_of(signature, Kind.PF))
         initpfs = ConstantSlots(*domains_of(signature, Kind.INITPF))
         decoder = Decoder(program_name, fluents, observations, pfs, initpfs, required_slots=frozenset(required))
@@ -143,7 +144,7 @@ class Decoder:
         for atom, role in sorted(signature.roles.items()):
             rep = symbol_rep(symbols[atom])
             if isinstance(role, UtilityAtom):
-                if role.step == utility_step:
+                if utilities:
                     decoder.rep_table[rep] = (UTILITY, len(decoder.utilities), 0)
                     decoder.utilities.append(role.value)
                 continue

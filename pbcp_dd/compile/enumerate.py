@@ -159,7 +159,7 @@ def prepare_d1(program: LpmlnProgram, progress: Progress = QUIET, deadline: floa
     require_d1_models(grounding)
     signature = classify(grounding.program, program)
     decoder = Decoder.build("D1", signature, program, d0.fluents, d0.observations,
-                            required={S0, S1, O1, PF}, utility_step=1)
+                            required={S0, S1, O1, PF}, utilities=True)
     return D1Setup(d0, initial, grounding, signature, decoder)
 
 

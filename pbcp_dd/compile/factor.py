@@ -33,6 +33,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..diagrams.add import AddManager, Node
+from ..errors import ModelError
 from ..model.factored import (
     ACTION_PARENT,
     ActionCase,
@@ -260,6 +261,18 @@ class _Factoring:
             cases.append(ActionCase(tuple(actions), tuple(p for p, _, _ in own), values))
         return cases
 
+    def _no_na_observation(self, undefined: Node) -> None:
+        """The flat model's error (compile/definition.py) for a row Definition 1 leaves
+        undefined when the all-NA observation that would fill it is not in Ω."""
+        c, d, m = self.c, self.d, self.m
+        for values, _ in m.items(undefined, [d.action, *d.fluent_next]):
+            state = ", ".join(f"{constant}={domain[v]}" for constant, domain, v in
+                              zip(c.fluents.constants, c.fluents.domains, values[1:], strict=True)) or "(no fluents)"
+            raise ModelError(
+                f"the observation of next state {{{state}}} under action {action_name(d.actions[values[0]])} is "
+                "undefined (the state is not reachable by the action), and the all-NA observation that fills such "
+                "rows is not in Ω", notes=["allow every observation constant to be NA at once in D0"])
+
     @staticmethod
     def _filled(values: npt.NDArray[np.float64], fill: str, na_value: int | None) -> npt.NDArray[np.float64]:
         """`values` with the rows that hold no probability filled: uniform, or all on NA."""
@@ -305,9 +318,13 @@ class _Factoring:
                 break
             na = m.multiply(na, m.indicator(var, target))
         full = d.observation
+        next_mask = _rename(m, d.states, dict(zip(d.fluent_now, d.fluent_next, strict=True)))
+        undefined = m.multiply(next_mask, m.subtract(m.one, defined))
+        filled_rows = round(m.value(m.sum_out(undefined, [d.action, *d.fluent_next])))
+        if filled_rows and na is None:
+            self._no_na_observation(undefined)
         if na is not None:
             full = m.add(m.multiply(full, defined), m.multiply(na, m.subtract(m.one, defined)))
-        next_mask = _rename(m, d.states, dict(zip(d.fluent_now, d.fluent_next, strict=True)))
         obs_positions = independent_groups(m, full, list(d.observation_next)) if d.observation_next else []
         observation_variables, observations = [], []
         for members in obs_positions:
@@ -340,6 +357,7 @@ class _Factoring:
             observations=tuple(observations),
             rewards=tuple(rewards),
             notes=tuple(notes),
+            filled_observation_rows=filled_rows,
         )
 
     def _observation_combos(self, members: Sequence[int]) -> tuple[tuple[int, ...], ...]:

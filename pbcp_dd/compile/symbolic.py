@@ -188,7 +188,7 @@ class _DiagramBuilder:
         if self.init is not None:
             self.init_decoder = self._decoder(self.init, {S0, INITPF})
             self._check_values(self.init, self.init_decoder)
-        self.decoder1 = self._decoder(self.d1, {S0, S1, O1, PF}, utility_step=1)
+        self.decoder1 = self._decoder(self.d1, {S0, S1, O1, PF}, utilities=True)
         self.pfs = self.decoder1.pfs
         self.candidates = self._action_cubes()
         self.actions = self._actions()
@@ -243,9 +243,9 @@ class _DiagramBuilder:
 
     # --- checks shared with enumeration --------------------------------------------------
 
-    def _decoder(self, compiled: CompiledProgram, required: set[int], utility_step: int | None = None) -> Decoder:
+    def _decoder(self, compiled: CompiledProgram, required: set[int], utilities: bool = False) -> Decoder:
         return Decoder.build(compiled.name, compiled.signature, self.source, self.fluents,
-                             self.observations_slots, required=required, utility_step=utility_step)
+                             self.observations_slots, required=required, utilities=utilities)
 
     def _check_values(self, compiled: CompiledProgram, decoder: Decoder) -> None:
         """Each constant of the required slots has exactly one value, none outside D0's."""

@@ -21,7 +21,7 @@ from .vocabulary import Action
 
 @dataclass(frozen=True)
 class DirectUtility:
-    """A step-1 utility atom whose rules mention only fluents and actions."""
+    """A utility atom of D1 whose rules mention only fluents and actions."""
 
     value: Fraction
     bodies: tuple[tuple[int, ...], ...]
@@ -47,7 +47,7 @@ def direct_utilities(program: GroundProgram, signature: Signature,
             rules_of.setdefault(head, []).append(rule)
     result: dict[Atom, DirectUtility] = {}
     for atom, role in signature.roles.items():
-        if not isinstance(role, UtilityAtom) or role.step != 1 or atom in in_body:
+        if not isinstance(role, UtilityAtom) or atom in in_body:
             continue
         bodies = []
         ok = True
@@ -84,7 +84,7 @@ def indirect_utilities(d1: CompiledProgram, direct: Mapping[Atom, DirectUtility]
     utilities: dict[int, float] = {}
     constant = 0.0
     for atom, role in d1.signature.roles.items():
-        if isinstance(role, UtilityAtom) and role.step == 1 and atom not in direct:
+        if isinstance(role, UtilityAtom) and atom not in direct:
             level = d1.level(atom)
             if level is not None:
                 utilities[level] = float(role.value)

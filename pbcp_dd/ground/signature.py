@@ -35,7 +35,7 @@ from clingo.symbol import Function, Symbol, SymbolType
 from ..errors import InputError, PbcpWarning, SourceLocation
 from ..lang.constants import SIGNATURE_KINDS, Kind
 from ..lang.program import UNSAT_PREDICATE, LpmlnProgram
-from .program import Atom, GroundProgram
+from .program import Atom, GroundProgram, GroundRule
 
 _KIND_RANK = {kind: rank for rank, kind in enumerate(Kind)}
 _PREFIXES = sorted(((kind.prefix, kind) for kind in SIGNATURE_KINDS), key=lambda item: -len(item[0]))
@@ -229,11 +229,21 @@ def classify(program: GroundProgram, source: LpmlnProgram) -> Signature:
         warnings.warn(PbcpWarning(
             f"{files}: {why}, so the POMDP has one state, the action none and one observation"), stacklevel=2)
     _warn_unnormalized(program, source, roles, atoms, domains)
+    if horizon > 0:
+        _warn_observed_past(program, source, roles)
     remarks = tuple(
         f"{count} {what} atom(s) at step m = {horizon} lie outside D{horizon}'s signature "
         f"(actions and pf constants exist at steps 0..m-1) and are treated as auxiliary atoms"
         for what, count in sorted(outside.items())
     )
+    off_step = sorted({r.step for r in roles.values() if isinstance(r, UtilityAtom) and r.step != horizon})
+    if off_step and horizon > 0:
+        steps = ", ".join(str(step) for step in off_step)
+        remarks += (
+            f"utility atoms at step {steps} count toward the reward as those at step {horizon} do (Definition 1 "
+            f"sums every utility atom of a stable model of D{horizon}); a reward on the state at step I is then "
+            f"received for the current state and again for the next one: write utility(V, I+1, ...) with "
+            f"fl_...(I+1) to count each state once",)
     remarks += tuple(
         f"action {name} is derived by rules, never chosen, and read by no rule (no effect, no cost, no "
         f"observation): it stands for doing nothing, so the assignment in which it is the only action is none"
@@ -242,12 +252,68 @@ def classify(program: GroundProgram, source: LpmlnProgram) -> Signature:
     return Signature(program, constants, domains, roles, {k: dict(v) for k, v in atoms.items()}, remarks)
 
 
+def _warn_observed_past(program: GroundProgram, source: LpmlnProgram, roles: Mapping[Atom, Role]) -> None:
+    """Warn when an observation at step i+1 is derived from (or constrained by) a fluent at
+    step i.  Definition 1 has O(s', a, o) = P(o | s', a): the previous state is not given,
+    so such an observation is averaged over D1's uniform choice of it, which is rarely meant
+    (the paper's observation laws read fluents at i+1 and actions and pf constants at i)."""
+    def observation_step(atom: Atom) -> int | None:
+        role = roles.get(atom)
+        return role.step if isinstance(role, ConstantAtom) and role.constant.kind == Kind.OBSERVATION else None
+
+    def past_fluent(atom: Atom, step: int) -> bool:
+        role = roles.get(atom)
+        return isinstance(role, ConstantAtom) and role.constant.kind == Kind.FLUENT and role.step < step
+
+    bodies_of: dict[Atom, list[list[Atom]]] = {}
+    flagged: dict[Constant, Atom] = {}
+    for rule in program.all_rules():
+        body = [abs(lit) for lit in rule.body] if isinstance(rule, GroundRule) else [abs(lit) for lit, _ in rule.body]
+        if not rule.head:
+            steps = [t for t in map(observation_step, body) if t is not None]
+            for t in steps:
+                if any(past_fluent(a, t) for a in body):
+                    observed = next(a for a in body if observation_step(a) == t)
+                    flagged.setdefault(roles[observed].constant, observed)  # type: ignore[union-attr]
+            continue
+        for head in rule.head:
+            if head not in roles or observation_step(head) is not None:
+                bodies_of.setdefault(head, []).append(body)
+    def reads_past(atom: Atom, step: int) -> bool:
+        """Some rule deriving `atom`, or an auxiliary atom it rests on, reads a fluent before `step`."""
+        seen, stack = {atom}, [atom]
+        while stack:
+            for body in bodies_of.get(stack.pop(), []):
+                if any(past_fluent(a, step) for a in body):
+                    return True
+                fresh = [a for a in body if a not in roles and a not in seen]
+                seen.update(fresh)
+                stack.extend(fresh)
+        return False
+
+    for atom in bodies_of:
+        step = observation_step(atom)
+        if step is not None and roles[atom].constant not in flagged and reads_past(atom, step):  # type: ignore[union-attr]
+            flagged[roles[atom].constant] = atom  # type: ignore[union-attr]
+    for constant, atom in sorted(flagged.items(), key=lambda item: item[0].sort_key):
+        location = source.location_of(constant.kind.prefix + constant.name, len(constant.arguments) + 2) or \
+            source.location_of(constant.kind.prefix + constant.name, len(constant.arguments) + 1)
+        where = f"{location}: " if location else ""
+        warnings.warn(PbcpWarning(
+            f"{where}observation {program.symbols[atom]} depends on a fluent of the previous step; Definition 1 "
+            f"gives O(s', a, o) = P(o | s', a) without the previous state, so this observation is averaged over "
+            f"D1's uniform choice of it; read the fluents at the step of the observation (I+1)"), stacklevel=3)
+
+
 def _warn_unnormalized(program: GroundProgram, source: LpmlnProgram, roles: Mapping[Atom, Role],
                        atoms: Mapping[tuple[Constant, int], Mapping[Symbol, Atom]],
                        domains: Mapping[Constant, tuple[Symbol, ...]]) -> None:
-    """Warn when the `@log(p)` facts of a pf or initpf instance give probabilities that do
-    not sum to 1: LPMLN normalizes them, which is rarely what the author meant."""
-    fact_probability: dict[Atom, Fraction] = {}
+    """Warn when the `@log(p)` facts of a pf or initpf instance do not give the
+    probabilities they name: they do not sum to 1 (LPMLN normalizes them), a value has two
+    facts (their weights multiply), or a Boolean pf without a value argument has one fact
+    (its absence weighs 1, so @log(p) gives it p / (1 + p))."""
+    fact_weight: dict[Atom, Fraction] = {}
+    fact_rules: dict[Atom, set[int]] = {}  # the soft facts of each atom (by rule index)
     rules_of: dict[Atom, set[int]] = {}  # the rules deriving each atom (by index)
     for index, rule in enumerate(program.rules):
         for head in rule.head:
@@ -260,24 +326,43 @@ def _warn_unnormalized(program: GroundProgram, source: LpmlnProgram, roles: Mapp
                 and head_role.constant.kind in (Kind.PF, Kind.INITPF)):
             probability = source.soft_rules[role.rule].probability
             if probability is not None:
-                fact_probability[rule.head[0]] = fact_probability.get(rule.head[0], Fraction(0)) + probability
+                fact_weight[rule.head[0]] = fact_weight.get(rule.head[0], Fraction(1)) * probability
+                fact_rules.setdefault(rule.head[0], set()).add(index)
     for (constant, step), by_value in atoms.items():
-        if constant.kind not in (Kind.PF, Kind.INITPF) or constant.by_presence:
+        if constant.kind not in (Kind.PF, Kind.INITPF):
             continue
-        instance = [by_value.get(v) for v in domains[constant]]
-        if any(a is None or a not in fact_probability for a in instance):
+        values = (TRUE,) if constant.by_presence else domains[constant]
+        instance = [by_value.get(v) for v in values]
+        if any(a is None or a not in fact_weight or rules_of.get(a) != fact_rules[a] for a in instance):
+            continue  # a value without a fact, or other rules derive it: not a plain distribution
+        weights = [fact_weight[a] for a in instance if a is not None]
+        if constant.by_presence:
+            weights.append(Fraction(1))
+        total = sum(weights, Fraction(0))
+        doubled = [v for v, a in zip(values, instance, strict=True) if a is not None and len(fact_rules[a]) > 1]
+        if abs(total - 1) <= Fraction(1, 10**9) and not doubled and not constant.by_presence:
             continue
-        if len(set().union(*(rules_of.get(a, set()) for a in instance if a is not None))) != len(instance):
-            continue  # other rules derive the values too: not a plain distribution
-        total = sum((fact_probability[a] for a in instance if a is not None), Fraction(0))
-        if abs(total - 1) > Fraction(1, 10**9):
-            shares = ", ".join(f"{v}: {float(fact_probability[a] / total):.6g}"
-                               for v, a in zip(domains[constant], instance, strict=True) if a is not None)
-            location = source.location_of(constant.kind.prefix + constant.name, len(constant.arguments) + 2)
-            where = f"{location}: " if location else ""
-            warnings.warn(PbcpWarning(
-                f"{where}the @log probabilities of {constant.kind.prefix}{constant} at step {step} sum to "
-                f"{float(total):.6g}, not 1; LPMLN normalizes them, so they act as {shares}"), stacklevel=3)
+        name = f"{constant.kind.prefix}{constant}"
+        location = source.location_of(constant.kind.prefix + constant.name,
+                                      len(constant.arguments) + (1 if constant.by_presence else 2))
+        where = f"{location}: " if location else ""
+        if constant.by_presence:
+            p = weights[0]
+            why = (f"{name} at step {step} has no value argument, so only its presence has a weight: LPMLN gives "
+                   f"@log({float(p):.6g}) the probability {float(p):.6g} / (1 + {float(p):.6g}) = {float(p / total):.6g}; "
+                   f"for the probability {float(p):.6g} write values, "
+                   f"@log({float(p):.6g}) {constant.kind.prefix}{constant.name}(t, I) and "
+                   f"@log({float(1 - p):.6g}) {constant.kind.prefix}{constant.name}(f, I)")
+        else:
+            shares = ", ".join(f"{v}: {float(w / total):.6g}" for v, w in zip(values, weights, strict=True))
+            if doubled:
+                why = (f"the @log probabilities of {name} at step {step}: the value(s) {', '.join(map(str, doubled))} "
+                       f"have several @log facts, whose weights multiply (a file given twice doubles every fact), "
+                       f"so they act as {shares}")
+            else:
+                why = (f"the @log probabilities of {name} at step {step} sum to {float(total):.6g}, not 1; "
+                       f"LPMLN normalizes them, so they act as {shares}")
+        warnings.warn(PbcpWarning(where + why), stacklevel=3)
 
 
 def _kind_of(name: str) -> Kind | None:

@@ -64,6 +64,20 @@ def decimal_comma_hint(line: str, column: int) -> str | None:
     return None
 
 
+_DECIMAL_POINT = re.compile(r"(?<![\w.\"])(-?\d+)\.(\d+)(?![\w\"])")
+
+
+def decimal_point_hint(line: str, column: int) -> str | None:
+    """A note when a clingo error at `column` lies at a decimal number such as `-0.5`:
+    clingo has integers only (the LPMLN front end reads decimals in weights and strings)."""
+    for match in _DECIMAL_POINT.finditer(line):
+        if match.start() <= column - 1 <= match.end():
+            number = match.group(0)
+            return (f'clingo has no decimal numbers: write {number} as a string, e.g. utility("{number}", I+1, ...) '
+                    "for a reward (a weight before a rule may be a decimal)")
+    return None
+
+
 def comment_hint(line: str, column: int) -> str | None:
     """A note when `line` has a `//` comment at or before the error's `column`."""
     position = line.find("//")

@@ -283,6 +283,9 @@ class FactoredPomdp:
     observations: tuple[Table, ...]
     rewards: tuple[Table, ...]
     notes: tuple[str, ...] = field(default=(), compare=False)
+    filled_observation_rows: int = field(default=0, compare=False)
+    """Rows (a, s') Definition 1 leaves undefined (s' never reached under a) that the
+    observation tables give the all-NA observation, as the flat model does."""
 
     def state_variable(self, name: str) -> Variable:
         return next(v for v in self.state_variables if v.name == name)

@@ -3,12 +3,13 @@ instance (see :mod:`pbcp_dd.lang.program`)."""
 
 from __future__ import annotations
 
+import warnings
 from fractions import Fraction
 
 from clingo import ast
 from clingo.symbol import Number
 
-from ...errors import SourceLocation, UnsupportedError
+from ...errors import PbcpWarning, SourceLocation, UnsupportedError
 from ..program import UNSAT_PREDICATE, SoftRule
 from .scan import Weight
 from .statements import ast_location
@@ -22,6 +23,12 @@ def rewrite_soft_rule(
     soft_rules: list[SoftRule],
 ) -> list[ast.AST]:
     """Translate one weighted rule into hard rules with a `__pbcp_unsat` atom per instance."""
+    head = rule.head
+    if head.ast_type == ast.ASTType.Aggregate and head.left_guard is None and head.right_guard is None:
+        warnings.warn(PbcpWarning(
+            f"{source.location}: the weight of {source.text!r} has no effect: a choice rule without bounds holds "
+            f"in every interpretation, so no model violates it; give the weight to a rule with an atom head, "
+            f"e.g. @log(p) pf_Name(v, I) :- astep(I)."), stacklevel=2)
     rewritten: list[ast.AST] = []
     for instance in rule.unpool(other=True, condition=False):
         instance = _name_globals(instance)

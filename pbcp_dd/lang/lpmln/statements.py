@@ -10,7 +10,7 @@ from clingo import ast
 from clingo.ast import Location, Position
 
 from ...errors import InputError, SourceLocation, UnsupportedError
-from ..hints import comment_hint, decimal_comma_hint
+from ..hints import comment_hint, decimal_comma_hint, decimal_point_hint
 from ..program import BASE_PART, INIT_PART, relocated
 from .scan import check_ascii
 
@@ -44,15 +44,18 @@ def _clingo_error(messages: Sequence[str], path: str, source: str = "") -> Input
         match = _CLINGO_MESSAGE.match(message.strip())
         if match and match.group(3) == "error":
             text = match.group(4).strip()
-            location = SourceLocation(path, int(match.group(1)), int(match.group(2)))
+            number = int(match.group(1))
+            lines = source.splitlines()
+            line = lines[number - 1] if 0 < number <= len(lines) else ""
+            # clingo counts bytes; the message counts characters
+            column = len(line.encode("utf-8")[:int(match.group(2)) - 1].decode("utf-8", "replace")) + 1
+            location = SourceLocation(path, number, column)
             notes = []
             if text.startswith("syntax error"):
                 notes.append("the input is clingo syntax; a rule may be preceded by a weight, "
                              "@log(p) or a number")
-            lines = source.splitlines()
-            line = lines[location.line - 1] if 0 < location.line <= len(lines) else ""
-            column = len(line.encode("utf-8")[:location.column - 1].decode("utf-8", "replace")) + 1
-            notes += [hint for hint in (comment_hint(line, column), decimal_comma_hint(line, column)) if hint]
+            notes += [hint for hint in (comment_hint(line, column), decimal_comma_hint(line, column),
+                                        decimal_point_hint(line, column)) if hint]
             return InputError(text, location, notes)
     detail = " ".join(m.strip() for m in messages) or "syntax error"
     return InputError(detail.replace("<string>", path))

@@ -126,6 +126,15 @@ class _WeightExpression:
     # --- the scope of the evaluation ---------------------------------------------------
 
     def reference(self, expression: Reference) -> Fraction:
+        unreadable = self.constants.unreadable if isinstance(self.constants, WeightConstants) else {}
+        if expression.name in unreadable:
+            written = unreadable[expression.name]
+            raise InputError(
+                f"the constant {expression.name!r} of a weight is {written}, not a number", self.location,
+                notes=["clingo computes #const terms with integers (2/10 is 0), so weights read only numbers "
+                       "and strings holding a decimal or a fraction",
+                       f'write for example #const {expression.name} = "0.2". or -c {expression.name}=0.2'],
+            )
         if expression.name not in self.constants:
             raise InputError(
                 f"unknown constant {expression.name!r} in a weight", self.location,
@@ -148,11 +157,20 @@ class _WeightExpression:
         return self.error("division by zero in the weight expression", *notes)
 
 
+class WeightConstants(dict[str, Fraction]):
+    """The numeric values of the constants weights may use, and the text of the constants
+    whose value is not a number (for the message when a weight names one)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.unreadable: dict[str, str] = {}
+
+
 def numeric_constants(
     statements: Sequence[ast.AST], constants: Mapping[str, str]
-) -> dict[str, Fraction]:
+) -> WeightConstants:
     """The numeric values of the `#const` and `-c` constants (the latter win), for weights."""
-    values: dict[str, Fraction] = {}
+    values = WeightConstants()
     for statement in statements:
         if statement.ast_type == ast.ASTType.Definition:
             if statement.name == "m":
@@ -163,11 +181,17 @@ def numeric_constants(
             value = _numeric_term(statement.value)
             if value is not None:
                 values[statement.name] = value
+                values.unreadable.pop(statement.name, None)
+            else:
+                values.pop(statement.name, None)
+                values.unreadable[statement.name] = str(statement.value)
     for name, text in constants.items():
         try:
             values[name] = Fraction(text.strip().strip('"').replace(" ", ""))
+            values.unreadable.pop(name, None)
         except (ValueError, ZeroDivisionError):
             values.pop(name, None)
+            values.unreadable[name] = text
     return values
 
 
