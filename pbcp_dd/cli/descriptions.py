@@ -83,7 +83,7 @@ def diff_command(arguments: argparse.Namespace) -> int:
                         for files, side in zip((first, second), sides, strict=True))
     diff = diff_models(model_a, model_b)
     print(format_diff(diff, " + ".join(first), " + ".join(second), arguments.limit))
-    return 0
+    return 1 if arguments.exit_code and not diff.identical else 0
 
 
 def bench_command(arguments: argparse.Namespace) -> int:

@@ -86,6 +86,8 @@ def build_parser() -> argparse.ArgumentParser:
                           help="the compiler (default: symbolic)")
     diff_cmd.add_argument("--limit", type=int, default=10, help="rows and names listed per kind (default 10)")
     diff_cmd.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
+    diff_cmd.add_argument("--exit-code", action="store_true",
+                          help="exit with 1 when the models differ (as git diff --exit-code), 0 when identical")
 
     def model_inputs(sub: argparse.ArgumentParser) -> None:
         sub.add_argument("inputs", nargs="+", metavar="INPUT",

@@ -187,6 +187,8 @@ def policy_graph_command(arguments: argparse.Namespace) -> int:
     if arguments.depth < 0 or arguments.max_nodes < 1:
         raise UsageError("--depth must be at least 0 and --max-nodes at least 1")
     planning, policy = _policy_for(arguments)
+    if not 0.0 <= arguments.min_probability <= 1.0:
+        raise UsageError(f"--min-probability must lie in [0, 1], not {arguments.min_probability}")
     text = policy_graph(planning, policy, depth=arguments.depth, min_probability=arguments.min_probability,
                         max_nodes=arguments.max_nodes)
     write_file(text_writer(text), arguments.output, "utf-8")

@@ -305,7 +305,12 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
             raise FormatError(f"{path}: missing <{tag}>")
         return found
 
-    discount = float((need(root, "Discount").text or "").strip())
+    discount_text = (need(root, "Discount").text or "").strip()
+    try:
+        discount = float(discount_text)
+    except ValueError:
+        raise FormatError(f"{path}: <Discount> holds {discount_text!r}, not a number",
+                          notes=["for example <Discount>0.95</Discount>"]) from None
     variable_element = need(root, "Variable")
     state_vars: list[Variable] = []
     prev_name: dict[str, str] = {}
@@ -424,7 +429,10 @@ def _fill(values: npt.NDArray[np.float64], axes: Sequence[Sequence[str]], instan
         else:
             if len(enumerated) != 2 or enumerated[0] != enumerated[1]:
                 raise FormatError(f"{path}: identity needs two enumerated variables of the same size in {var}")
-            block = np.broadcast_to(np.eye(enumerated[0]), target.shape)
+            # the identity on the two `-` axes, broadcast along the `*` ones between or before them
+            shape = [len(domain) if token == "-" else 1 for token, domain in zip(instance, axes, strict=True)
+                     if token in ("-", "*")]
+            block = np.broadcast_to(np.eye(enumerated[0]).reshape(shape), target.shape)
         values[where] = block
         return
     try:

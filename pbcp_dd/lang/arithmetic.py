@@ -64,6 +64,10 @@ irrational (`round(x, d)` makes it exact again)."""
 POWER_LIMIT = 10_000
 """The largest integer exponent evaluated exactly (a bigger one is almost surely a typo)."""
 
+SIZE_LIMIT_BITS = 10_000
+"""The most bits of the numerator or denominator of an exact value (about 3,000 digits):
+bigger numbers are almost surely a typo, and Python cannot print them (4,300 digits)."""
+
 
 class Scope(Protocol):
     """What the names, functions and divisions by zero of one front end mean."""
@@ -77,6 +81,14 @@ class Scope(Protocol):
 
 def evaluate(expression: Expression, scope: Scope) -> Numeric:
     """The value of an expression in a scope."""
+    value = _evaluate(expression, scope)
+    if isinstance(value, Fraction) and max(value.numerator.bit_length(), value.denominator.bit_length()) > SIZE_LIMIT_BITS:
+        raise located_error(f"the value of this expression has more than {SIZE_LIMIT_BITS * 3 // 10:,} digits",
+                            getattr(expression, "span", NO_SPAN), "check the parameters and exponents it is computed from")
+    return value
+
+
+def _evaluate(expression: Expression, scope: Scope) -> Numeric:
     if isinstance(expression, Number):
         return expression.value
     if isinstance(expression, Reference):

@@ -96,13 +96,14 @@ def solve(
 
 def extract_policy(run: SolverRun) -> AlphaVectorPolicy:
     """The alpha vectors that are best at some belief of the search graph (the others
-    cannot change the action anywhere the search has been), per observed value."""
+    cannot change the action anywhere the search has been), per observed value, with the
+    vectors their policies continue with: the greedy policy of the set then earns at least
+    the set's value at every belief (see :mod:`.bounds.lower`)."""
     lower = run.lower
     by_x: dict[int, list[Belief]] = {}
     for node in run.nodes.values():
         by_x.setdefault(node.belief.x, []).append(node.belief)
-    vectors: dict[int, np.ndarray | Rows] = {}
-    actions: dict[int, np.ndarray] = {}
+    best: dict[int, set[int]] = {}
     for x, alphas in lower.sets.items():
         active = alphas.active
         beliefs = by_x.get(x, [])
@@ -112,9 +113,14 @@ def extract_policy(run: SolverRun) -> AlphaVectorPolicy:
                 joints = np.stack([b.joint() for b in beliefs[start:start + 64]])
                 values, index = alphas.active_values(joints.T)
                 keep.update(int(index[k]) for k in np.argmax(values, axis=0))
-            chosen = sorted(keep)
+            best[x] = keep
         else:
-            chosen = [int(i) for i in active]
+            best[x] = {int(i) for i in active}
+    vectors: dict[int, np.ndarray | Rows] = {}
+    actions: dict[int, np.ndarray] = {}
+    for x, indices in lower.closure(best).items():
+        alphas = lower.set(x)
+        chosen: list[int] = sorted(indices)
         if len(chosen) * run.model.n_hidden < CHUNK_ENTRIES:
             vectors[x] = np.stack([alphas.vector(i) for i in chosen])
         else:

@@ -60,6 +60,8 @@ class SolverOptions:
     """After each trial, one trial from the face whose gap weighs most on its beliefs."""
 
     def check(self) -> None:
+        if self.seed < 0:
+            raise UsageError(f"the seed must be a non-negative integer, not {self.seed}", notes=["for example --seed 1"])
         if not (self.precision > 0) or math.isinf(self.precision):
             raise UsageError(f"the precision must be a positive number, not {self.precision}",
                              notes=["for example --precision 0.01"])

@@ -90,13 +90,23 @@ class AlphaVectorPolicy:
 
         save_policy(self.expanded() if self.canonical is not None else self, path, model_name=model_name)
 
-    def expanded(self, *, weight: float = 1e-6, limit: int = 200_000) -> AlphaVectorPolicy:
-        """The same policy without canonical forms, for tools that evaluate vectors directly:
-        every vector, and for each belief the policy reaches from b0 with probability times
-        discount at least `weight`, the vector it uses there mapped back to that belief's
-        frame with its action.  Beyond those beliefs the expanded policy may act worse."""
+    def expanded(self, *, weight: float = 1e-6, limit: int = 200_000, seconds: float = 60.0) -> AlphaVectorPolicy:
+        """The same policy without canonical forms, for tools that evaluate vectors directly.
+
+        Where the symmetries are few (every vector times every permutation of the
+        interchangeable values at most `limit` vectors), each vector in every frame, with
+        its action renamed: the expanded policy then guarantees at least the canonical
+        one's value everywhere (a vector is a lower bound in any frame, since V* is
+        symmetric).  Otherwise every vector, and for each belief the policy reaches from b0
+        with probability times discount at least `weight` (within `seconds`), the vector it
+        uses there mapped back to that belief's frame; beyond those beliefs the expanded
+        policy may act worse."""
         if self.canonical is None:
             return self
+        frames = self._frames(max(1, limit // max(1, self.size)))
+        if frames is not None:
+            return self._in_frames(frames)
+        import time
         from collections import deque
 
         from .belief import initial_beliefs, successors
@@ -108,7 +118,8 @@ class AlphaVectorPolicy:
                 chosen[x, k, b""] = (np.array(vector), int(action))
         queue: deque[tuple[Belief, float]] = deque((b, p) for p, b in initial_beliefs(model))
         seen: set[bytes] = set()
-        while queue and len(chosen) < limit:
+        deadline = time.perf_counter() + seconds
+        while queue and len(chosen) < limit and time.perf_counter() < deadline:
             belief, mass = queue.popleft()
             if belief.key in seen:
                 continue
@@ -130,6 +141,47 @@ class AlphaVectorPolicy:
         for (x, _, _), (vector, action) in chosen.items():
             vectors.setdefault(x, []).append(vector)
             actions.setdefault(x, []).append(action)
+        return AlphaVectorPolicy(model, {x: np.stack(v) for x, v in vectors.items()},
+                                 {x: np.array(a, dtype=np.int64) for x, a in actions.items()})
+
+    def _frames(self, most: int) -> list[tuple[IntArray | None, ...]] | None:
+        """Every permutation of the interchangeable values (per block, as in
+        :meth:`Canonical.form`), or None when there are more than `most`."""
+        import itertools
+        import math
+
+        assert self.canonical is not None
+        count = math.prod(math.factorial(len(members)) for classes in self.canonical.classes for members in classes)
+        if count > most:
+            return None
+        per_block: list[list[IntArray | None]] = []
+        for block, classes in zip(self.model.blocks, self.canonical.classes, strict=True):
+            size = block.size
+            options: list[IntArray | None] = []
+            for orders in itertools.product(*(itertools.permutations(members) for members in classes)):
+                order = np.arange(size)
+                for members, permuted in zip(classes, orders, strict=True):
+                    order[list(members)] = list(permuted)
+                options.append(None if np.array_equal(order, np.arange(size)) else order)
+            per_block.append(options or [None])
+        return [tuple(frame) for frame in itertools.product(*per_block)]
+
+    def _in_frames(self, frames: list[tuple[IntArray | None, ...]]) -> AlphaVectorPolicy:
+        model = self.model
+        assert self.canonical is not None
+        vectors: dict[int, list[FloatArray]] = {}
+        actions: dict[int, list[int]] = {}
+        for x in self.vectors:
+            seen: set[tuple[int, bytes]] = set()
+            for vector, action in zip(self.rows(x), self.actions[x], strict=True):
+                for perms in frames:
+                    moved = self.canonical.unpermute(np.asarray(vector), perms, model.block_shape)
+                    renamed = int(model.action_permutation(perms)[int(action)])
+                    key = (renamed, moved.tobytes())
+                    if key not in seen:
+                        seen.add(key)
+                        vectors.setdefault(x, []).append(np.array(moved))
+                        actions.setdefault(x, []).append(renamed)
         return AlphaVectorPolicy(model, {x: np.stack(v) for x, v in vectors.items()},
                                  {x: np.array(a, dtype=np.int64) for x, a in actions.items()})
 

@@ -40,6 +40,7 @@ from ..memory import memory_limit, resident_bytes
 from ..model.access import FloatArray, PlanningModel
 from .belief import Belief, initial_beliefs, successors
 from .bounds import (
+    FLOOR,
     Canonical,
     LowerBound,
     UpperBound,
@@ -119,8 +120,10 @@ class SolverRun:
         self.lower.floor = bounds.floor
         for x, vectors in bounds.lower.items():
             alphas = self.lower.set(x)
-            for vector, action in vectors:
-                alphas.add(vector, action)
+            for position, ((vector, action), deps) in enumerate(zip(vectors, bounds.lower_deps[x], strict=True)):
+                # positions in bounds.lower[x] are indices after the floor (FLOOR = 0)
+                assert alphas.size == position + 1
+                alphas.add(vector, action, tuple((nx, FLOOR if j is None else j + 1) for nx, j in deps))
         self.upper = UpperBound(model, bounds.corners, bounds.fib, bounds.ceiling, symmetries=options.symmetries)
         self.information = InformationBound(model, self.upper, self.fibers if self.contexts_enabled else None)
         self.roots = [(p, self._canonical_node(b)) for p, b in starts]
@@ -306,17 +309,18 @@ class SolverRun:
             node.point = self.upper.add(node.belief, node.ub)
         k = int(np.argmax(q_lb))
         if q_lb[k] > node.lb + scale:
-            vector = self._alpha(node, k)
+            vector, deps = self._alpha(node, k)
             alphas = self.lower.set(node.belief.x)
-            alphas.add(vector, node.best_member[k])
+            alphas.add(vector, node.best_member[k], deps)
             node.lb = float(q_lb[k])
             node.alpha = alphas.size - 1
             node.lb_seen = alphas.size
         if node.ub < node.lb:
             node.ub = node.lb
 
-    def _alpha(self, node: Node, klass: int) -> FloatArray:
-        """The alpha vector of the best member of `klass` followed by the children's vectors."""
+    def _alpha(self, node: Node, klass: int) -> tuple[FloatArray, tuple[tuple[int, int], ...]]:
+        """The alpha vector of the best member of `klass` followed by the children's vectors,
+        and those vectors (observed value, index): the vector's dependencies."""
         assert node.children is not None
         model = self.model
         action = node.best_member[klass]
@@ -326,6 +330,7 @@ class SolverRun:
         for child in node.children[klass]:
             by_successor.setdefault(child.successor, []).append(child)
         continuation = np.zeros(model.n_hidden)
+        deps: set[tuple[int, int]] = set()
         for i, successor in enumerate(step.successors):
             reached = by_successor.get(i, [])
             alphas = self.lower.set(successor.x)
@@ -335,13 +340,16 @@ class SolverRun:
             else:
                 heaviest = None
                 totals, index = alphas.active_values(np.ones((model.n_hidden, 1)))
-                default = alphas.vector(int(index[int(np.argmax(totals[:, 0]))]))
+                chosen = int(index[int(np.argmax(totals[:, 0]))])
+                default = alphas.vector(chosen)
+                deps.add((successor.x, chosen))
             continuation += backproject(model, step, i, default, None)
             for child in reached:
+                deps.add((child.node.belief.x, child.node.alpha))
                 if child is not heaviest:
                     continuation += backproject(model, step, i, self._child_vector(child) - default, child.columns)
         vector += self.gamma * continuation
-        return vector
+        return vector, tuple(sorted(deps))
 
     def _child_vector(self, child: Child) -> FloatArray:
         """The best alpha vector of a child, in the frame of the outcome (not its canonical one)."""
@@ -511,13 +519,15 @@ class SolverRun:
             node.in_contexts = []
         self.nodes = keep
         self.fibers.contexts = {}
+        mappings: dict[int, dict[int, int]] = {}
         for x, alphas in self.lower.sets.items():
-            alphas.keep([n.alpha for n in keep.values() if n.belief.x == x] + list(alphas.active))
-            mapping = alphas.compact_log()
+            mapping = mappings[x] = alphas.compact_log()  # the active set is closed (prune above)
             for node in keep.values():
                 if node.belief.x == x:
-                    node.alpha = mapping.get(node.alpha, 0)
+                    node.alpha = mapping.get(node.alpha, FLOOR)
                     node.lb_seen = 0
+        for alphas in self.lower.sets.values():
+            alphas.remap_deps(mappings)
         for x, points in self.upper.points.items():
             mapping = points.compact()
             for node in keep.values():
@@ -537,8 +547,10 @@ class SolverRun:
         for node in self.nodes.values():
             best.setdefault(node.belief.x, set()).add(node.alpha)
         for x, alphas in self.lower.sets.items():
-            recent = range(max(0, alphas.size - 32), alphas.size)
-            alphas.keep(sorted(best.get(x, set()) | set(recent)))
+            best.setdefault(x, set()).update(range(max(0, alphas.size - 32), alphas.size))
+        # the vectors kept continue with vectors that must stay too (see .bounds.lower)
+        for x, indices in self.lower.closure(best).items():
+            self.lower.set(x).keep(sorted(indices))
         self.upper.prune_fib()
 
     def _record(self) -> None:

@@ -96,6 +96,8 @@ def simulate(model: PlanningModel, policy: AlphaVectorPolicy, *, trials: int = 1
         raise UsageError(f"--steps must be at least 1, not {steps}")
     if policy.model is not model:
         raise UsageError("the policy belongs to another model")
+    if seed < 0:
+        raise UsageError(f"--seed must be a non-negative integer, not {seed}")
     rng = np.random.default_rng(seed)
     gamma = model.discount
     masks = fixed_start(model, start or {})

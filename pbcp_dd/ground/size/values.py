@@ -15,8 +15,11 @@ from typing import Any
 
 from clingo import ast
 
-EXPLICIT = 20_000
-"""The largest value set kept element by element; larger ones keep only their size."""
+EXPLICIT = 200_000
+"""The largest value set kept element by element; larger ones keep only their size.  Above
+the 100,000 objects one interval of a pBC+ declaration may give, so that the values of a
+sort that large are followed exactly (with sizes only, the fixpoint adds them up and a
+100,000-cell corridor looked unbounded)."""
 
 Predicate = tuple[str, int]
 Value = Any

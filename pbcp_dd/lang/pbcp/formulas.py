@@ -122,6 +122,7 @@ class Formulas:
             if sort is not None and term.value not in symbols.sorts.get(sort, []):
                 raise located_error(f"{number_text(term.value)} is not an object of the sort {sort} ({what})", term.span,
                                     self.objects_note(sort))
+            rules.check_clingo_integer(term.value, term.span, "the number")
             return rules.number(term.value)
         if isinstance(term, syntax.Interval):
             raise located_error("intervals are only allowed in object declarations", term.span)
@@ -139,6 +140,7 @@ class Formulas:
             value = symbols.parameters[term.name]
             if sort is not None and value not in symbols.sorts.get(sort, []):
                 raise located_error(f"the parameter {term.name} = {value} is not an object of {sort}", term.span)
+            rules.check_clingo_integer(value, term.span, f"the parameter {term.name} =")
             return rules.number(value)
         if sort != BOOLEAN and not term.arguments and term.name not in symbols.object_names:
             raise located_error(f"undeclared name {written_name(term)!r}", term.span, *self._near_names(term.name, sort),
@@ -378,7 +380,9 @@ class Formulas:
                 and expression.name not in self.symbols.parameters:
             return rules.Ground(self.symbols.object_names[expression.name])
         if not mentions_variables(expression, self.symbols):
-            return rules.number(evaluate(expression, self.symbols))
+            value = evaluate(expression, self.symbols)
+            rules.check_clingo_integer(value, getattr(expression, "span", context.span), "the value")
+            return rules.number(value)
         if isinstance(expression, syntax.Reference):
             if expression.name in self.symbols.variables:
                 context.variables.setdefault(expression.name, self.symbols.variables[expression.name])

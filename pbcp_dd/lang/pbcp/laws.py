@@ -25,6 +25,7 @@ clingo does the grounding.  The pf declarations are :mod:`.distributions`.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Iterator
 from fractions import Fraction
 
@@ -32,7 +33,7 @@ from ...errors import AssumptionViolation
 from ..source import Span, located_error
 from . import rules
 from .distributions import Distributions
-from .expressions import variables_in
+from .expressions import evaluate, mentions_variables, variables_in
 from .formulas import USER, Context, Formulas, atom_of, sort_atom
 from .rules import Rule
 from .symbols import BOOLEAN, PbcpKind
@@ -40,6 +41,7 @@ from .syntax import (
     And,
     Choice,
     Distribution,
+    Expression,
     Formula,
     HeadItem,
     Law,
@@ -304,7 +306,7 @@ class Laws:
         context = Context("reward", law.span)
         bodies = self._bodies(law, context, rules.NEXT_STEP, rules.STEP)
         assert law.value is not None
-        value = self.formulas.expression(law.value, context)
+        value = self._reward_value(law.value, context)
         for name in variables_in(law.value, self.symbols):
             sort = self.symbols.variables[name]
             objects = self.symbols.sorts.get(sort, []) if sort != BOOLEAN else ["t", "f"]
@@ -316,6 +318,24 @@ class Laws:
         variables = rules.Function("", tuple(rules.Variable(f"{USER}{name}") for name in context.variables))
         head = rules.Atom("utility", (value, rules.NEXT_STEP, rules.Ground(str(identifier)), variables), spaced=True)
         return [Rule(head, (rules.ACTION_STEP, *self.formulas.sort_atoms(context), *body)) for body in bodies]
+
+    def _reward_value(self, expression: Expression, context: Context) -> rules.Term:
+        """The reward of a utility law as a clingo term: a constant one as a number, or as the
+        string of the number where clingo's integers cannot hold it (the string is exact)."""
+        if mentions_variables(expression, self.symbols):
+            return self.formulas.expression(expression, context)
+        value = evaluate(expression, self.symbols)
+        span = getattr(expression, "span", context.span)
+        try:
+            finite = math.isfinite(float(value))
+        except OverflowError:
+            finite = False
+        if not finite:
+            raise located_error("the reward is too large for a reward of the POMDP", span,
+                                "rewards are floating-point numbers (at most about 1.8e308 in size)")
+        if rules.fits_clingo(value):
+            return rules.number(value)
+        return rules.Ground(f'"{value.numerator}"')
 
     def _action_atoms(self, law: Law, written: str) -> list[tuple[rules.Atom, tuple[rules.Literal, ...]]]:
         """Every action constant as the atom `i:a = t` (arguments Y0, Y1, ...) with the sort

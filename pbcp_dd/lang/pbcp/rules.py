@@ -16,7 +16,7 @@ from fractions import Fraction
 import clingo
 from clingo import ast
 
-from ..source import Span
+from ..source import Span, located_error
 
 # --- terms ---------------------------------------------------------------------------------
 
@@ -118,6 +118,24 @@ STEP = Variable("X_I")
 NEXT_STEP = Operation("+", STEP, Ground("1"), spaced=False)
 
 
+CLINGO_INTEGERS = range(-(2**31), 2**31)
+"""The integers clingo's terms hold (32 bits); bigger ones wrap around in clingo."""
+
+
+def fits_clingo(value: Fraction) -> bool:
+    """Whether `value` is an integer clingo can hold, or a fraction (written as a string)."""
+    return value.denominator != 1 or value.numerator in CLINGO_INTEGERS
+
+
+def check_clingo_integer(value: Fraction, span: Span | None, what: str) -> None:
+    """A located error when `value` is an integer clingo cannot hold."""
+    if not fits_clingo(value):
+        raise located_error(f"{what} {value} is outside clingo's integers "
+                            f"({CLINGO_INTEGERS.start:,}..{CLINGO_INTEGERS.stop - 1:,})", span,
+                            "clingo computes with 32-bit integers, and a bigger number would wrap around: "
+                            "scale the numbers (thousands instead of units, for example)")
+
+
 def number(value: Fraction) -> Ground:
     """A number as clingo reads it: an integer, or the string of a fraction ("1/3")."""
     return Ground(str(value.numerator) if value.denominator == 1 else f'"{value.numerator}/{value.denominator}"')
@@ -129,7 +147,7 @@ def pool(alternatives: Sequence[Term]) -> Term | Pool:
 
 def _symbol_term(symbol: clingo.Symbol, location: ast.Location) -> ast.AST:
     """A ground term as clingo's parser builds it."""
-    if symbol.type == clingo.SymbolType.Number and symbol.number < 0:
+    if symbol.type == clingo.SymbolType.Number and CLINGO_INTEGERS.start < symbol.number < 0:
         return ast.UnaryOperation(location, ast.UnaryOperator.Minus,
                                   ast.SymbolicTerm(location, clingo.Number(-symbol.number)))
     if symbol.type == clingo.SymbolType.Function and (symbol.arguments or not symbol.name):

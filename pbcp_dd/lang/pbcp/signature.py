@@ -13,6 +13,7 @@ from ..hints import did_you_mean
 from ..source import Span, located_error
 from .expressions import FUNCTIONS, evaluate, holds, reference_names
 from .printer import format_expression
+from .rules import check_clingo_integer
 from .symbols import BOOLEAN, DECLARED_KINDS, ConstantInfo, PbcpKind, Symbols, Value
 from .syntax import (
     ConstantGroup,
@@ -226,6 +227,7 @@ def _parameter_cycle(group: Sequence[Parameter], pending: Mapping[str, Parameter
 def _expand_object(term: Term, symbols: Symbols) -> Iterator[Value]:
     """The objects a declaration item stands for (intervals expand)."""
     if isinstance(term, Number):
+        check_clingo_integer(term.value, term.span, "the object")
         yield term.value
         return
     if isinstance(term, NotApplicable):
@@ -264,6 +266,8 @@ def _interval(interval: Interval, symbols: Symbols) -> range:
     low, high = evaluate(interval.low, symbols), evaluate(interval.high, symbols)
     if low.denominator != 1 or high.denominator != 1:
         raise located_error(f"the bounds of an interval must be integers, not {low} and {high}", interval.span)
+    for bound in (low, high):
+        check_clingo_integer(bound, interval.span, "the bound")
     if high - low + 1 > _INTERVAL_LIMIT:
         raise located_error(f"the interval {low}..{high} has {int(high - low + 1):,} objects, more than the limit of "
                             f"{_INTERVAL_LIMIT:,}", interval.span,

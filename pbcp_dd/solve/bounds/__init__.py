@@ -32,12 +32,13 @@ from .initial import (
     mdp_upper,
     symbolic_start,
 )
-from .lower import CHUNK_ENTRIES, AlphaSet, LowerBound, Rows, Vector
+from .lower import CHUNK_ENTRIES, FLOOR, AlphaSet, LowerBound, Rows, Vector
 from .projection import along, backproject, observed_reachable, plain_successor
 from .upper import PointSet, UpperBound
 
 __all__ = [
     "CHUNK_ENTRIES",
+    "FLOOR",
     "SYMBOLIC_FROM",
     "SYMBOLIC_SHARE",
     "AlphaSet",

@@ -24,6 +24,10 @@ from .projection import backproject, plain_successor
 @dataclass
 class InitialBounds:
     lower: dict[int, list[tuple[Vector, int]]]
+    lower_deps: dict[int, list[tuple[tuple[int, int | None], ...]]]
+    """Per vector of `lower`: the vectors of the next observed values its policy continues
+    with, as (x', position in lower[x']), or (x', None) for the floor (see
+    :class:`~.lower.AlphaSet`)."""
     corners: dict[int, Vector]
     fib: dict[int, FloatArray]
     floor: float
@@ -84,13 +88,28 @@ def initial_bounds(model: PlanningModel, xs: Sequence[int], *, deadline: float,
                 blind[k, x] = new
         if change <= tolerance * max(1.0, abs(floor)) or time.perf_counter() > deadline:
             break
-    lower: dict[int, list[tuple[Vector, int]]] = {x: [] for x in xs}
-    for k, klass in enumerate(classes):
-        for x in xs:
-            for row, a in zip(blind[k, x], klass.members, strict=True):
-                lower[x].append((row, a))
+    # each blind vector continues with the same member's vector at the next observed values;
+    # one dropped as dominated is stood in for by a kept vector that dominates it
+    entries = {x: [(k, m) for k in range(len(classes)) for m in range(len(classes[k].members))] for x in xs}
+    lower: dict[int, list[tuple[Vector, int]]] = {}
+    position: dict[tuple[int, int, int], int] = {}  # (x, class, member) -> position in lower[x]
     for x in xs:
-        lower[x] = _prune_pointwise(lower[x])
+        vectors = [(blind[k, x][m], classes[k].members[m]) for k, m in entries[x]]
+        kept, stand_in = _prune_pointwise(vectors)
+        lower[x] = [vectors[i] for i in kept]
+        where = {i: j for j, i in enumerate(kept)}
+        for (k, m), i in zip(entries[x], stand_in, strict=True):
+            position[x, k, m] = where[i]
+    lower_deps: dict[int, list[tuple[tuple[int, int | None], ...]]] = {x: [()] * len(lower[x]) for x in xs}
+    for x in xs:
+        for k, m in entries[x]:
+            j = position[x, k, m]
+            if lower_deps[x][j] or lower[x][j][1] != classes[k].members[m]:
+                continue  # a stand-in: its own entry gives its continuation
+            step = steps[k, x]
+            plain = plain_successor(step)
+            nexts = [plain] if plain is not None else sorted({s.x for s in step.successors})
+            lower_deps[x][j] = tuple((nx, position[nx, k, m] if nx in inside else None) for nx in nexts)
 
     # the fully observable MDP, from above (from the symbolic value where that is cheaper)
     start = symbolic_start(model, xs, ceiling, deadline=deadline, tolerance=tolerance, log=log)
@@ -117,7 +136,7 @@ def initial_bounds(model: PlanningModel, xs: Sequence[int], *, deadline: float,
     seconds = time.perf_counter() - started
     if log is not None:
         log(f"initial bounds in {seconds:.2f} s")
-    return InitialBounds(lower, corners, fib, floor, ceiling, seconds)
+    return InitialBounds(lower, lower_deps, corners, fib, floor, ceiling, seconds)
 
 
 def mdp_upper(model: PlanningModel, xs: Sequence[int], steps: Mapping[tuple[int, int], Step],
@@ -220,13 +239,23 @@ def _informed_continuation(model: PlanningModel, step: Step, vmax: dict[int, Flo
     return total
 
 
-def _prune_pointwise(vectors: list[tuple[Vector, int]]) -> list[tuple[Vector, int]]:
-    """Drop vectors that another vector dominates everywhere (keeps the first of equals)."""
+def _prune_pointwise(vectors: list[tuple[Vector, int]]) -> tuple[list[int], list[int]]:
+    """The vectors no other vector dominates everywhere (the first of equals), and for each
+    vector the kept one that stands in for it (itself, or one that dominates it)."""
     if len(vectors) <= 1 or len(vectors) > 300:
-        return vectors
+        return list(range(len(vectors))), list(range(len(vectors)))
     matrix = np.stack([v for v, _ in vectors])
     keep = _undominated(matrix)
-    return [vectors[i] for i in keep]
+    kept, kept_set = matrix[keep], set(keep)
+    stand_in = []
+    for i in range(len(vectors)):
+        if i in kept_set:
+            stand_in.append(i)
+            continue
+        dominating = np.all(kept >= matrix[i], axis=1)  # some kept vector does (dominance is transitive)
+        assert dominating.any()
+        stand_in.append(keep[int(np.argmax(dominating))])
+    return keep, stand_in
 
 
 def _prune_pointwise_matrix(matrix: FloatArray) -> FloatArray:

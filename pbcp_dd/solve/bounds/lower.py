@@ -3,10 +3,17 @@
 Each vector is the value of a policy (a fixed action, or an action followed by the vectors
 chosen for its successors), so ``max α·b <= V*(b)``.  Vectors are kept in append-only
 chunked rows (:class:`Rows`, also used by the policy files) with a log of which are active.
+
+A vector records the vectors its policy continues with (its dependencies, by observed value
+and index).  The greedy policy of a set of vectors earns at least the set's value only when
+the set holds every vector its members continue with (then each member is at most the
+backup of the set), so pruning keeps the dependencies of what it keeps
+(:meth:`LowerBound.closure`), and so does the policy the solver writes.
 """
 
 from __future__ import annotations
 
+import builtins
 from collections.abc import Iterator, Sequence
 
 import numpy as np
@@ -15,6 +22,13 @@ from ...model.access import FloatArray, IntArray, PlanningModel
 from ..belief import Belief
 
 Vector = FloatArray
+
+Dependencies = tuple[tuple[int, int], ...]
+"""(observed value, vector index) pairs."""
+
+FLOOR = 0
+"""The index of the floor vector in every set (it continues with the floor of each next
+observed value, which every set holds)."""
 
 CHUNK_ENTRIES = 1 << 19
 """Rows are stored in chunks of at most this many numbers: no array of the bounds grows
@@ -77,6 +91,7 @@ class AlphaSet:
         self.n_hidden = n_hidden
         self._log = Rows(n_hidden)
         self._log_actions: list[int] = []
+        self._log_deps: list[Dependencies] = []
         self.active_mask = np.zeros(8, dtype=bool)
         self._compact: tuple[Rows, IntArray, int] | None = None
 
@@ -84,12 +99,13 @@ class AlphaSet:
     def size(self) -> int:
         return self._log.size
 
-    def add(self, vector: Vector, action: int) -> int:
+    def add(self, vector: Vector, action: int, deps: Dependencies = ()) -> int:
         if self.size == len(self.active_mask):
             self.active_mask = np.resize(self.active_mask, 2 * len(self.active_mask))
         valid = self._compact is not None and self._compact[2] == self.size
         i = self._log.append(vector)
         self._log_actions.append(int(action))
+        self._log_deps.append(deps)
         self.active_mask[i] = True
         if valid and self._compact is not None:
             rows, index, _ = self._compact
@@ -102,6 +118,10 @@ class AlphaSet:
 
     def action(self, i: int) -> int:
         return self._log_actions[i]
+
+    def deps(self, i: int) -> Dependencies:
+        """The (observed value, index) of the vectors the policy of vector i continues with."""
+        return self._log_deps[i]
 
     def since(self, start: int, joints: FloatArray) -> FloatArray:
         """Values ``log[start:] @ joints`` (one row per vector, one column per belief)."""
@@ -146,15 +166,23 @@ class AlphaSet:
         mapping: dict[int, int] = {}
         rows = Rows(self.n_hidden)
         actions: list[int] = []
+        deps: list[Dependencies] = []
         for i in self.active:
             mapping[int(i)] = rows.append(self._log.row(int(i)))
             actions.append(self._log_actions[int(i)])
+            deps.append(self._log_deps[int(i)])
         self._log = rows
         self._log_actions = actions
+        self._log_deps = deps
         self.active_mask = np.ones(max(8, rows.size), dtype=bool)
         self.active_mask[rows.size:] = False
         self._compact = None
         return mapping
+
+    def remap_deps(self, mappings: dict[int, dict[int, int]]) -> None:
+        """Renumber the dependencies after the sets were compacted (old -> new per observed value)."""
+        self._log_deps = [tuple((x, mappings[x][j] if x in mappings else j) for x, j in deps)
+                          for deps in self._log_deps]
 
     def __len__(self) -> int:
         return int(self.active_mask[:self.size].sum())
@@ -177,6 +205,20 @@ class LowerBound:
             alphas.add(np.full(self.model.n_hidden, self.floor), _NO_ACTION)
             self.sets[x] = alphas
         return alphas
+
+    def closure(self, chosen: dict[int, builtins.set[int]]) -> dict[int, builtins.set[int]]:
+        """`chosen` (indices per observed value) with every vector their policies continue
+        with, transitively, and the floor of each set (which continues with itself)."""
+        closed = {x: set(indices) | {FLOOR} for x, indices in chosen.items()}
+        stack = [(x, i) for x, indices in closed.items() for i in indices]
+        while stack:
+            x, i = stack.pop()
+            for nx, j in self.set(x).deps(i):
+                found = closed.setdefault(nx, {FLOOR})
+                if j not in found:
+                    found.add(j)
+                    stack.append((nx, j))
+        return closed
 
     def value(self, belief: Belief) -> float:
         values, _ = self.set(belief.x).active_values(belief.joint()[:, None])
