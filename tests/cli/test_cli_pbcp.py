@@ -68,6 +68,14 @@ def test_diff_of_the_same_model(capsys) -> None:
     assert code == 0 and "the models are identical" in out
 
 
+def test_diff_exit_code_says_whether_the_models_differ(capsys) -> None:
+    code, _, _ = run(capsys, "diff", TIGER, TIGER_PBCP, "-q", "--exit-code")
+    assert code == 0
+    code, out, _ = run(capsys, "diff", DIALOG_PBCP, "-e", ELABORATIONS["unavailable"], "-c", "n_items=3", "-q",
+                       "--exit-code")
+    assert code == 1 and "states only in A" in out
+
+
 def test_diff_needs_two_inputs(capsys) -> None:
     code, _, err = run(capsys, "diff", TIGER)
     assert code == 1 and "diff compares two inputs, got 1" in err

@@ -44,6 +44,11 @@ def test_timeout(value: float) -> None:
     assert message_of(UsageError, lambda: solve(one_state(), timeout=value)) == TIMEOUT.format(value)
 
 
+def test_a_negative_seed() -> None:
+    assert message_of(UsageError, lambda: solve(one_state(), seed=-1)).startswith(
+        "error: the seed must be a non-negative integer, not -1")
+
+
 def test_a_zero_timeout_stops_at_once_with_valid_bounds() -> None:
     solution = solve(factored(TIGER_PBCP), timeout=0)
     assert solution.stop == "timeout" and solution.lower <= 19.3713684 <= solution.upper
