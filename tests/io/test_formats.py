@@ -124,7 +124,7 @@ READER_ERRORS = [
     (GENERAL.replace("T: listen identity", "T: listen identity\nT: jump identity"), "general.pomdp:10:4: error: unknown action 'jump'"),
     (GENERAL.replace("O: listen : 1 : 1 0.85", "O: listen : 1 : 7 0.85"), "general.pomdp:16:17: error: observation index 7 is out of range"),
     (GENERAL.replace("0.5 0.5\n0.5 0.5", "0.5 0.5\n0.5"), "expected a number but found 'O'"),
-    (GENERAL + "?", "general.pomdp:24:1: error: unexpected character '?'"),
+    (GENERAL + "?", "general.pomdp:24:1: error: unexpected '?': not a number, a name, `:` or `*`"),
     (GENERAL.replace("values: reward", "values: money"), "values must be reward or cost, not 'money'"),
 ]
 

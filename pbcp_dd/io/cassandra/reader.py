@@ -25,6 +25,14 @@ from .cells import Writes, expected_rewards, index_product
 from .marks import action_names, assignments, filled_rows
 from .tokens import NUMBER_START, Tokens
 
+def _is_number(token: str) -> bool:
+    """A number token (a lone sign is one only with the number after it: see `number`)."""
+    return token[0] in NUMBER_START and token not in ("-", "+")
+
+
+_SECTIONS = frozenset({"discount", "values", "states", "actions", "observations", "start", "T", "O", "R"})
+"""Keywords that start a section of the file, not names."""
+
 _SMALL = 64
 """Entries with a wildcard that set at most this many cells are expanded without numpy."""
 
@@ -81,7 +89,15 @@ class _Reader:
         token = self.take("a number")
         if token[0] not in NUMBER_START:
             raise FormatError(f"expected a number but found {token!r}", self.here())
-        return float(token)
+        if token in ("-", "+"):  # the grammar allows a sign apart from its number (`- 5`)
+            following = self.take("a number")
+            if following[0] not in NUMBER_START or following[0] in "+-":
+                raise FormatError(f"expected a number after {token!r} but found {following!r}", self.here())
+            token += following
+        try:
+            return float(token)
+        except ValueError:
+            raise FormatError(f"{token!r} is not a number", self.here()) from None
 
     def numbers(self, count: int) -> FloatArray:
         chunk = self.tokens[self.i:self.i + count]
@@ -152,7 +168,6 @@ class _Reader:
         o_index, o_values = self.obs.run_index.extend, self.obs.run_values.append
         trans, obs = self.trans, self.obs
         r_index, r_values = self.reward.run_index.extend, self.reward.run_values.append
-        number_start = NUMBER_START
         i = self.i
         while i < n:
             head = tokens[i]
@@ -161,7 +176,7 @@ class _Reader:
                 s = state(tokens[i + 4])
                 x = (state if head == "T" else observation)(tokens[i + 6])
                 value = tokens[i + 7]
-                if a is not None and s is not None and x is not None and value[0] in number_start:
+                if a is not None and s is not None and x is not None and _is_number(value):
                     if a < 0 or s < 0 or x < 0:
                         self._cell(trans if head == "T" else obs, (a, s, x), float(value), i)
                     elif head == "T":
@@ -178,7 +193,7 @@ class _Reader:
                 s2 = state(tokens[i + 6])
                 o = observation(tokens[i + 8])
                 value = tokens[i + 9]
-                if a is not None and s is not None and s2 is not None and o is not None and value[0] in number_start:
+                if a is not None and s is not None and s2 is not None and o is not None and _is_number(value):
                     r_index((a, s, s2, o))
                     r_values(float(value))
                     i += 10
@@ -219,14 +234,16 @@ class _Reader:
         names: list[str] = []
         while (token := self.peek()) is not None and token[0].isalpha() and not self._keyword_ahead():
             self.take()
+            if token in names:
+                raise FormatError(f"the name {token!r} is listed twice", self.here(),
+                                  notes=["every state, action and observation needs a name of its own"])
             names.append(token)
         if not names:
             raise FormatError("expected a count or a list of names", self.here(0) if token is not None else None)
-        if len(set(names)) != len(names):
-            raise FormatError("a name is listed twice", self.here(0) if token is not None else None)
         return names
 
     def _keyword_ahead(self) -> bool:
+        """The next token starts a section (a keyword followed by `:`, or `start`)."""
         if self.i + 1 < len(self.tokens):
             return self.tokens[self.i + 1] == ":" or self.tokens[self.i] == "start"
         return False
@@ -239,7 +256,7 @@ class _Reader:
             self.expect_colon()
             chosen = []
             while (nxt := self.peek()) is not None and (
-                nxt[0] in NUMBER_START or (nxt[0].isalpha() and not self._keyword_ahead() and nxt in self.state_map)
+                nxt[0] in NUMBER_START or (nxt[0].isalpha() and not self._keyword_ahead() and nxt not in _SECTIONS)
             ):
                 self.take()
                 chosen.append(self._index(nxt, self.state_map, "state"))
@@ -269,7 +286,7 @@ class _Reader:
 
     def _index(self, token: str, names: _Names, what: str) -> int:
         """The index of the token just taken (not `*`)."""
-        if token[0] in NUMBER_START:
+        if _is_number(token):
             value = float(token)
             if not value.is_integer() or not 0 <= value < names.count:
                 raise FormatError(f"{what} index {token} is out of range", self.here())
@@ -309,7 +326,10 @@ class _Reader:
                 self._cell(table, (a, s, x), self.number(), where)
                 return
             table.clear((a, s, -1))
-            if n2 <= _SMALL and (a >= 0 or table.dims[0] <= _SMALL) and (s >= 0 or n1 <= _SMALL):
+            reset = name == "T" and self.peek() == "reset"
+            if reset:  # the row is the start distribution (pomdp-solve's reset)
+                self.take()
+            if not reset and n2 <= _SMALL and (a >= 0 or table.dims[0] <= _SMALL) and (s >= 0 or n1 <= _SMALL):
                 entries = [(k, v) for k, v in enumerate(self._short_row(n2)) if v != 0.0]
                 for cell_a in range(table.dims[0]) if a < 0 else (a,):
                     for cell_s in range(n1) if s < 0 else (s,):
@@ -317,7 +337,7 @@ class _Reader:
                             table.run_index.extend((cell_a, cell_s, k))
                             table.run_values.append(v)
                 return
-            row = self._row(n2)
+            row = self.initial.copy() if reset else self._row(n2)
             nonzero = np.flatnonzero(row)
             ranges = table.ranges((a, s, -1))
             self._check_size(len(ranges[0]) * len(ranges[1]) * len(nonzero), name, where)
@@ -381,7 +401,7 @@ class _Reader:
     def _short_numbers(self, count: int) -> list[float]:
         """`numbers` as a list, for a few numbers."""
         chunk = self.tokens[self.i:self.i + count]
-        if len(chunk) == count and all(token[0] in NUMBER_START for token in chunk):
+        if len(chunk) == count and all(_is_number(token) for token in chunk):
             self.i += count
             return [float(token) for token in chunk]
         return [self.number() for _ in range(count)]

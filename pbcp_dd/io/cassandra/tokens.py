@@ -8,11 +8,12 @@ import re
 from ...errors import FormatError, SourceLocation
 from .writer import MARK
 
-_NUMBER = r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?(?![A-Za-z_])"
+_NUMBER = r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?(?![A-Za-z_.\d])"
+_SIGN = r"[-+](?=\s)"  # a sign apart from its number (`- 5`), which the grammar allows
 _NAME = r"[A-Za-z][A-Za-z0-9_-]*"
 # One token, a comment, or (last) the rest of the text from a character that starts no token.
-_TOKEN = re.compile(rf"#[^\n]*|{_NUMBER}|{_NAME}|:|\*|\S[\s\S]*")
-_SINGLE = re.compile(rf"{_NUMBER}|{_NAME}|:|\*")
+_TOKEN = re.compile(rf"#[^\n]*|{_NUMBER}|{_SIGN}|{_NAME}|:|\*|\S[\s\S]*")
+_SINGLE = re.compile(rf"{_NUMBER}|[-+]|{_NAME}|:|\*")
 _COMMENT = re.compile(r"#[^\n]*")
 NUMBER_START = frozenset("0123456789+-.")
 
@@ -40,7 +41,13 @@ class Tokens:
     def _scan(self) -> list[str]:
         found = _TOKEN.findall(self.text)
         if found and found[-1][0] != "#" and not _SINGLE.fullmatch(found[-1]):
-            raise FormatError(f"unexpected character {found[-1][0]!r}", self._at(len(self.text) - len(found[-1])))
+            offset = len(self.text) - len(found[-1])
+            start = offset
+            while start > 0 and not self.text[start - 1].isspace() and self.text[start - 1] not in ":*":
+                start -= 1
+            word = re.match(r"[^\s:*]+", self.text[start:])
+            shown = word.group() if word else found[-1][0]
+            raise FormatError(f"unexpected {shown!r}: not a number, a name, `:` or `*`", self._at(start))
         return [token for token in found if token[0] != "#"]
 
     def _at(self, offset: int) -> SourceLocation:

@@ -23,7 +23,12 @@ def flat_variable(name: str, items: Sequence[Assignment], constants: tuple[str, 
                   names: tuple[str, ...]) -> Variable:
     """The flat states (or observations) as one variable; where every item assigns the
     model's constants, the variable carries them, so that a start can be fixed, or a query
-    asked, by constant."""
+    asked, by constant.  A model without constants whose items all name the same ones (a
+    `.pomdp` file's `state=tiger-left`) carries those."""
+    if not constants and items:
+        keys = {tuple(key for key, _ in item) for item in items}
+        if len(keys) == 1:
+            constants = next(iter(keys))
     if constants:
         rows = []
         for item in items:
@@ -32,6 +37,8 @@ def flat_variable(name: str, items: Sequence[Assignment], constants: tuple[str, 
                 break
             rows.append(tuple(values[c] for c in constants))
         else:
+            if tuple(constants) == (name,):  # the variable is that constant: its values are the bare ones
+                names = tuple(str(row[0]) for row in rows)
             return Variable(name, names, tuple(constants), tuple(rows))
     return Variable(name, names, (name,), tuple((n,) for n in names))
 
