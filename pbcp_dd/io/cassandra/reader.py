@@ -25,6 +25,7 @@ from .cells import Writes, expected_rewards, index_product
 from .marks import action_names, assignments, filled_rows
 from .tokens import NUMBER_START, Tokens
 
+
 def _is_number(token: str) -> bool:
     """A number token (a lone sign is one only with the number after it: see `number`)."""
     return token[0] in NUMBER_START and token not in ("-", "+")
