@@ -16,7 +16,7 @@ from fractions import Fraction
 import numpy as np
 from clingo.symbol import Symbol
 
-from ..errors import InputError
+from ..errors import InputError, SourceLocation
 from ..ground.signature import Constant, ConstantAtom, Kind, Signature, SoftAtom, UtilityAtom
 from ..lang.program import LpmlnProgram
 from .vocabulary import Action, domains_of
@@ -117,6 +117,10 @@ class Decoder:
     required_slots: frozenset[int] = frozenset()
     optional_pfs: frozenset[int] = frozenset()
     """pf positions a compositional run left out (their value stays -1)."""
+    locations: dict[Constant, SourceLocation] = field(default_factory=dict)
+    """Where a rule deriving each constant is first written (for messages)."""
+    unknown_locations: dict[int, SourceLocation] = field(default_factory=dict)
+    """The same for the atoms of `unknown`."""
 
     @staticmethod
     def build(
@@ -176,13 +180,24 @@ class Decoder:
             position = positions[slot].get(constant)
             if position is None:
                 decoder.unknown[rep] = (f"{kind.description} {constant} occurs in {program_name} but not in D0", atom)
+                where = source.location_of(kind.prefix + constant.name,
+                                           len(constant.arguments) + (1 if constant.by_presence else 2))
+                if where is not None:
+                    decoder.unknown_locations[atom] = where
                 decoder.rep_table[rep] = (UNKNOWN_VALUE, 0, 0)
                 continue
+            if constant not in decoder.locations:
+                where = source.location_of(kind.prefix + constant.name,
+                                           len(constant.arguments) + (1 if constant.by_presence else 2))
+                if where is not None:
+                    decoder.locations[constant] = where
             value = value_index[id(slots_of[slot])][position].get(role.value)
             if value is None:
                 decoder.unknown[rep] = (
                     f"{kind.description} {constant} has the value {role.value} at step {role.step} in "
                     f"{program_name}, which it never has in D0", atom)
+                if constant in decoder.locations:
+                    decoder.unknown_locations[atom] = decoder.locations[constant]
                 decoder.rep_table[rep] = (UNKNOWN_VALUE, 0, 0)
                 continue
             decoder.rep_table[rep] = (slot, position, value)
@@ -286,7 +301,7 @@ def canonical_input_error(decoder: Decoder, satisfiable: Callable[[list[int]], b
     name = decoder.program_name
     for message, atom in sorted(decoder.unknown.values()):
         if satisfiable([atom]):
-            return InputError(message, notes=[
+            return InputError(message, decoder.unknown_locations.get(atom), notes=[
                 "the states and observations are the assignments of the stable models of D0; "
                 "every value a constant takes later must be possible at step 0"])
     for slot in sorted(decoder.required_slots):
@@ -303,13 +318,13 @@ def canonical_input_error(decoder: Decoder, satisfiable: Callable[[list[int]], b
                     return InputError(
                         f"a stable model of {name} gives {what} {constant} two values at step {step}: "
                         f"{slots.domains[position][i]} and {slots.domains[position][j]}",
-                        notes=["every constant has exactly one value: add the uniqueness constraint, e.g. "
+                        decoder.locations.get(constant), notes=["every constant has exactly one value: add the uniqueness constraint, e.g. "
                                f":- {prefix}(..., X1, I), {prefix}(..., X2, I), X1 != X2."],
                     )
             if satisfiable([-a for _, a in present]):
                 return InputError(
                     f"a stable model of {name} gives {what} {constant} no value at step {step}",
-                    notes=["every constant has exactly one value: add the existence constraint, e.g. "
+                    decoder.locations.get(constant), notes=["every constant has exactly one value: add the existence constraint, e.g. "
                            f":- not {prefix}(..., v1, I), ..., not {prefix}(..., vn, I), step(I)."],
                 )
     return None

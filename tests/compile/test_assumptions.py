@@ -79,7 +79,9 @@ UEC_CASES = [
 def test_constants_need_exactly_one_value(method: str, extra: str, message: str) -> None:
     with pytest.raises(InputError) as info:
         compile_text(extra, method)
-    assert info.value.render().splitlines()[0] == "error: " + message
+    first = info.value.render().splitlines()[0]
+    assert first.endswith("error: " + message)
+    assert info.value.location is not None and first.startswith(f"{info.value.location}: ")  # the constant's rules
     assert info.value.notes
 
 
