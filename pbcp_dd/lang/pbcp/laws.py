@@ -26,10 +26,11 @@ from __future__ import annotations
 
 import itertools
 import math
+import warnings
 from collections.abc import Iterator
 from fractions import Fraction
 
-from ...errors import AssumptionViolation
+from ...errors import AssumptionViolation, PbcpWarning
 from ..source import Span, located_error
 from . import rules
 from .distributions import Distributions
@@ -70,6 +71,9 @@ class Laws:
         self.utility_ids = itertools.count()
         self.ab_causes: dict[str, list[tuple[Span, str | None, set[str]]]] = {}
         self.caused: set[str] = set()
+        self.static_values: dict[str, set[bool]] = {}
+        """Per Boolean constant, the truth values the static laws and defaults may cause
+        (the laws that give D0 its stable models)."""
 
     def _record_abnormality_cause(self, law: Law, choice: bool) -> None:
         """Remember what an abnormality atom depends on (Assumption 4 for pf `unless`)."""
@@ -138,11 +142,40 @@ class Laws:
             elif isinstance(item, Literal):
                 heads.append(item.term)
         self.caused.update(t.name for t in heads if isinstance(t, Name))
+        if law.kind in ("caused", "default") and law.after is None:
+            for item in law.head:
+                self._record_static_value(item)
         return rules
 
+    def _record_static_value(self, item: HeadItem) -> None:
+        literal = item.literal if isinstance(item, Choice) else item
+        if isinstance(item, Distribution) or not isinstance(literal, Literal) or not isinstance(literal.term, Name):
+            name = item.constant.name if isinstance(item, Distribution) and isinstance(item.constant, Name) else None
+            if name is not None:
+                self.static_values.setdefault(name, set()).update((True, False))
+            return
+        values = self.static_values.setdefault(literal.term.name, set())
+        if literal.value is None:
+            values.add(not literal.tilde)
+        elif isinstance(literal.value, Truth):
+            values.add(bool(literal.value.value) != literal.tilde)
+        else:
+            values.update((True, False))  # a variable or an expression: either
+
     def check_values_given(self) -> None:
-        """Constants without a default value need some law that gives them one."""
+        """Constants without a default value need some law that gives them one; a Boolean
+        statically determined fluent that only one of its values can be caused for loses the
+        states where that value is not caused (a warning: usually a forgotten default)."""
         for constant in self.symbols.constants.values():
+            values = self.static_values.get(constant.name, set())
+            if constant.kind is PbcpKind.SD and constant.boolean and len(values) == 1:
+                (value,) = values
+                missing = "~" + constant.name if value else constant.name
+                warnings.warn(PbcpWarning(
+                    f"{constant.span.location()}: the statically determined fluent {constant.name} is caused only to "
+                    f"be {'true' if value else 'false'}, so the states where no law causes that have no value for it "
+                    f"and are not in S; if it is {'false' if value else 'true'} otherwise, add `default {missing}.`"),
+                    stacklevel=2)
             if constant.name in self.caused:
                 continue
             kind = constant.kind

@@ -1,0 +1,39 @@
+"""Descriptions that follow the semantics but probably not the author's intent get a warning:
+a Boolean statically determined fluent that the static laws cause only one way."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import pytest
+
+from pbcp_dd.compile import compile_flat
+from pbcp_dd.errors import PbcpWarning
+from pbcp_dd.lang.pbcp import load_pbcp
+
+HEAD = ":- constants Locked :: inertialFluent; Blocked :: sdFluent; T :: exogenousAction.\ncaused Locked after T.\n"
+
+
+def messages(text: str, directory: Path) -> tuple[list[str], int]:
+    path = directory / "door.pbcp"
+    path.write_text(HEAD + text)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", PbcpWarning)
+        model = compile_flat(load_pbcp([path]), 0.9, "symbolic")
+    return [str(w.message) for w in caught], model.sizes[0]
+
+
+def test_a_forgotten_default_is_warned_about(tmp_path: Path) -> None:
+    found, states = messages("caused Blocked if Locked.\n", tmp_path)
+    assert states == 1  # Locked = f has no value of Blocked: that state is not in S
+    assert any("door.pbcp:1:" in m and "the statically determined fluent Blocked is caused only to be true" in m
+               and "add `default ~Blocked.`" in m for m in found), found
+
+
+@pytest.mark.parametrize("text", ["caused Blocked if Locked.\ndefault ~Blocked.\n",
+                                  "caused Blocked if Locked.\ncaused ~Blocked if ~Locked.\n"])
+def test_both_values_caused_is_not(text: str, tmp_path: Path) -> None:
+    found, states = messages(text, tmp_path)
+    assert states == 2
+    assert not any("statically determined" in m for m in found), found
