@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
+import xml.parsers.expat as expat
 from collections import Counter
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -32,7 +33,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import __version__
-from ..errors import FormatError
+from ..errors import FormatError, ModelError, SourceLocation
 from ..model.factored import (
     ACTION,
     ACTION_PARENT,
@@ -289,34 +290,59 @@ def _write_reward(write: Callable[[str], object], model: FactoredPomdp, names: _
 # ---------------------------------------------------------------------------------------
 
 
+def _parse(text: str, path: str) -> tuple[ET.Element, Callable[[ET.Element], SourceLocation]]:
+    """The element tree of `text`, and where each element starts (ElementTree keeps no
+    positions; expat reports them while the tree is built)."""
+    builder = ET.TreeBuilder()
+    starts: dict[int, tuple[int, int]] = {}
+    parser = expat.ParserCreate()
+
+    def start(tag: str, attributes: dict[str, str]) -> None:
+        starts[id(builder.start(tag, attributes))] = (parser.CurrentLineNumber, parser.CurrentColumnNumber + 1)
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = builder.end
+    parser.CharacterDataHandler = builder.data
+    parser.buffer_text = True
+    try:
+        parser.Parse(text, True)
+    except expat.ExpatError as error:
+        raise FormatError(f"not well-formed XML ({expat.ErrorString(error.code)})",
+                          SourceLocation(path, error.lineno, error.offset + 1)) from None
+    root = builder.close()
+
+    def at(element: ET.Element) -> SourceLocation:
+        line, column = starts.get(id(element), (1, 1))
+        return SourceLocation(path, line, column)
+
+    return root, at
+
+
 def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
     """Parse POMDPX into a factored model (checked with :func:`check_factored`)."""
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as error:
-        line, column = error.position
-        raise FormatError(f"{path}:{line}:{column + 1}: not well-formed XML ({error.msg if hasattr(error, 'msg') else error})") from None
+    root, at = _parse(text, path)
     if root.tag != "pomdpx":
-        raise FormatError(f"{path}: the root element is <{root.tag}>, not <pomdpx>")
+        raise FormatError(f"the root element is <{root.tag}>, not <pomdpx>", at(root))
 
     def need(parent: ET.Element, tag: str) -> ET.Element:
         found = parent.find(tag)
         if found is None:
-            raise FormatError(f"{path}: missing <{tag}>")
+            raise FormatError(f"missing <{tag}> in <{parent.tag}>", at(parent))
         return found
 
-    discount_text = (need(root, "Discount").text or "").strip()
+    discount_element = need(root, "Discount")
+    discount_text = (discount_element.text or "").strip()
     try:
         discount = float(discount_text)
     except ValueError:
-        raise FormatError(f"{path}: <Discount> holds {discount_text!r}, not a number",
+        raise FormatError(f"<Discount> holds {discount_text!r}, not a number", at(discount_element),
                           notes=["for example <Discount>0.95</Discount>"]) from None
     variable_element = need(root, "Variable")
     state_vars: list[Variable] = []
     prev_name: dict[str, str] = {}
     curr_name: dict[str, str] = {}
     for element in variable_element.findall("StateVar"):
-        values = _values(element, path, "s")
+        values = _values(element, at, "s")
         previous, current = element.get("vnamePrev", ""), element.get("vnameCurr", "")
         # ItemReq_0 / ItemReq_1 is the state variable ItemReq
         name = previous[:-2] if previous.endswith("_0") and current == previous[:-2] + "_1" else previous
@@ -324,13 +350,14 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
         curr_name[current] = name
         state_vars.append(Variable(name, tuple(values), (name,), tuple((v,) for v in values),
                                    element.get("fullyObs") == "true"))
-    obs_vars = [Variable(e.get("vname", ""), tuple(_values(e, path, "o")), (e.get("vname", ""),),
-                         tuple((v,) for v in _values(e, path, "o"))) for e in variable_element.findall("ObsVar")]
+    obs_vars = [Variable(e.get("vname", ""), tuple(_values(e, at, "o")), (e.get("vname", ""),),
+                         tuple((v,) for v in _values(e, at, "o"))) for e in variable_element.findall("ObsVar")]
     action_elements = variable_element.findall("ActionVar")
     if len(action_elements) != 1:
-        raise FormatError(f"{path}: pbcp-dd reads models with exactly one action variable")
+        raise FormatError(f"pbcp-dd reads models with exactly one action variable, not {len(action_elements)}",
+                          at(action_elements[1] if action_elements else variable_element))
     action_var = action_elements[0].get("vname", "")
-    actions = tuple(_values(action_elements[0], path, "a"))
+    actions = tuple(_values(action_elements[0], at, "a"))
     domains: dict[str, tuple[str, ...]] = {action_var: actions}
     for v in state_vars:
         domains[v.name] = v.values
@@ -339,14 +366,18 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
     for token, target in [*prev_name.items(), *curr_name.items()]:
         domains[token] = domains[target]
 
-    def parent_of(token: str) -> Parent:
+    def parent_of(token: str, element: ET.Element) -> Parent:
         if token == action_var:
             return ACTION_PARENT
         if token in prev_name:
             return Parent.state(prev_name[token])
         if token in curr_name:
             return Parent.next(curr_name[token])
-        raise FormatError(f"{path}: unknown parent variable {token!r}")
+        raise FormatError(f"unknown parent variable {token!r}", at(element),
+                          notes=["parents are the action variable and the vnamePrev / vnameCurr names of the state "
+                                 "variables"])
+
+    table_at: dict[str, SourceLocation] = {}  # the first table of each variable
 
     def tables(section: str, tag: str, value_tag: str, child_kind: str) -> list[Table]:
         element = root.find(section)
@@ -355,8 +386,10 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
         result = []
         for item in element.findall(tag):
             var = (need(item, "Var").text or "").strip()
-            parent_tokens = [t for t in (need(item, "Parent").text or "").split() if t != "null"]
-            parents = tuple(parent_of(t) for t in parent_tokens)
+            table_at.setdefault(curr_name.get(var, prev_name.get(var, var)), at(item))
+            parent_element = need(item, "Parent")
+            parent_tokens = [t for t in (parent_element.text or "").split() if t != "null"]
+            parents = tuple(parent_of(t, parent_element) for t in parent_tokens)
             child_values: tuple[str, ...] | None
             if child_kind == "reward":
                 child, child_values = None, None
@@ -364,13 +397,13 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
                 child = curr_name.get(var, prev_name.get(var, var))
                 child_values = domains.get(var, domains.get(child))
                 if child_values is None:
-                    raise FormatError(f"{path}: unknown variable {var!r} in <{section}>")
+                    raise FormatError(f"unknown variable {var!r} in <{section}>", at(need(item, "Var")))
             axes = [domains[t] for t in parent_tokens] + ([list(child_values)] if child_values is not None else [])
             values = np.zeros([len(a) for a in axes], dtype=np.float64)
             for entry in need(item, "Parameter").findall("Entry"):
                 instance = (need(entry, "Instance").text or "").split()
                 table_text = (need(entry, value_tag).text or "").split()
-                _fill(values, axes, instance, table_text, path, var)
+                _fill(values, axes, instance, table_text, at(entry), var)
             result.append(Table(parents, values, child))
         return result
 
@@ -384,11 +417,18 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
         observations=tuple(tables("ObsFunction", "CondProb", "ProbTable", "observation")),
         rewards=tuple(tables("RewardFunction", "Func", "ValueTable", "reward")),
     )
-    check_factored(model, tolerance=1e-6)
+    try:
+        check_factored(model, tolerance=1e-6)
+    except ModelError as error:
+        # the table the message names, where the file has one table for it
+        named = [at_ for name, at_ in table_at.items() if f" of {name} " in f" {error.message} "]
+        if error.location is None and len(named) == 1:
+            raise ModelError(error.message, named[0], error.notes) from None
+        raise
     return model
 
 
-def _values(element: ET.Element, path: str, prefix: str) -> list[str]:
+def _values(element: ET.Element, at: Callable[[ET.Element], SourceLocation], prefix: str) -> list[str]:
     """The values of a variable: its <ValueEnum>, or for <NumValues>n</NumValues> the names
     SARSOP's parser gives them (prefix s for states, a for actions, o for observations)."""
     enum = element.find("ValueEnum")
@@ -398,16 +438,18 @@ def _values(element: ET.Element, path: str, prefix: str) -> list[str]:
     if count is not None:
         text = (count.text or "").strip()
         if not text.isdigit() or int(text) < 1:
-            raise FormatError(f"{path}: <NumValues> of {element.get('vname') or element.get('vnamePrev')} "
-                              f"must be a positive integer, not {text!r}")
+            raise FormatError(f"<NumValues> of {element.get('vname') or element.get('vnamePrev')} "
+                              f"must be a positive integer, not {text!r}", at(count))
         return [f"{prefix}{i}" for i in range(int(text))]
-    raise FormatError(f"{path}: variable {element.get('vname') or element.get('vnamePrev')} has no values")
+    raise FormatError(f"variable {element.get('vname') or element.get('vnamePrev')} has no values", at(element),
+                      notes=["give them as <ValueEnum>v1 v2 ...</ValueEnum> or <NumValues>n</NumValues>"])
 
 
 def _fill(values: npt.NDArray[np.float64], axes: Sequence[Sequence[str]], instance: Sequence[str],
-          table: Sequence[str], path: str, var: str) -> None:
+          table: Sequence[str], where_entry: SourceLocation, var: str) -> None:
     if len(instance) != len(axes):
-        raise FormatError(f"{path}: the instance {' '.join(instance)!r} of {var} does not match its parents")
+        raise FormatError(f"the instance {' '.join(instance)!r} of {var} does not match its parents "
+                          f"({len(instance)} tokens for {len(axes)} variables)", where_entry)
     index: list[int | slice] = []
     enumerated = []
     for k, (token, domain) in enumerate(zip(instance, axes, strict=True)):
@@ -418,7 +460,8 @@ def _fill(values: npt.NDArray[np.float64], axes: Sequence[Sequence[str]], instan
             index.append(slice(None))
         else:
             if token not in domain:
-                raise FormatError(f"{path}: {token!r} is not a value of the parent {k + 1} of {var}")
+                raise FormatError(f"{token!r} is not a value of the parent {k + 1} of {var}", where_entry,
+                                  notes=[f"its values: {' '.join(domain)}"] if len(domain) <= 20 else [])
             index.append(list(domain).index(token))
     where = tuple(index)
     target = values[where]
@@ -428,7 +471,8 @@ def _fill(values: npt.NDArray[np.float64], axes: Sequence[Sequence[str]], instan
             block = np.full(target.shape, 1.0 / values.shape[-1])
         else:
             if len(enumerated) != 2 or enumerated[0] != enumerated[1]:
-                raise FormatError(f"{path}: identity needs two enumerated variables of the same size in {var}")
+                raise FormatError(f"identity needs two enumerated variables (`-`) of the same size in {var}",
+                                  where_entry)
             # the identity on the two `-` axes, broadcast along the `*` ones between or before them
             shape = [len(domain) if token == "-" else 1 for token, domain in zip(instance, axes, strict=True)
                      if token in ("-", "*")]
@@ -438,10 +482,10 @@ def _fill(values: npt.NDArray[np.float64], axes: Sequence[Sequence[str]], instan
     try:
         numbers = np.array([float(x) for x in table], dtype=np.float64)
     except ValueError:
-        raise FormatError(f"{path}: a table of {var} holds something that is not a number") from None
+        raise FormatError(f"a table of {var} holds something that is not a number", where_entry) from None
     expected = int(np.prod(enumerated)) if enumerated else 1
     if numbers.size != expected:
-        raise FormatError(f"{path}: a table of {var} has {numbers.size} entries, expected {expected}")
+        raise FormatError(f"a table of {var} has {numbers.size} entries, expected {expected}", where_entry)
     shape = []
     for token, domain in zip(instance, axes, strict=True):
         if token == "-":

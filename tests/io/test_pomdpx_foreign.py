@@ -53,3 +53,28 @@ def test_a_discount_that_is_not_a_number_is_a_format_error() -> None:
     with pytest.raises(FormatError, match="<Discount> holds 'zero point nine', not a number"):
         read_pomdpx(TEMPLATE.format(discount="zero point nine", actions="x y", parents="st_0 act", instance="- * -"),
                     "hand.pomdpx")
+
+
+BASE = TEMPLATE.format(discount="0.9", actions="x y", parents="st_0 act", instance="- * -")
+
+
+@pytest.mark.parametrize(("old", "new", "message"), [
+    ("<Discount>0.9</Discount>", "<Discount>0.9</Discount>\n<Discount>x</Discount>", None),
+    ("<Parent>act st_1</Parent>", "<Parent>act st_9</Parent>", "hand.pomdpx:19:25: error: unknown parent variable 'st_9'"),
+    ("<Instance>* a</Instance>", "<Instance>* q</Instance>", "hand.pomdpx:24:23: error: 'q' is not a value of the parent 2 of r"),
+    ("1 0 0 0 1 0 0 0 1", "1 0 0 0 1 0 0 0", "hand.pomdpx:20:23: error: a table of obs has 8 entries, expected 9"),
+    ("1 0 0 0 1 0 0 0 1", "1 0 0 0 0.5 0 0 0 1", "hand.pomdpx:19:1: error: the observation row of obs"),
+    ('<ActionVar vname="act"><ValueEnum>x y</ValueEnum></ActionVar>', "", "hand.pomdpx:4:1: error: pbcp-dd reads models with exactly one action variable, not 0"),
+    ("</pomdpx>", "</pomdp>", "hand.pomdpx:26:3: error: not well-formed XML (mismatched tag)"),
+])
+def test_errors_name_the_element(old: str, new: str, message: str | None) -> None:
+    from pbcp_dd.errors import PbcpError
+
+    text = BASE.replace(old, new)
+    assert text != BASE
+    if message is None:  # a second Discount: the first one counts, as in ElementTree's find
+        read_pomdpx(text, "hand.pomdpx")
+        return
+    with pytest.raises(PbcpError) as error:
+        read_pomdpx(text, "hand.pomdpx")
+    assert error.value.render().splitlines()[0].startswith(message), error.value.render()
