@@ -157,6 +157,8 @@ class _Reader:
             obs_a_s2_o=obs,
             reward_a_s_s2=reward,
             filled_observation_rows=filled_rows(self.t.marks),
+            notes=("`values: cost`: the R entries are costs, read as negative rewards (SARSOP's pomdpsol "
+                   "ignores the line and reads them as rewards)",) if self.cost else (),
         )
         check_model(model, tolerance=1e-5)
         return model
