@@ -37,3 +37,16 @@ def test_both_values_caused_is_not(text: str, tmp_path: Path) -> None:
     found, states = messages(text, tmp_path)
     assert states == 2
     assert not any("statically determined" in m for m in found), found
+
+
+def test_an_object_left_out_by_its_condition_is_named(tmp_path: Path) -> None:
+    from pbcp_dd.errors import InputError
+
+    path = tmp_path / "items.pbcp"
+    path.write_text(":- parameters n = 3.\n:- sorts item.\n:- objects A, B, C if n >= 4 :: item.\n"
+                    ":- constants I :: inertialFluent(item); T :: exogenousAction.\ncaused I = C after T.\n")
+    with pytest.raises(InputError) as error:
+        compile_flat(load_pbcp([path]), 0.9, "symbolic")
+    assert str(error.value).startswith(f"{path}:5:12: error: the object C of item is left out: its condition "
+                                       "`n >= 4` is false")
+    assert compile_flat(load_pbcp([path], {"n": "4"}), 0.9, "symbolic").sizes[0] == 3

@@ -142,6 +142,11 @@ class Formulas:
                 raise located_error(f"the parameter {term.name} = {value} is not an object of {sort}", term.span)
             rules.check_clingo_integer(value, term.span, f"the parameter {term.name} =")
             return rules.number(value)
+        if term.name in symbols.left_out and not term.arguments and term.name not in symbols.object_names:
+            left_sort, condition = symbols.left_out[term.name]
+            raise located_error(f"the object {term.name} of {left_sort} is left out: its condition `{condition}` "
+                                "is false", term.span,
+                                "set the parameters so that the condition holds (-c NAME=VALUE)")
         if sort != BOOLEAN and not term.arguments and term.name not in symbols.object_names:
             raise located_error(f"undeclared name {written_name(term)!r}", term.span, *self._near_names(term.name, sort),
                                 "declare it as an object, constant, variable or parameter",

@@ -12,7 +12,7 @@ from ...errors import InputError, UsageError
 from ..hints import did_you_mean
 from ..source import Span, located_error
 from .expressions import FUNCTIONS, evaluate, holds, reference_names
-from .printer import format_expression
+from .printer import format_condition, format_expression
 from .rules import check_clingo_integer
 from .symbols import BOOLEAN, DECLARED_KINDS, ConstantInfo, PbcpKind, Symbols, Value
 from .syntax import (
@@ -100,6 +100,8 @@ def collect_symbols(programs: Sequence[Program], constants: Mapping[str, str]) -
                 seen = declared.setdefault(group.sort, set(symbols.sorts[group.sort]))
                 for item in group.items:
                     if item.condition is not None and not holds(item.condition, symbols):
+                        if isinstance(item.term, Name) and not item.term.arguments:
+                            symbols.left_out[item.term.name] = (group.sort, format_condition(item.condition))
                         continue
                     for value in _expand_object(item.term, symbols):
                         if value in seen:

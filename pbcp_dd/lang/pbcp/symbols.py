@@ -93,6 +93,8 @@ class Symbols:
     abnormalities: dict[str, tuple[str, ...]] = field(default_factory=dict)
     object_names: dict[str, str] = field(default_factory=dict)  # written name -> clingo name
     removed: dict[Value, Span | None] = field(default_factory=dict)  # object -> its `:- remove`
+    left_out: dict[str, tuple[str, str]] = field(default_factory=dict)
+    """Objects whose `if` condition is false: written name -> (sort, condition as written)."""
 
     def domain(self, constant: ConstantInfo) -> list[Value]:
         values: list[Value] = ["t", "f"] if constant.boolean else list(self.sorts[constant.sort])
