@@ -139,7 +139,8 @@ class Formulas:
         if term.name in symbols.parameters and not term.arguments:
             value = symbols.parameters[term.name]
             if sort is not None and value not in symbols.sorts.get(sort, []):
-                raise located_error(f"the parameter {term.name} = {value} is not an object of {sort}", term.span)
+                raise located_error(f"the parameter {term.name} = {value} is not an object of {sort}", term.span,
+                                    self.objects_note(sort))
             rules.check_clingo_integer(value, term.span, f"the parameter {term.name} =")
             return rules.number(value)
         if term.name in symbols.left_out and not term.arguments and term.name not in symbols.object_names:
