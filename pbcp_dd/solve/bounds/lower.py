@@ -26,6 +26,10 @@ Vector = FloatArray
 Dependencies = tuple[tuple[int, int], ...]
 """(observed value, vector index) pairs."""
 
+DOMINANCE_ENTRIES = 1 << 18
+"""The closure drops a dependency that a kept vector dominates while the kept vectors of an
+observed value hold at most this many numbers (beyond, it keeps every dependency)."""
+
 FLOOR = 0
 """The index of the floor vector in every set (it continues with the floor of each next
 observed value, which every set holds)."""
@@ -179,6 +183,10 @@ class AlphaSet:
         self._compact = None
         return mapping
 
+    def replace_dep(self, i: int, old: tuple[int, int], new: tuple[int, int]) -> None:
+        """Vector i continues with `new` where it continued with `old` (which `new` dominates)."""
+        self._log_deps[i] = tuple(sorted({new if dep == old else dep for dep in self._log_deps[i]}))
+
     def remap_deps(self, mappings: dict[int, dict[int, int]]) -> None:
         """Renumber the dependencies after the sets were compacted (old -> new per observed value)."""
         self._log_deps = [tuple((x, mappings[x][j] if x in mappings else j) for x, j in deps)
@@ -211,13 +219,44 @@ class LowerBound:
         with, transitively, and the floor of each set (which continues with itself)."""
         closed = {x: set(indices) | {FLOOR} for x, indices in chosen.items()}
         stack = [(x, i) for x, indices in closed.items() for i in indices]
+        kept: dict[int, tuple[FloatArray, list[int]]] = {}  # closed[x]'s vectors as rows, and their indices
+        stand_in: dict[tuple[int, int], int] = {}
+
+        def dominating(x: int, j: int) -> int | None:
+            """A vector kept at x that is at least vector j everywhere (then j need not stay:
+            the set's maximum is at least j at every belief), tested while the kept vectors
+            of x hold at most DOMINANCE_ENTRIES numbers; None if there is none."""
+            if (x, j) in stand_in:
+                return stand_in[x, j]
+            if len(closed[x]) * self.model.n_hidden > DOMINANCE_ENTRIES:
+                return None
+            alphas = self.set(x)
+            matrix, rows = kept.get(x, (np.zeros((0, self.model.n_hidden)), []))
+            present = set(rows)
+            missing = [i for i in closed[x] if i not in present]
+            if missing:
+                matrix = np.concatenate([matrix, np.stack([alphas.vector(i) for i in missing])])
+                rows = rows + missing
+                kept[x] = (matrix, rows)
+            above = np.all(matrix >= alphas.vector(j)[None, :], axis=1)
+            if not above.any():
+                return None
+            stand_in[x, j] = rows[int(np.argmax(above))]
+            return stand_in[x, j]
+
         while stack:
             x, i = stack.pop()
-            for nx, j in self.set(x).deps(i):
+            alphas = self.set(x)
+            for nx, j in alphas.deps(i):
                 found = closed.setdefault(nx, {FLOOR})
-                if j not in found:
-                    found.add(j)
-                    stack.append((nx, j))
+                if j in found:
+                    continue
+                other = dominating(nx, j)
+                if other is not None:
+                    alphas.replace_dep(i, (nx, j), (nx, other))  # the dependency is the kept one from now on
+                    continue
+                found.add(j)
+                stack.append((nx, j))
         return closed
 
     def value(self, belief: Belief) -> float:
