@@ -45,3 +45,10 @@ def test_numbers_beyond_what_the_model_holds_are_located_errors(text: str, messa
         compiled(text, tmp_path)
     assert message in str(error.value)
     assert error.value.location is not None and error.value.location.line >= 3
+
+
+def test_numbers_in_scientific_notation(tmp_path: Path) -> None:
+    model = compiled(":- constants P :: pf; N :: inertialFluent.\ncaused P = {true: 1e-3, false: 1 - 1e-3}.\n"
+                     "caused N after T & P.\nreward 2.5e1 if M after T.\n", tmp_path)
+    assert set(model.reward_a_s_s2.as_dict().values()) == {25.0}
+    assert any(abs(v - 1e-3) < 1e-12 for v in model.trans_a_s_s2.as_dict().values())
