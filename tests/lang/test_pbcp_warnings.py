@@ -50,3 +50,13 @@ def test_an_object_left_out_by_its_condition_is_named(tmp_path: Path) -> None:
     assert str(error.value).startswith(f"{path}:5:12: error: the object C of item is left out: its condition "
                                        "`n >= 4` is false")
     assert compile_flat(load_pbcp([path], {"n": "4"}), 0.9, "symbolic").sizes[0] == 3
+
+
+def test_a_law_without_a_head_says_so(tmp_path: Path) -> None:
+    from pbcp_dd.errors import InputError
+
+    path = tmp_path / "headless.pbcp"
+    path.write_text(":- constants L :: inertialFluent; T :: exogenousAction.\ncaused after T.\n")
+    with pytest.raises(InputError) as error:
+        load_pbcp([path])
+    assert any("`caused` needs a head before `after`" in note for note in error.value.notes)

@@ -145,6 +145,12 @@ def _syntax_error(error: UnexpectedInput, text: str, path: str) -> InputError:
         keywords = [e.strip("`") for e in expected if re.fullmatch(r"`[a-z]+`", e)]
         notes += did_you_mean(str(token), keywords, quote="`")
     source_line = lines[token.line - 1] if token.line and token.line <= len(lines) else ""
+    missing_head = re.search(r"\b(caused|default|initially|observed)\s+(after|if|unless|where)\s*$",
+                             source_line[: max(0, (token.column or 1) - 1)])
+    if missing_head:
+        law, word = missing_head.groups()
+        notes.append(f"`{law}` needs a head before `{word}` (here `{word}` is read as the name of a constant), "
+                     f"e.g. `{law} c {word} ...`")
     for hint in (comment_hint(source_line, token.column or 1), decimal_comma_hint(source_line, token.column or 1)):
         if hint is not None:
             notes.append(hint)
