@@ -17,7 +17,15 @@ import numpy as np
 from clingo.symbol import Symbol
 
 from ..errors import InputError, SourceLocation
-from ..ground.signature import Constant, ConstantAtom, Kind, Signature, SoftAtom, UtilityAtom
+from ..ground.signature import (
+    Constant,
+    ConstantAtom,
+    Kind,
+    Signature,
+    SoftAtom,
+    UtilityAtom,
+    constant_location,
+)
 from ..lang.program import LpmlnProgram
 from .vocabulary import Action, domains_of
 
@@ -177,20 +185,17 @@ class Decoder:
             slot = {Kind.FLUENT: S0 if role.step == 0 else S1,
                     Kind.OBSERVATION: O0 if role.step == 0 else O1,
                     Kind.PF: PF, Kind.INITPF: INITPF}[kind]
+            if constant not in decoder.locations:
+                where = constant_location(source, constant)
+                if where is not None:
+                    decoder.locations[constant] = where
             position = positions[slot].get(constant)
             if position is None:
                 decoder.unknown[rep] = (f"{kind.description} {constant} occurs in {program_name} but not in D0", atom)
-                where = source.location_of(kind.prefix + constant.name,
-                                           len(constant.arguments) + (1 if constant.by_presence else 2))
-                if where is not None:
-                    decoder.unknown_locations[atom] = where
+                if constant in decoder.locations:
+                    decoder.unknown_locations[atom] = decoder.locations[constant]
                 decoder.rep_table[rep] = (UNKNOWN_VALUE, 0, 0)
                 continue
-            if constant not in decoder.locations:
-                where = source.location_of(kind.prefix + constant.name,
-                                           len(constant.arguments) + (1 if constant.by_presence else 2))
-                if where is not None:
-                    decoder.locations[constant] = where
             value = value_index[id(slots_of[slot])][position].get(role.value)
             if value is None:
                 decoder.unknown[rep] = (

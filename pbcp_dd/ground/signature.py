@@ -252,6 +252,13 @@ def classify(program: GroundProgram, source: LpmlnProgram) -> Signature:
     return Signature(program, constants, domains, roles, {k: dict(v) for k, v in atoms.items()}, remarks)
 
 
+def constant_location(source: LpmlnProgram, constant: Constant) -> SourceLocation | None:
+    """Where a rule with an atom of `constant` in its head is first written (its predicate
+    has the constant's arguments, the value unless it is Boolean by presence, and the step)."""
+    return source.location_of(constant.kind.prefix + constant.name,
+                              len(constant.arguments) + (1 if constant.by_presence else 2))
+
+
 def _warn_observed_past(program: GroundProgram, source: LpmlnProgram, roles: Mapping[Atom, Role]) -> None:
     """Warn when an observation at step i+1 is derived from (or constrained by) a fluent at
     step i.  Definition 1 has O(s', a, o) = P(o | s', a): the previous state is not given,
@@ -296,8 +303,7 @@ def _warn_observed_past(program: GroundProgram, source: LpmlnProgram, roles: Map
         if step is not None and roles[atom].constant not in flagged and reads_past(atom, step):  # type: ignore[union-attr]
             flagged[roles[atom].constant] = atom  # type: ignore[union-attr]
     for constant, atom in sorted(flagged.items(), key=lambda item: item[0].sort_key):
-        location = source.location_of(constant.kind.prefix + constant.name, len(constant.arguments) + 2) or \
-            source.location_of(constant.kind.prefix + constant.name, len(constant.arguments) + 1)
+        location = constant_location(source, constant)
         where = f"{location}: " if location else ""
         warnings.warn(PbcpWarning(
             f"{where}observation {program.symbols[atom]} depends on a fluent of the previous step; Definition 1 "
@@ -343,8 +349,7 @@ def _warn_unnormalized(program: GroundProgram, source: LpmlnProgram, roles: Mapp
         if abs(total - 1) <= Fraction(1, 10**9) and not doubled and not constant.by_presence:
             continue
         name = f"{constant.kind.prefix}{constant}"
-        location = source.location_of(constant.kind.prefix + constant.name,
-                                      len(constant.arguments) + (1 if constant.by_presence else 2))
+        location = constant_location(source, constant)
         where = f"{location}: " if location else ""
         if constant.by_presence:
             p = weights[0]

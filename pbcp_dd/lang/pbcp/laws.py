@@ -148,11 +148,12 @@ class Laws:
         return rules
 
     def _record_static_value(self, item: HeadItem) -> None:
+        if isinstance(item, Distribution):
+            if isinstance(item.constant, Name):
+                self.static_values.setdefault(item.constant.name, set()).update((True, False))
+            return
         literal = item.literal if isinstance(item, Choice) else item
-        if isinstance(item, Distribution) or not isinstance(literal, Literal) or not isinstance(literal.term, Name):
-            name = item.constant.name if isinstance(item, Distribution) and isinstance(item.constant, Name) else None
-            if name is not None:
-                self.static_values.setdefault(name, set()).update((True, False))
+        if not isinstance(literal, Literal) or not isinstance(literal.term, Name):
             return
         values = self.static_values.setdefault(literal.term.name, set())
         if literal.value is None:

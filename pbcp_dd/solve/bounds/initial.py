@@ -92,24 +92,24 @@ def initial_bounds(model: PlanningModel, xs: Sequence[int], *, deadline: float,
     # one dropped as dominated is stood in for by a kept vector that dominates it
     entries = {x: [(k, m) for k in range(len(classes)) for m in range(len(classes[k].members))] for x in xs}
     lower: dict[int, list[tuple[Vector, int]]] = {}
+    kept_entries: dict[int, list[tuple[int, int]]] = {}  # (class, member) of each vector of lower[x]
     position: dict[tuple[int, int, int], int] = {}  # (x, class, member) -> position in lower[x]
     for x in xs:
         vectors = [(blind[k, x][m], classes[k].members[m]) for k, m in entries[x]]
         kept, stand_in = _prune_pointwise(vectors)
         lower[x] = [vectors[i] for i in kept]
+        kept_entries[x] = [entries[x][i] for i in kept]
         where = {i: j for j, i in enumerate(kept)}
         for (k, m), i in zip(entries[x], stand_in, strict=True):
             position[x, k, m] = where[i]
-    lower_deps: dict[int, list[tuple[tuple[int, int | None], ...]]] = {x: [()] * len(lower[x]) for x in xs}
-    for x in xs:
-        for k, m in entries[x]:
-            j = position[x, k, m]
-            if lower_deps[x][j] or lower[x][j][1] != classes[k].members[m]:
-                continue  # a stand-in: its own entry gives its continuation
-            step = steps[k, x]
-            plain = plain_successor(step)
-            nexts = [plain] if plain is not None else sorted({s.x for s in step.successors})
-            lower_deps[x][j] = tuple((nx, position[nx, k, m] if nx in inside else None) for nx in nexts)
+
+    def continued_with(x: int, k: int, m: int) -> tuple[tuple[int, int | None], ...]:
+        step = steps[k, x]
+        plain = plain_successor(step)
+        nexts = [plain] if plain is not None else sorted({s.x for s in step.successors})
+        return tuple((nx, position[nx, k, m] if nx in inside else None) for nx in nexts)
+
+    lower_deps = {x: [continued_with(x, k, m) for k, m in kept_entries[x]] for x in xs}
 
     # the fully observable MDP, from above (from the symbolic value where that is cheaper)
     start = symbolic_start(model, xs, ceiling, deadline=deadline, tolerance=tolerance, log=log)
