@@ -46,9 +46,9 @@ def _load_model(arguments: argparse.Namespace) -> tuple[Any, str]:
             from ..io.cassandra import load_cassandra
 
             model = load_cassandra(path)
-            if not arguments.quiet:
-                for note in model.notes:
-                    print(f"note: {note}", file=sys.stderr)
+        if not arguments.quiet:
+            for note in model.notes:
+                print(f"note: {note}", file=sys.stderr)
         if discount is not None and discount != model.discount:
             if not arguments.quiet:
                 print(f"note: --discount {discount} replaces the discount {model.discount} of {path}", file=sys.stderr)

@@ -163,15 +163,19 @@ _HIGH = 2.0 ** 600
 far from both ends of a float's range, so that no product of two in-range factors leaves it,
 and never reached where today's counts stay within it (the results are then the same bits)."""
 _LOW = 1.0 / _HIGH
+_NORMAL = 2.0 ** -1022
+_LARGEST = 2.0 ** 1023
 
 
 def weights_out_of_range() -> PbcpError:
     """Two parts of one weighted sum lie further apart than a float can hold."""
     return ModelError(
-        "the weights of the answer sets span more than double precision can hold (the ratio of two "
-        "parts of one weighted count exceeds 2^1022), so some would be lost",
-        notes=["soft rules with very large weights, or very many auxiliary atoms whose weights differ, "
-               "cause this; write distributions as @log(p) probabilities, or make the weights smaller"])
+        "the weights of the answer sets span more than double precision can hold (two parts of one "
+        "weighted count lie more than 2^1022 apart, or a product of weights falls below 2^-1022), so "
+        "some would be lost",
+        notes=["probabilities far below 1e-150 (or products of them), soft rules with very large weights, "
+               "or very many auxiliary atoms whose weights differ cause this; make the weights less extreme, "
+               "or compile with --method enumerate, which counts exactly"])
 
 
 class _Scaled:
@@ -189,7 +193,25 @@ class _Scaled:
             raise weights_out_of_range()
         if by > 0 and math.frexp(high)[1] + by > 1023:
             raise weights_out_of_range()
-        return self.manager.scale(f, math.ldexp(1.0, by))
+        # in steps of at most 2^1000 (2^by itself may not be a float); each step moves the
+        # terminals towards their checked final range, so none leaves it on the way
+        while by:
+            step = max(-1000, min(1000, by))
+            f = self.manager.scale(f, math.ldexp(1.0, step))
+            by -= step
+        return f
+
+    def scale(self, f: Node, c: float) -> Node:
+        """f · c, refused where a nonzero terminal would leave the normal floats (a tiny
+        probability times another: 1e-165 squared is 0 in double precision, and the answer
+        sets behind it would silently count for nothing)."""
+        if c == 0.0 or c == 1.0 or f == self.manager.zero:
+            return self.manager.scale(f, c)
+        high, low = self.manager.magnitude(f)
+        size = abs(c)
+        if low * size < _NORMAL or high * size > _LARGEST:
+            raise weights_out_of_range()
+        return self.manager.scale(f, c)
 
     def align(self, parts: Sequence[tuple[Node, Node, int]]) -> tuple[list[tuple[Node, Node]], int]:
         """The pairs brought to one exponent (the largest among the nonzero ones)."""
@@ -286,10 +308,10 @@ def weighted_count(
         p, q, k = segment(start, here)
         if p == 1.0 and q == 0.0:
             return w, v, e + k
-        scaled_w = manager.scale(w, p)
-        scaled_v = manager.scale(v, p)
+        scaled_w = scaled.scale(w, p)
+        scaled_v = scaled.scale(v, p)
         if q != 0.0:
-            scaled_v = manager.add(scaled_v, manager.scale(w, q))
+            scaled_v = manager.add(scaled_v, scaled.scale(w, q))
         return scaled.normalize(scaled_w, scaled_v, e + k)
 
     walkers = {id(b): (CodeWalker(flat, b) if b.codes is not None else BlockWalker(flat, b)) for b in kept}
@@ -350,10 +372,10 @@ def weighted_count(
                 (lw, lv, e), (hw, hv, _) = low, high
             else:
                 ((lw, lv), (hw, hv)), e = scaled.align([low, high])
-            w = manager.add(manager.scale(lw, w0), manager.scale(hw, w1))
-            v = manager.add(manager.scale(lv, w0), manager.scale(hv, w1))
+            w = manager.add(scaled.scale(lw, w0), scaled.scale(hw, w1))
+            v = manager.add(scaled.scale(lv, w0), scaled.scale(hv, w1))
             if u != 0.0:
-                v = manager.add(v, manager.scale(hw, u * w1))
+                v = manager.add(v, scaled.scale(hw, u * w1))
         results[edge] = scaled.normalize(w, v, e)
 
     w, v, e = lifted(flat.root, 0)

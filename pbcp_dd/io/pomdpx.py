@@ -100,6 +100,16 @@ def _with_required_parents(model: FactoredPomdp) -> list[Table]:
     return tables
 
 
+def _with_a_parent(model: FactoredPomdp, table: Table) -> Table:
+    """The table itself, or, where it has no parent (an observation that never depends on
+    anything, a constant reward), the same numbers under the action: SARSOP accepts
+    ``<Parent>null</Parent>`` in the initial belief only."""
+    if table.parents:
+        return table
+    values = np.broadcast_to(table.values, (len(model.actions), *table.values.shape)).copy()
+    return Table((ACTION_PARENT,), values, table.child)
+
+
 def write_pomdpx(model: FactoredPomdp, out: TextIO, *, source: str | None = None) -> None:
     """Write `model` as POMDPX (after :func:`check_factored`)."""
     check_factored(model)
@@ -143,14 +153,14 @@ def write_pomdpx(model: FactoredPomdp, out: TextIO, *, source: str | None = None
     write("<ObsFunction>\n")
     for table in model.observations:
         assert table.child is not None
-        _write_cpt(write, model, names, table, names.observation[table.child], overlap=True)
+        _write_cpt(write, model, names, _with_a_parent(model, table), names.observation[table.child], overlap=True)
     if not model.observation_variables:
         write(f"<CondProb><Var>{_NO_OBSERVATION}</Var><Parent>{ACTION}</Parent><Parameter type=\"TBL\">\n"
               f"<Entry><Instance>* -</Instance><ProbTable>1</ProbTable></Entry>\n</Parameter></CondProb>\n")
     write("</ObsFunction>\n")
     write("<RewardFunction>\n")
     for index, table in enumerate(model.rewards):
-        _write_reward(write, model, names, table, f"reward_{index}")
+        _write_reward(write, model, names, _with_a_parent(model, table), f"reward_{index}")
     if not model.rewards:
         # SARSOP needs a reward function: a zero one
         write(f"<Func><Var>reward_0</Var><Parent>{ACTION}</Parent><Parameter type=\"TBL\">\n"
@@ -366,6 +376,8 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
     for token, target in [*prev_name.items(), *curr_name.items()]:
         domains[token] = domains[target]
 
+    observation_names = {v.name for v in obs_vars}
+
     def parent_of(token: str, element: ET.Element) -> Parent:
         if token == action_var:
             return ACTION_PARENT
@@ -373,11 +385,16 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
             return Parent.state(prev_name[token])
         if token in curr_name:
             return Parent.next(curr_name[token])
+        if token in observation_names:
+            raise FormatError(f"the observation variable {token!r} is a parent here: pbcp-dd reads rewards and "
+                              "distributions that depend on the action and the state variables only",
+                              at(element), notes=["take the expectation over the observation into the reward, "
+                                                  "R(s, a, s') = Σ_o O(o | s', a) R(s, a, s', o)"])
         raise FormatError(f"unknown parent variable {token!r}", at(element),
                           notes=["parents are the action variable and the vnamePrev / vnameCurr names of the state "
                                  "variables"])
 
-    table_at: dict[str, SourceLocation] = {}  # the first table of each variable
+    table_at: dict[tuple[str, str], SourceLocation] = {}  # the first table of each (section, variable)
 
     def tables(section: str, tag: str, value_tag: str, child_kind: str) -> list[Table]:
         element = root.find(section)
@@ -386,7 +403,13 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
         result = []
         for item in element.findall(tag):
             var = (need(item, "Var").text or "").strip()
-            table_at.setdefault(curr_name.get(var, prev_name.get(var, var)), at(item))
+            table_at.setdefault((section, curr_name.get(var, prev_name.get(var, var))), at(item))
+            parameter = need(item, "Parameter")
+            kind = parameter.get("type", "TBL")
+            if kind != "TBL":
+                raise FormatError(f"<Parameter type=\"{kind}\"> is not read: pbcp-dd reads tables (TBL), as "
+                                  "SARSOP does (its parser has no DD)", at(parameter),
+                                  notes=['write the table as <Parameter type="TBL"> with <Entry> elements'])
             parent_element = need(item, "Parent")
             parent_tokens = [t for t in (parent_element.text or "").split() if t != "null"]
             parents = tuple(parent_of(t, parent_element) for t in parent_tokens)
@@ -400,13 +423,18 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
                     raise FormatError(f"unknown variable {var!r} in <{section}>", at(need(item, "Var")))
             axes = [domains[t] for t in parent_tokens] + ([list(child_values)] if child_values is not None else [])
             values = np.zeros([len(a) for a in axes], dtype=np.float64)
-            for entry in need(item, "Parameter").findall("Entry"):
+            for entry in parameter.findall("Entry"):
                 instance = (need(entry, "Instance").text or "").split()
                 table_text = (need(entry, value_tag).text or "").split()
                 _fill(values, axes, instance, table_text, at(entry), var)
             result.append(Table(parents, values, child))
         return result
 
+    notes = []
+    terminal = root.find("TerminalStateRewardFunction")
+    if terminal is not None:
+        notes.append(f"{at(terminal)}: <TerminalStateRewardFunction> is ignored (SARSOP ignores it too: "
+                     "the model has an infinite horizon)")
     model = FactoredPomdp(
         discount=discount,
         actions=actions,
@@ -416,14 +444,21 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
         transitions=tuple(tables("StateTransitionFunction", "CondProb", "ProbTable", "state")),
         observations=tuple(tables("ObsFunction", "CondProb", "ProbTable", "observation")),
         rewards=tuple(tables("RewardFunction", "Func", "ValueTable", "reward")),
+        notes=tuple(notes),
     )
     try:
         check_factored(model, tolerance=1e-6)
     except ModelError as error:
-        # the table the message names, where the file has one table for it
-        named = [at_ for name, at_ in table_at.items() if f" of {name} " in f" {error.message} "]
+        # the table the message names, where the file has one table for it (the kind of
+        # table the message names picks the section: "the transition table of lamp ...")
+        message = f" {error.message} "
+        named = [(section, at_) for (section, name), at_ in table_at.items() if f" of {name} " in message]
+        if len(named) > 1:
+            kinds = {"InitialStateBelief": "initial", "StateTransitionFunction": "transition",
+                     "ObsFunction": "observation", "RewardFunction": "reward"}
+            named = [(section, at_) for section, at_ in named if kinds[section] in message] or named
         if error.location is None and len(named) == 1:
-            raise ModelError(error.message, named[0], error.notes) from None
+            raise ModelError(error.message, named[0][1], error.notes) from None
         raise
     return model
 

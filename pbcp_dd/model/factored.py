@@ -317,7 +317,10 @@ def check_factored(model: FactoredPomdp, tolerance: float = ROW_TOLERANCE) -> No
     def check_table(table: Table, kind: str, allowed: set[Slice], children: dict[str, Variable] | None) -> None:
         for parent in table.parents:
             if parent.slice not in allowed:
-                raise ModelError(f"the {kind} table of {table.child} has a parent {parent} in a slice it may not use")
+                raise ModelError(f"the {kind} table of {table.child} has a parent {parent} in a slice it may not use",
+                                 notes=["transitions depend on the action and the previous state, observations also "
+                                        "on the next state; a parent in the same slice (SARSOP's intra-slice "
+                                        "parents) is not read"])
             if parent.slice is not Slice.ACTION and parent.variable not in states:
                 raise ModelError(f"unknown state variable {parent.variable} among the parents of {table.child}")
         shape = tuple(model.size(p) for p in table.parents)

@@ -77,6 +77,12 @@ __all__ = [
 ]
 
 
+BACKUP_GRACE = 0.5
+"""Seconds past the deadline for which a trial still backs up its path (a trial at a
+discount near 1 can be hundreds of beliefs deep; every backup it skips leaves the bounds
+valid, only less tight)."""
+
+
 class SolverRun:
     """One run of the solver on a model (the bounds, the belief graph, the statistics)."""
 
@@ -282,6 +288,7 @@ class SolverRun:
             self._refresh_many([c.node for c in children], lower=False)
             q_ub[k] = node.rewards[k] + gamma * sum(c.probability * c.node.ub for c in children)
             best = max(best, float(q_ub[k]))
+        self._solve_self_loops(node, q_ub)
         if self.information_enabled:
             # questions that change nothing: V(b) <= max(others, min(Q_q, u_q)) (see .information)
             for i, k in enumerate(node.klasses):
@@ -317,6 +324,22 @@ class SolverRun:
             node.lb_seen = alphas.size
         if node.ub < node.lb:
             node.ub = node.lb
+
+    def _solve_self_loops(self, node: Node, q_ub: FloatArray) -> None:
+        """Where an outcome leads back to the node itself (a belief that an action keeps, as
+        in the slotted-Aloha or an absorbing state), its upper bound is the fixed point of
+        the node's own backup: V(b) = max_a (c_a + γ w_a V(b)), with w_a the probability of
+        returning and c_a the rest, is max_a c_a / (1 − γ w_a), and the children's bounds
+        bound c_a.  One backup then does what thousands would at a discount near 1."""
+        assert node.children is not None
+        gamma = self.gamma
+        returns = np.array([sum(c.probability for c in children if c.node is node) for children in node.children])
+        if not returns.any() or not math.isfinite(node.ub):
+            return
+        rest = q_ub - gamma * returns * node.ub
+        fixed = float(np.max(rest / (1.0 - gamma * returns)))
+        if fixed < node.ub:
+            q_ub[:] = np.minimum(q_ub, rest + gamma * returns * fixed)
 
     def _alpha(self, node: Node, klass: int) -> tuple[FloatArray, tuple[tuple[int, int], ...]]:
         """The alpha vector of the best member of `klass` followed by the children's vectors,
@@ -376,7 +399,10 @@ class SolverRun:
         node = root
         depth = 0
         next_target = root.lb
+        on_path: set[int] = set()
         while depth < self.options.max_depth:
+            if depth % 8 == 7 and time.perf_counter() >= self.deadline:
+                break  # a deep trial (a discount near 1) must not outlast the timeout
             expected = target * gamma ** (-depth)
             if node.ub - node.lb - 0.5 * expected <= 0:
                 break
@@ -420,7 +446,11 @@ class SolverRun:
                 by_id[id(c.node)] = c.node
             grouped = [(w, by_id[key]) for key, w in weight_of.items()]
             next_expected = target * gamma ** (-(depth + 1))
-            excess = np.array([w * (n.ub - n.lb - next_expected) for w, n in grouped])
+            # a belief already on the trial's path (an action that keeps the belief) is not
+            # entered again: the trial would go round the cycle to its depth limit
+            on_path.add(id(node))
+            excess = np.array([w * (n.ub - n.lb - next_expected) if id(n) not in on_path else -math.inf
+                               for w, n in grouped])
             j = int(np.argmax(excess))
             if self.contexts_enabled and self.options.face_descent and node.face_steps < len(self.model.blocks):
                 # the faces of the node's fibers bound its next beliefs: refine one when its
@@ -444,6 +474,8 @@ class SolverRun:
             depth += 1
         self.backup(node)
         for visited in reversed(path):
+            if time.perf_counter() >= self.deadline + BACKUP_GRACE:
+                break  # the bounds stay valid without the rest of the backups
             self.backup(visited)
         self.trials += 1
         path.append(node)

@@ -106,7 +106,9 @@ def simulate(model: PlanningModel, policy: AlphaVectorPolicy, *, trials: int = 1
     if -1 in masks:
         weights = weights * np.array([masks[-1][b.x] for _, b in starts])
     if weights.sum() <= 0:
-        raise UsageError("no start state has the fixed values")
+        fixed = ", ".join(f"{c}={v}" for c, v in (start or {}).items())
+        raise UsageError(f"the initial belief gives {fixed} probability 0: no start state has these values",
+                         notes=["--start fixes values that b0 makes possible (the paper fixed the requested item)"])
     absorbing: dict[tuple[int, int], bool] = {}
     discounted = np.zeros(trials)
     undiscounted = np.zeros(trials)

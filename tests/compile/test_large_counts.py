@@ -9,6 +9,7 @@ on the right, so b0 is their ratio and the plain float count ended in NaN.
 from __future__ import annotations
 
 from fractions import Fraction
+from pathlib import Path
 
 import pytest
 
@@ -18,8 +19,10 @@ from pbcp_dd.compile.symbolic import SymbolicCompilation
 from pbcp_dd.diagrams.add import AddManager
 from pbcp_dd.diagrams.counting import _Scaled
 from pbcp_dd.errors import ModelError
+from pbcp_dd.frontend import load_program
 from pbcp_dd.lang.lpmln import parse_lpmln
 from pbcp_dd.model.factored import flatten
+from tests.conformance import assert_same_model
 from tests.conftest import TIGER
 
 N = 1500
@@ -62,3 +65,44 @@ def test_a_shift_that_would_lose_a_weight_is_refused() -> None:
     assert manager.evaluate(scaled.shift(f, -20), {x: 0}) == 2.0 ** -1020  # exact
     with pytest.raises(ModelError, match="span more than double precision can hold"):
         scaled.shift(f, -30)
+
+
+RARE_SUCCESSOR = """
+:- parameters e = 10 ** -{exponent}.
+:- constants X :: inertialFluent; Go :: exogenousAction; P1, P2, P3 :: pf; Ob :: observation.
+noconcurrency.
+caused P1 = {{true: e, false: 1 - e}}.
+caused P2 = {{true: e, false: 1 - e}}.
+caused P3 = {{true: 1/2, false: 1/2}}.
+caused X after Go & P1 & P2.
+caused ~X after Go & not P1.
+caused ~X after Go & not P2.
+observed Ob if X after Go & P3.
+observed ~Ob if X after Go & ~P3.
+reward 1 if X after Go.
+"""
+
+
+@pytest.mark.parametrize("exponent", [154, 160, 165, 170, 180, 200])
+def test_a_product_of_tiny_probabilities_is_refused_not_dropped(tmp_path: Path, exponent: int) -> None:
+    """e² below 2^-1022: the symbolic count cannot hold the successor X (its weight would be 0
+    and its observation row 'undefined'), so it refuses (it used to drop the row silently at
+    1e-165 … 1e-180 and raise OverflowError at 1e-155 … 1e-162); the enumeration, which
+    counts exactly, keeps the 0.5 / 0.5 row that Definition 1 gives."""
+    path = tmp_path / "rare.pbcp"
+    path.write_text(RARE_SUCCESSOR.format(exponent=exponent))
+    program = load_program([path])
+    with pytest.raises(ModelError, match="span more than double precision can hold") as refused:
+        compile_flat(program, 0.95, "symbolic")
+    assert any("--method enumerate" in note for note in refused.value.notes)
+    exact = compile_flat(program, 0.95, "enumerate")
+    go, x_true = exact.actions.index("Go"), exact.states.index((("X", "t"),))
+    row = {exact.observations[o]: p for a, s2, o, p in exact.obs_a_s2_o.items() if (a, s2) == (go, x_true)}
+    assert row == {(("Ob", "f"),): 0.5, (("Ob", "t"),): 0.5}
+
+
+def test_probabilities_of_1e_150_still_compile(tmp_path: Path) -> None:
+    path = tmp_path / "rare.pbcp"
+    path.write_text(RARE_SUCCESSOR.format(exponent=150))
+    program = load_program([path])
+    assert_same_model(compile_flat(program, 0.95, "symbolic"), compile_flat(program, 0.95, "enumerate"))

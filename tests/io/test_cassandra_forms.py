@@ -30,6 +30,11 @@ def test_a_sign_apart_from_its_number() -> None:
     (HEAD + "T: * identity\nO: * uniform\nR: x : * : * : * 3.5abc\n",
      "sign.pomdp:9:18: error: unexpected '3.5abc': not a number, a name, `:` or `*`"),
     (HEAD + "T: * identity\nO: * uniform\nR: x : * : * : * - o\n", "expected a number after '-' but found 'o'"),
+    # a count far beyond a flat model: refused at once (10^8 took the reader past 11 GB)
+    (HEAD.replace("states: a b", "states: 100000000"),
+     "sign.pomdp:3:9: error: 100000000 is more than a flat model can hold"),
+    # a second number after the discount: said where, not "missing `states:`" at 1:1
+    (HEAD.replace("discount: 0.9", "discount: 0.9 0.8"), "error: unexpected '0.8' in the preamble"),
 ])
 def test_messages(text: str, message: str) -> None:
     with pytest.raises(FormatError) as error:

@@ -197,3 +197,47 @@ def test_sarsop_reads_a_model_without_observations_or_rewards(tmp_path: Path) ->
                          cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stdout + run.stderr
     assert (tmp_path / "bare.policy").exists()
+
+
+PARENTLESS = """
+% an observation whose law never fires (its table depends on nothing) and a constant reward
+:- constants X :: inertialFluent; Go :: exogenousAction; Ob :: observation.
+noconcurrency.
+caused X after Go.
+observed Ob if ~X after Go.
+reward 2 if true.
+reward -1 after Go.
+"""
+
+
+def _parentless(tmp_path: Path) -> tuple[str, object]:
+    from pbcp_dd.compile import compile_factored
+    from pbcp_dd.frontend import load_program
+    source = tmp_path / "parentless.pbcp"
+    source.write_text(PARENTLESS)
+    factored = compile_factored(load_program([source]), 0.95)
+    assert any(not t.parents for t in (*factored.observations, *factored.rewards))
+    out = io.StringIO()
+    write_pomdpx(factored, out)
+    return out.getvalue(), factored
+
+
+def test_tables_without_parents_are_written_under_the_action(tmp_path: Path) -> None:
+    """SARSOP accepts <Parent>null</Parent> in the initial belief only ("In Parents, null has
+    not been declared" elsewhere): a parentless observation or reward table is replicated
+    along the action, and reads back as the same model."""
+    text, factored = _parentless(tmp_path)
+    functions = text[text.index("<StateTransitionFunction>"):]
+    assert "<Parent>null</Parent>" not in functions
+    back = flatten(read_pomdpx(text, "parentless.pomdpx"))
+    original = flatten(factored)  # type: ignore[arg-type]
+    for name in ("trans_a_s_s2", "obs_a_s2_o", "reward_a_s_s2"):
+        assert getattr(back, name).max_abs_difference(getattr(original, name)) == 0.0, name
+
+
+@pytest.mark.skipif(shutil.which("pomdpsol") is None, reason="SARSOP's pomdpsol is not on PATH")
+def test_sarsop_reads_tables_without_parents(tmp_path: Path) -> None:
+    (tmp_path / "parentless.pomdpx").write_text(_parentless(tmp_path)[0])
+    run = subprocess.run(["pomdpsol", "--timeout", "5", "parentless.pomdpx", "-o", "p.policy"],
+                         cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stdout + run.stderr

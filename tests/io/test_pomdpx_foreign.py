@@ -66,6 +66,17 @@ BASE = TEMPLATE.format(discount="0.9", actions="x y", parents="st_0 act", instan
     ("1 0 0 0 1 0 0 0 1", "1 0 0 0 0.5 0 0 0 1", "hand.pomdpx:19:1: error: the observation row of obs"),
     ('<ActionVar vname="act"><ValueEnum>x y</ValueEnum></ActionVar>', "", "hand.pomdpx:4:1: error: pbcp-dd reads models with exactly one action variable, not 0"),
     ("</pomdpx>", "</pomdp>", "hand.pomdpx:26:3: error: not well-formed XML (mismatched tag)"),
+    # SARSOP refuses DD parameters; they used to be read as if they were tables
+    ('<CondProb><Var>obs</Var><Parent>act st_1</Parent>\n<Parameter type="TBL">',
+     '<CondProb><Var>obs</Var><Parent>act st_1</Parent>\n<Parameter type="DD">',
+     'hand.pomdpx:20:1: error: <Parameter type="DD"> is not read'),
+    # a reward on an observation variable: said so (it was "unknown parent variable")
+    ("<Parent>act st_0</Parent>", "<Parent>act obs</Parent>",
+     "hand.pomdpx:23:19: error: the observation variable 'obs' is a parent here"),
+    # a parent in the slice of its child: the message is placed at the transition table, not
+    # at the variable's first table (the initial belief)
+    ("<Parent>st_0 act</Parent>", "<Parent>st_1 act</Parent>",
+     "hand.pomdpx:15:1: error: the transition table of st has a parent st@1 in a slice it may not use"),
 ])
 def test_errors_name_the_element(old: str, new: str, message: str | None) -> None:
     from pbcp_dd.errors import PbcpError
@@ -78,3 +89,10 @@ def test_errors_name_the_element(old: str, new: str, message: str | None) -> Non
     with pytest.raises(PbcpError) as error:
         read_pomdpx(text, "hand.pomdpx")
     assert error.value.render().splitlines()[0].startswith(message), error.value.render()
+
+
+def test_a_terminal_reward_function_is_noted() -> None:
+    text = BASE.replace("</pomdpx>", "<TerminalStateRewardFunction></TerminalStateRewardFunction>\n</pomdpx>")
+    model = read_pomdpx(text, "hand.pomdpx")
+    assert model.notes == ("hand.pomdpx:26:1: <TerminalStateRewardFunction> is ignored (SARSOP ignores it too: "
+                           "the model has an infinite horizon)",)

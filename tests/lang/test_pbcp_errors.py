@@ -32,6 +32,8 @@ noconcurrency.
 """
 
 CASES = [
+    ('interval-arithmetic', '!:- parameters n = 3.\n:- sorts cell.\n:- objects c(0..n-1) :: cell.', {},
+     "{path}:3:18: error: unexpected '-'\n  note: expected one of `)`, `,`\n  note: an interval bound with arithmetic goes in parentheses, e.g. `..(n - 1)`"),
     ('pf-two-declarations', 'caused Pf_L = {true: 0.9, false: 0.1} if Level = Left.', {},
      "{path}:12:1: error: two pf declarations give Pf_L a distribution; the declaration at {path}:8:1 applies too\n  note: make them exclusive: `... unless ab` on the default declaration and `caused ab if CONDITION` (as in the paper's Elaboration 3)\n  note: pbcp-dd does not multiply two distributions"),
     ('pf-no-declaration-applies', '!:- constants F :: inertialFluent; A :: exogenousAction; Noise :: rigid; P :: pf; O :: observation.\ncaused P = {true: 0.6, false: 0.4} if Noise.\nobserved O if F after A & P.', {},

@@ -84,7 +84,8 @@ def test_a_fixed_start_of_an_observed_variable() -> None:
     assert result.trials == 50
     with pytest.raises(UsageError) as caught:
         simulate(model, solution.policy, trials=5, start={"Done": "t"})
-    assert str(caught.value) == "error: no start state has the fixed values"
+    assert str(caught.value).splitlines()[0] == \
+        "error: the initial belief gives Done=t probability 0: no start state has these values"
 
 
 ERRORS = [

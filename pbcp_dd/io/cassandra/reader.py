@@ -42,6 +42,12 @@ _MAX_CELLS = 50_000_000
 with a nonzero value, sets a whole block of cells)."""
 
 
+_MAX_COUNT = 1_000_000
+"""Most states (actions, observations) a count in the preamble may declare: a flat model
+keeps a name and an index per state, about 1 KiB each with the tables' indexes (10^8 took
+the reader past 11 GB before it had read a single entry)."""
+
+
 class _Names(dict[str, int]):
     """Position of each name and of each index as written (``"3"``); ``"*"`` gives -1."""
 
@@ -134,7 +140,13 @@ class _Reader:
                 setattr(self, token, self._names())
         for needed in ("states", "actions", "observations"):
             if needed not in seen:
-                raise FormatError(f"missing `{needed}:` in the preamble", SourceLocation(self.path, 1, 1))
+                token = self.peek()
+                if token is not None and token not in _SECTIONS:
+                    # `discount: 0.9 0.8`: the preamble stopped at a token that starts nothing
+                    raise FormatError(f"unexpected {token!r} in the preamble: expected discount:, values:, "
+                                      "states:, actions: or observations:", self.here(0))
+                where = self.here(0) if token is not None else SourceLocation(self.path, 1, 1)
+                raise FormatError(f"missing `{needed}:` in the preamble", where)
         n_s, n_a, n_o = len(self.states), len(self.actions), len(self.observations)
         self.action_map = _Names(self.actions)
         self.state_map = _Names(self.states)
@@ -233,6 +245,12 @@ class _Reader:
             count = int(float(token)) if np.isfinite(float(token)) else 0
             if count <= 0 or float(token) != count:
                 raise FormatError(f"expected a positive count, found {token}", self.here())
+            if count > _MAX_COUNT:
+                raise FormatError(
+                    f"{token} is more than a flat model can hold (at most {_MAX_COUNT:,} states, actions or "
+                    "observations)", self.here(),
+                    notes=["a flat model names and indexes every state; write a model this large as factored "
+                           "POMDPX, whose variables keep it compact"])
             return [str(i) for i in range(count)]
         names: list[str] = []
         while (token := self.peek()) is not None and token[0].isalpha() and not self._keyword_ahead():

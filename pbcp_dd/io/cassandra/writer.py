@@ -61,8 +61,13 @@ def write_cassandra(model: FlatPomdp, out: TextIO, *, source: str | None = None)
     for a, s2, o, p in model.obs_a_s2_o.items():
         write(f"O: {action_names[a]} : {state_names[s2]} : {observation_names[o]} {format_number(p)}\n")
     write("\n")
+    written = False
     for a, s, s2, r in model.reward_a_s_s2.items():
         write(f"R: {action_names[a]} : {state_names[s]} : {state_names[s2]} : * {format_number(r)}\n")
+        written = True
+    if not written:
+        # SARSOP's parser fails on a file without R: lines (an assertion in its decision tree)
+        write("R: * : * : * : * 0\n")
 
 
 def save_cassandra(model: FlatPomdp, path: str | Path, *, source: str | None = None) -> None:

@@ -151,6 +151,9 @@ def _syntax_error(error: UnexpectedInput, text: str, path: str) -> InputError:
         law, word = missing_head.groups()
         notes.append(f"`{law}` needs a head before `{word}` (here `{word}` is read as the name of a constant), "
                      f"e.g. `{law} c {word} ...`")
+    before = source_line[: max(0, (token.column or 1) - 1)]
+    if str(token) in ("+", "-", "*", "/") and re.search(r"\.\.\s*[\w']+\s*$", before):
+        notes.append(f"an interval bound with arithmetic goes in parentheses, e.g. `..(n {token} 1)`")
     for hint in (comment_hint(source_line, token.column or 1), decimal_comma_hint(source_line, token.column or 1)):
         if hint is not None:
             notes.append(hint)

@@ -5,6 +5,14 @@ fully observable MDP and then the fast informed bound (Hauskrecht 2000) the uppe
 Both iterations start on the safe side (the least and the largest possible discounted
 reward) and are monotone, so they may stop at any time and remain bounds.  Large factored
 models start the MDP iteration from the symbolic value (:func:`symbolic_start`).
+
+Where the observed values are closed under the dynamics, each sweep also applies
+MacQueen's bounds: for an operator T that is monotone and shifts with constants
+(T(v + c) = Tv + γc: the MDP's, the fast informed bound's and a fixed policy's),
+``Tv + γ/(1 − γ) min(Tv − v) <= fixed point <= Tv + γ/(1 − γ) max(Tv − v)``.  At a
+discount near 1 the iterates fall (or rise) almost evenly, by δ a sweep, and the shift
+takes the γ/(1 − γ) δ that thousands of sweeps would: slotted Aloha (γ = 0.999) gets its
+fast informed bound in a second instead of not at all.
 """
 
 from __future__ import annotations
@@ -15,6 +23,8 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import sparse
+from scipy.sparse import linalg as splinalg
 
 from ...model.access import FloatArray, IntArray, PlanningModel, Step
 from .lower import Vector
@@ -49,6 +59,114 @@ def _expected_next(model: PlanningModel, step: Step, values: dict[int, FloatArra
     return total
 
 
+def _closed(steps: Mapping[tuple[int, int], Step], inside: set[int]) -> bool:
+    """Whether every successor of every step stays among the observed values computed (then
+    the operators shift with constants and MacQueen's bounds apply)."""
+    for step in steps.values():
+        plain = plain_successor(step)
+        if plain is not None:
+            if plain not in inside:
+                return False
+        elif any(successor.x not in inside for successor in step.successors):
+            return False
+    return True
+
+
+EXACT_LIMIT = 1500
+"""Fully observable states (observed values times hidden states) up to which the blind
+values and the MDP bound come from linear systems (policy evaluation, policy iteration)
+rather than sweeps alone: a sweep gains a factor γ, so a discount of 0.999 needs thousands,
+and MacQueen's shift does not help where some states have converged and others not (a
+machine that stays broken unless fixed)."""
+
+
+def _class_matrix(model: PlanningModel, xs: Sequence[int], steps: Mapping[tuple[int, int], Step],
+                  k: int) -> tuple[sparse.csr_matrix, FloatArray]:
+    """P(x', y' | x, y) of action class k over the fully observable states of `xs` (row
+    (x, y), column (x', y'), in the order of `xs`), and per row the probability of leaving
+    `xs`."""
+    n_hidden = model.n_hidden
+    index = {x: i for i, x in enumerate(xs)}
+    rows: list[IntArray] = []
+    cols: list[IntArray] = []
+    vals: list[FloatArray] = []
+    leaving = np.zeros(len(xs) * n_hidden)
+    identity = np.eye(n_hidden)
+    for x in xs:
+        step = steps[k, x]
+        base = index[x] * n_hidden
+        for i, successor in enumerate(step.successors):
+            g = backproject(model, step, i, identity, None)  # g[y', y] = P(x', y' | x, y)
+            if successor.x not in index:
+                leaving[base:base + n_hidden] += g.sum(axis=0)
+                continue
+            nxt, now = np.nonzero(g)
+            rows.append(base + now)
+            cols.append(index[successor.x] * n_hidden + nxt)
+            vals.append(g[nxt, now])
+    n = len(xs) * n_hidden
+    if not rows:
+        return sparse.csr_matrix((n, n)), leaving
+    matrix = sparse.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+    return matrix, leaving
+
+
+def _exact_blind(model: PlanningModel, xs: Sequence[int], rewards: Mapping[tuple[int, int], FloatArray],
+                 matrices: Sequence[tuple[sparse.csr_matrix, FloatArray]], floor: float,
+                 ) -> dict[tuple[int, int], FloatArray]:
+    """The value of each member repeating its action, from (I − γP) A = R, lowered by the
+    residual over 1 − γ so that A <= R + γ P A holds exactly (as the policy certificate
+    needs) despite rounding."""
+    gamma = model.discount
+    n_hidden = model.n_hidden
+    blind: dict[tuple[int, int], FloatArray] = {}
+    for k, (matrix, leaving) in enumerate(matrices):
+        reward = np.concatenate([np.atleast_2d(rewards[k, x]).T for x in xs])  # (x·y, members)
+        rhs = reward + gamma * floor * leaving[:, None]
+        system = (sparse.identity(matrix.shape[0], format="csc") - gamma * matrix).tocsc()
+        values = np.asarray(splinalg.splu(system).solve(rhs))
+        backed = rhs + gamma * (matrix @ values)
+        excess = max(0.0, float(np.max(values - backed)))
+        values = np.maximum(values - excess / (1.0 - gamma), floor)
+        for i, x in enumerate(xs):
+            block = values[i * n_hidden:(i + 1) * n_hidden].T
+            blind[k, x] = block.reshape(np.shape(rewards[k, x]))
+    return blind
+
+
+def _exact_mdp(model: PlanningModel, xs: Sequence[int], rewards: Mapping[tuple[int, int], FloatArray],
+               matrices: Sequence[tuple[sparse.csr_matrix, FloatArray]], ceiling: float, deadline: float,
+               ) -> dict[int, Vector]:
+    """V*_MDP over `xs` by policy iteration, raised by the Bellman residual over 1 − γ: an
+    upper bound despite rounding (V* <= V + max(TV − V)⁺ / (1 − γ))."""
+    gamma = model.discount
+    n_hidden = model.n_hidden
+    n = len(xs) * n_hidden
+    best_reward = [np.concatenate([np.atleast_2d(rewards[k, x]).max(axis=0) for x in xs]) for k in range(len(matrices))]
+    offsets = [gamma * ceiling * leaving for _, leaving in matrices]
+
+    def q_values(v: FloatArray) -> FloatArray:
+        return np.stack([best_reward[k] + offsets[k] + gamma * (m @ v) for k, (m, _) in enumerate(matrices)])
+
+    value = np.full(n, ceiling)
+    policy = np.full(n, -1)
+    for _ in range(100):
+        chosen = np.argmax(q_values(value), axis=0)
+        if np.array_equal(chosen, policy) or time.perf_counter() > deadline:
+            break
+        policy = chosen
+        rows = sparse.vstack([sparse.diags((policy == k).astype(np.float64)) @ m for k, (m, _) in enumerate(matrices)])
+        stacked = sparse.csr_matrix(rows)
+        selector = policy * n + np.arange(n)
+        transition = stacked[selector]
+        rhs = np.choose(policy, best_reward) + np.choose(policy, offsets)
+        system = (sparse.identity(n, format="csc") - gamma * transition).tocsc()
+        value = np.asarray(splinalg.splu(system).solve(rhs))
+    excess = max(0.0, float(np.max(q_values(value).max(axis=0) - value)))
+    value = np.minimum(value + excess / (1.0 - gamma), ceiling)
+    return {x: value[i * n_hidden:(i + 1) * n_hidden].copy() for i, x in enumerate(xs)}
+
+
 def initial_bounds(model: PlanningModel, xs: Sequence[int], *, deadline: float,
                    tolerance: float = 1e-6, log: Callable[[str], None] | None = None) -> InitialBounds:
     """Blind-policy lower bounds, MDP and fast-informed upper bounds on the observed values
@@ -61,30 +179,42 @@ def initial_bounds(model: PlanningModel, xs: Sequence[int], *, deadline: float,
     classes = model.action_classes
     steps = {(k, x): model.step(klass.representative, x) for k, klass in enumerate(classes) for x in xs}
     rewards = {(k, x): model.class_rewards(k, x) for k in range(len(classes)) for x in xs}
+    closed = _closed(steps, inside)
 
     # blind policies: every member of a class repeats its action (monotone from the floor)
+    exact = gamma > 0.0 and len(xs) * model.n_hidden <= EXACT_LIMIT
+    matrices = [_class_matrix(model, xs, steps, k) for k in range(len(classes))] if exact else []
     blind = {(k, x): np.full(rewards[k, x].shape, floor) for k in range(len(classes)) for x in xs}
-    for _ in range(10_000):
+    if exact:
+        blind = _exact_blind(model, xs, rewards, matrices, floor)
+    for _ in range(10_000 if not exact else 1):
         change = 0.0
         for k in range(len(classes)):
+            backed: dict[int, FloatArray] = {}
             for x in xs:
                 step = steps[k, x]
                 plain = plain_successor(step)
                 if plain is not None:
                     target = blind.get((k, plain))
                     nxt = target if target is not None else np.full_like(blind[k, x], floor)
-                    new = np.maximum(blind[k, x], rewards[k, x] + gamma * nxt)
-                    change = max(change, float(np.max(new - blind[k, x])))
-                    blind[k, x] = new
-                    continue
-                nxt = np.zeros_like(blind[k, x])
-                for i, successor in enumerate(step.successors):
-                    if successor.x in inside:
-                        nxt += backproject(model, step, i, blind[k, successor.x], None)
-                    else:  # beyond the observed values computed: the least discounted reward
-                        nxt += backproject(model, step, i, np.full(model.n_hidden, floor), None)[None, :]
-                new = np.maximum(blind[k, x], rewards[k, x] + gamma * nxt)
-                change = max(change, float(np.max(np.abs(new - blind[k, x]))))
+                else:
+                    nxt = np.zeros_like(blind[k, x])
+                    for i, successor in enumerate(step.successors):
+                        if successor.x in inside:
+                            nxt += backproject(model, step, i, blind[k, successor.x], None)
+                        else:  # beyond the observed values computed: the least discounted reward
+                            nxt += backproject(model, step, i, np.full(model.n_hidden, floor), None)[None, :]
+                backed[x] = rewards[k, x] + gamma * nxt
+            shift: FloatArray | float = 0.0
+            if closed and gamma > 0.0:
+                # member m repeats its action, a fixed policy: its value is at least its
+                # iterate plus γ/(1 − γ) times its least rise (over every x and y), and the
+                # shifted vector still satisfies α <= R + γ P α, as the policy needs
+                rise = np.min(np.stack([(backed[x] - blind[k, x]).min(axis=-1) for x in xs]), axis=0)
+                shift = np.maximum(gamma / (1.0 - gamma) * rise, 0.0)[..., None]
+            for x in xs:
+                new = np.maximum(blind[k, x], backed[x] + shift)
+                change = max(change, float(np.max(np.abs(backed[x] - blind[k, x]))))
                 blind[k, x] = new
         if change <= tolerance * max(1.0, abs(floor)) or time.perf_counter() > deadline:
             break
@@ -112,7 +242,10 @@ def initial_bounds(model: PlanningModel, xs: Sequence[int], *, deadline: float,
     lower_deps = {x: [continued_with(x, k, m) for k, m in kept_entries[x]] for x in xs}
 
     # the fully observable MDP, from above (from the symbolic value where that is cheaper)
-    start = symbolic_start(model, xs, ceiling, deadline=deadline, tolerance=tolerance, log=log)
+    if exact:
+        start: Mapping[int, Vector] | None = _exact_mdp(model, xs, rewards, matrices, ceiling, deadline)
+    else:
+        start = symbolic_start(model, xs, ceiling, deadline=deadline, tolerance=tolerance, log=log)
     _, continuation = mdp_upper(model, xs, steps, rewards, ceiling, deadline=deadline, tolerance=tolerance,
                                 start=start)
     # the fast informed bound, from the MDP's Q-values (a smaller upper bound)
@@ -123,12 +256,17 @@ def initial_bounds(model: PlanningModel, xs: Sequence[int], *, deadline: float,
         change = 0.0
         vmax = {x: np.max(np.concatenate([q[k, x] for k in range(len(classes))]), axis=0) for x in xs}
         stacked = {x: np.concatenate([q[k, x] for k in range(len(classes))]) for x in xs}
+        informed: dict[tuple[int, int], FloatArray] = {}
         for k in range(len(classes)):
             for x in xs:
                 cont = _informed_continuation(model, steps[k, x], vmax, stacked, ceiling)
-                new = np.minimum(q[k, x], rewards[k, x] + gamma * cont[None, :])
-                change = max(change, float(np.max(q[k, x] - new)))
-                q[k, x] = new
+                informed[k, x] = rewards[k, x] + gamma * cont[None, :]
+        # MacQueen, as for the MDP: the informed operator shifts with constants too
+        shift = gamma / (1.0 - gamma) * max(float(np.max(informed[key] - q[key])) for key in informed) \
+            if closed else 0.0
+        for key, value in informed.items():
+            change = max(change, float(np.max(q[key] - value)))
+            q[key] = np.minimum(q[key], value + min(shift, 0.0))
         if change <= tolerance * max(1.0, abs(ceiling)):
             break
     corners = {x: np.max(np.concatenate([q[k, x] for k in range(len(classes))]), axis=0) for x in xs}
@@ -151,16 +289,22 @@ def mdp_upper(model: PlanningModel, xs: Sequence[int], steps: Mapping[tuple[int,
     value = {x: np.full(model.n_hidden, ceiling) if start is None or x not in start else np.minimum(start[x], ceiling)
              for x in xs}
     continuation: dict[tuple[int, int], FloatArray] = {}
+    closed = gamma > 0.0 and _closed(steps, set(xs))
     for _ in range(100_000):
         change = 0.0
+        backed = {}
         for x in xs:
             best = np.full(model.n_hidden, -np.inf)
             for k in range(len(classes)):
                 cont = _expected_next(model, steps[k, x], value, ceiling)
                 continuation[k, x] = cont
                 best = np.maximum(best, rewards[k, x].max(axis=0) + gamma * cont)
-            new = np.minimum(value[x], best)
-            change = max(change, float(np.max(value[x] - new)))
+            backed[x] = best
+        # MacQueen: V*_MDP <= Tv + γ/(1 − γ) max(Tv − v)
+        shift = gamma / (1.0 - gamma) * max(float(np.max(backed[x] - value[x])) for x in xs) if closed else 0.0
+        for x in xs:
+            new = np.minimum(value[x], backed[x] + min(shift, 0.0))
+            change = max(change, float(np.max(value[x] - backed[x])))
             value[x] = new
         if change <= tolerance * max(1.0, abs(ceiling)) or time.perf_counter() > deadline:
             break

@@ -18,6 +18,8 @@ from ...model.access import FloatArray, PlanningModel, Step
 
 def along(matrix: object, tensor: FloatArray, axis: int) -> FloatArray:
     """``matrix @ tensor`` along one axis (matrix rows replace that axis)."""
+    if tensor.ndim == 2 and axis == 1:  # one block (flat models): no axis moves
+        return np.asarray(matrix @ tensor.T).T
     moved = np.moveaxis(tensor, axis, 0)
     flat = moved.reshape(moved.shape[0], -1)
     product = np.asarray(matrix @ flat)  # type: ignore[operator]

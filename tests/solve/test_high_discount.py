@@ -1,0 +1,67 @@
+"""Discounts near 1 (slotted Aloha's 0.999): beliefs that an action keeps (self-loops) and
+initial bounds that plain value iteration would need thousands of sweeps for.
+
+The model: a machine is fine (`a`, earning 1 a step when left alone) or broken (`b`,
+earning 0), equally likely; `stay` keeps the state and tells nothing, `peek` costs 1 and
+shows the state, `fix` costs 10 and makes it fine.  With γ = 0.999,
+V(a known) = 1/(1 − γ) = 1000, V(b known) = −10 + γ·1000 = 989 and
+V*(b0) = −1 + γ (1000 + 989)/2 = 992.5055 (peek, then fix if broken): `stay` at b0 and at
+the known beliefs leads back to the same belief.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from pbcp_dd.solve import SolverOptions, planning_model, solve
+from pbcp_dd.solve.bounds.initial import initial_bounds
+from pbcp_dd.solve.search import STOP_PRECISION, SolverRun
+from tests.solve.models import flat_pomdp
+
+GAMMA = 0.999
+V_STAR = -1.0 + GAMMA * (1000.0 + 989.0) / 2.0
+
+
+def machine(discount: float = GAMMA):
+    stay = [[1, 0], [0, 1]]
+    fix = [[1, 0], [1, 0]]
+    return flat_pomdp(
+        trans=[stay, stay, fix],
+        obs=[[[1, 0, 0], [1, 0, 0]], [[0, 1, 0], [0, 0, 1]], [[1, 0, 0], [1, 0, 0]]],
+        reward_a_s=[[1, 0], [-1, -1], [-10, -10]],
+        initial=[0.5, 0.5],
+        discount=discount,
+    )
+
+
+def test_the_gap_closes_at_a_discount_near_one() -> None:
+    solution = solve(machine(), precision=1e-3, timeout=120)
+    assert solution.stop == STOP_PRECISION
+    assert solution.lower - 1e-6 <= V_STAR <= solution.upper + 1e-6
+    assert solution.trials <= 50, solution.trials
+
+
+def test_a_trial_does_not_go_round_a_belief_that_an_action_keeps() -> None:
+    run = SolverRun(planning_model(machine()), SolverOptions(precision=1e-3, timeout=60))
+    for _, root in run.roots:
+        run.backup(root)
+    for _ in range(5):
+        path = run.trial()
+        assert len({id(node) for node in path}) == len(path)
+        assert len(path) < 10
+
+
+def test_initial_bounds_converge_at_a_discount_near_one() -> None:
+    """The MDP value (fix when broken: 1000 and 989) and the blind value of staying (1000
+    and 0; peeking or fixing forever cost 1000 and 10,000) to 1e-6, on their sides; plain
+    sweeps from the ceiling and the floor took thousands of rounds to get there."""
+    model = planning_model(machine())
+    bounds = initial_bounds(model, [0], deadline=math.inf)
+    assert bounds.corners[0] == pytest.approx([1000.0, 989.0], abs=1e-6)
+    assert all(bounds.corners[0] >= [1000.0 - 1e-12, 989.0 - 1e-12])
+    blind = {model.actions[action]: vector for vector, action in bounds.lower[0]}
+    assert set(blind) == {"a0"}  # the other blind vectors are dominated
+    assert blind["a0"] == pytest.approx([1000.0, 0.0], abs=1e-6)
+    assert blind["a0"][0] <= 1000.0 + 1e-12
