@@ -225,7 +225,8 @@ class Grounding:
             match = _MESSAGE.match(message)
             if match and match.group("kind") == "error":
                 location = SourceLocation(match.group("path"), int(match.group("line")), int(match.group("column")))
-                text = match.group("text").strip().replace("[#inc_base];", "").replace("[#inc_base]", "")
+                text = _without_internal_atoms(
+                    match.group("text").strip().replace("[#inc_base];", "").replace("[#inc_base]", ""))
                 notes = []
                 embedded = _EMBEDDED_NOTE.search(text)
                 if embedded:  # clingo's "note: 'V' is unsafe" comes inside the message
@@ -237,6 +238,17 @@ class Grounding:
                 return GroundingError(" ".join(text.split()), location, notes)
         detail = "; ".join(self.messages) or fallback
         return GroundingError(f"clingo could not ground the program: {detail}")
+
+
+_UNSAT_LITERAL = re.compile(r"(;|:-)\s*not __pbcp_unsat\((?:[^()]|\([^()]*\))*\)")
+
+
+def _without_internal_atoms(text: str) -> str:
+    """clingo's rendering of a rule without the `not __pbcp_unsat(...)` literal that the
+    translation of a soft rule adds (the user wrote the rule without it)."""
+    def drop(match: re.Match[str]) -> str:
+        return ":-" if match.group(1) == ":-" else ""
+    return _UNSAT_LITERAL.sub(drop, text).replace(":-.", ".").replace(":-;", ":-")
 
 
 def _add_at_most_one_action(control: clingo.Control, program: LpmlnProgram, horizon: int) -> None:

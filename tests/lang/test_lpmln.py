@@ -170,3 +170,21 @@ def test_unsafe_variables_read_cleanly() -> None:
         ground(parse_lpmln("p(X,Y) :- q(X).\nq(1).\n", "t.lpmln"), 0)
     assert info.value.render().splitlines()[:2] == [
         "t.lpmln:1:1: error: unsafe variables in: p(X,Y):-q(X).", "  note: t.lpmln:1:5: 'Y' is unsafe"]
+
+
+def test_an_unsafe_soft_rule_is_shown_as_written() -> None:
+    """Not with the `not __pbcp_unsat(...)` literal its translation adds."""
+    from pbcp_dd.errors import GroundingError
+    from pbcp_dd.ground.grounder import ground
+
+    with pytest.raises(GroundingError) as info:
+        ground(parse_lpmln("q(1).\n@log(0.5) p(X) :- q(Y).\n@log(0.5) r(Z).\n", "t.lpmln"), 0)
+    first = info.value.render().splitlines()[0]
+    assert first in ("t.lpmln:2:11: error: unsafe variables in: p(X):-q(Y).", "t.lpmln:3:11: error: unsafe variables in: r(Z)."), first
+
+
+def test_two_weights_on_one_rule() -> None:
+    with pytest.raises(InputError) as info:
+        parse_lpmln("q.\n@log(0.5) @log(0.5) p :- q.\n", "t.lpmln")
+    assert info.value.render().splitlines()[1] == \
+        "  note: a rule takes one weight: multiply them into one (@log(0.5) @log(0.5) is @log(0.25))"

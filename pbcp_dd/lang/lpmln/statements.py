@@ -39,6 +39,11 @@ def _in_file(location: ast.Location, path: str) -> ast.Location:
                     Position(path, location.end.line, location.end.column))
 
 
+_TWO_WEIGHTS = re.compile(r"\s*@log\(")
+"""A line that still starts with a weight after the first weight was blanked out:
+`@log(0.5) @log(0.5) h :- b.`."""
+
+
 def _clingo_error(messages: Sequence[str], path: str, source: str = "") -> InputError:
     for message in messages:
         match = _CLINGO_MESSAGE.match(message.strip())
@@ -51,11 +56,15 @@ def _clingo_error(messages: Sequence[str], path: str, source: str = "") -> Input
             column = len(line.encode("utf-8")[:int(match.group(2)) - 1].decode("utf-8", "replace")) + 1
             location = SourceLocation(path, number, column)
             notes = []
-            if text.startswith("syntax error"):
+            two_weights = _TWO_WEIGHTS.match(line) is not None
+            if two_weights:
+                notes.append("a rule takes one weight: multiply them into one (@log(0.5) @log(0.5) is @log(0.25))")
+            elif text.startswith("syntax error"):
                 notes.append("the input is clingo syntax; a rule may be preceded by a weight, "
                              "@log(p) or a number")
-            notes += [hint for hint in (comment_hint(line, column), decimal_comma_hint(line, column),
-                                        decimal_point_hint(line, column)) if hint]
+            hints = (comment_hint(line, column), decimal_comma_hint(line, column),
+                     None if two_weights else decimal_point_hint(line, column))
+            notes += [hint for hint in hints if hint]
             return InputError(text, location, notes)
     detail = " ".join(m.strip() for m in messages) or "syntax error"
     return InputError(detail.replace("<string>", path))
