@@ -24,7 +24,7 @@ import math
 import xml.etree.ElementTree as ET
 import xml.parsers.expat as expat
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TextIO
 from xml.sax.saxutils import escape
@@ -386,10 +386,9 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
         if token in curr_name:
             return Parent.next(curr_name[token])
         if token in observation_names:
-            raise FormatError(f"the observation variable {token!r} is a parent here: pbcp-dd reads rewards and "
-                              "distributions that depend on the action and the state variables only",
-                              at(element), notes=["take the expectation over the observation into the reward, "
-                                                  "R(s, a, s') = Σ_o O(o | s', a) R(s, a, s', o)"])
+            raise FormatError(f"the observation variable {token!r} is a parent here: only rewards may depend on "
+                              "an observation (distributions depend on the action and the state variables)",
+                              at(element))
         raise FormatError(f"unknown parent variable {token!r}", at(element),
                           notes=["parents are the action variable and the vnamePrev / vnameCurr names of the state "
                                  "variables"])
@@ -412,7 +411,8 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
                                   notes=['write the table as <Parameter type="TBL"> with <Entry> elements'])
             parent_element = need(item, "Parent")
             parent_tokens = [t for t in (parent_element.text or "").split() if t != "null"]
-            parents = tuple(parent_of(t, parent_element) for t in parent_tokens)
+            observed_tokens = [t for t in parent_tokens if t in observation_names] if child_kind == "reward" else []
+            parents = tuple(parent_of(t, parent_element) for t in parent_tokens if t not in observed_tokens)
             child_values: tuple[str, ...] | None
             if child_kind == "reward":
                 child, child_values = None, None
@@ -427,8 +427,15 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
                 instance = (need(entry, "Instance").text or "").split()
                 table_text = (need(entry, value_tag).text or "").split()
                 _fill(values, axes, instance, table_text, at(entry), var)
-            result.append(Table(parents, values, child))
+            if observed_tokens:
+                result.append(expected_over_observations(values, parent_tokens, parents, observed_tokens,
+                                                         observation_cpts, at(parent_element)))
+            else:
+                result.append(Table(parents, values, child))
         return result
+
+    observation_tables = tuple(tables("ObsFunction", "CondProb", "ProbTable", "observation"))
+    observation_cpts = {t.child: t for t in observation_tables}
 
     notes = []
     terminal = root.find("TerminalStateRewardFunction")
@@ -442,7 +449,7 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
         observation_variables=tuple(obs_vars),
         initial=tuple(tables("InitialStateBelief", "CondProb", "ProbTable", "state")),
         transitions=tuple(tables("StateTransitionFunction", "CondProb", "ProbTable", "state")),
-        observations=tuple(tables("ObsFunction", "CondProb", "ProbTable", "observation")),
+        observations=observation_tables,
         rewards=tuple(tables("RewardFunction", "Func", "ValueTable", "reward")),
         notes=tuple(notes),
     )
@@ -461,6 +468,39 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
             raise ModelError(error.message, named[0][1], error.notes) from None
         raise
     return model
+
+
+def expected_over_observations(values: npt.NDArray[np.float64], tokens: Sequence[str], parents: Sequence[Parent],
+                               observed: Sequence[str], cpts: Mapping[str | None, Table],
+                               where: SourceLocation) -> Table:
+    """A reward R(..., o) that depends on observation variables, as its expectation
+    Σ_o Π_i O(o_i | parents of o_i) R(..., o): a reward term over the action and state
+    variables only, which is what R(s, a) = E[R] of the solver and of SARSOP needs."""
+    letters = iter("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ")
+    letter_of: dict[object, str] = {}
+
+    def letter(key: object) -> str:
+        if key not in letter_of:
+            letter_of[key] = next(letters)
+        return letter_of[key]
+
+    parent_of_token = dict(zip([t for t in tokens if t not in observed], parents, strict=True))
+    reward_axes = "".join(letter(parent_of_token[t]) if t not in observed else letter(("obs", t)) for t in tokens)
+    operands: list[npt.NDArray[np.float64]] = [values]
+    subscripts = [reward_axes]
+    result_parents = list(parents)
+    for name in observed:
+        cpt = cpts.get(name)
+        if cpt is None:
+            raise FormatError(f"the reward depends on the observation {name}, which has no <CondProb>", where)
+        for parent in cpt.parents:
+            if parent not in result_parents:
+                result_parents.append(parent)
+        subscripts.append("".join(letter(q) for q in cpt.parents) + letter(("obs", name)))
+        operands.append(np.asarray(cpt.values))
+    output = "".join(letter(q) for q in result_parents)
+    folded = np.einsum(",".join(subscripts) + "->" + output, *operands)
+    return Table(tuple(result_parents), folded, None)
 
 
 def _values(element: ET.Element, at: Callable[[ET.Element], SourceLocation], prefix: str) -> list[str]:

@@ -70,9 +70,9 @@ BASE = TEMPLATE.format(discount="0.9", actions="x y", parents="st_0 act", instan
     ('<CondProb><Var>obs</Var><Parent>act st_1</Parent>\n<Parameter type="TBL">',
      '<CondProb><Var>obs</Var><Parent>act st_1</Parent>\n<Parameter type="DD">',
      'hand.pomdpx:20:1: error: <Parameter type="DD"> is not read'),
-    # a reward on an observation variable: said so (it was "unknown parent variable")
-    ("<Parent>act st_0</Parent>", "<Parent>act obs</Parent>",
-     "hand.pomdpx:23:19: error: the observation variable 'obs' is a parent here"),
+    # a transition that reads an observation variable: said so (it was "unknown parent variable")
+    ("<Parent>st_0 act</Parent>", "<Parent>obs act</Parent>",
+     "hand.pomdpx:15:26: error: the observation variable 'obs' is a parent here: only rewards may depend on"),
     # a parent in the slice of its child: the message is placed at the transition table, not
     # at the variable's first table (the initial belief)
     ("<Parent>st_0 act</Parent>", "<Parent>st_1 act</Parent>",
@@ -96,3 +96,16 @@ def test_a_terminal_reward_function_is_noted() -> None:
     model = read_pomdpx(text, "hand.pomdpx")
     assert model.notes == ("hand.pomdpx:26:1: <TerminalStateRewardFunction> is ignored (SARSOP ignores it too: "
                            "the model has an infinite horizon)",)
+
+
+def test_a_reward_on_an_observation_is_its_expectation() -> None:
+    """R(a, o) (SARSOP reads rewards with observation parents) becomes
+    Σ_o O(o | a, s') R(a, o): here the observation shows the next state, which the identity
+    keeps, so action x pays −2 more in state b and −0.5·2 under a noisy observation row."""
+    text = BASE.replace('<RewardVar vname="r"/>', '<RewardVar vname="r"/><RewardVar vname="r2"/>').replace(
+        "</RewardFunction>",
+        '<Func><Var>r2</Var><Parent>act obs</Parent>\n<Parameter type="TBL"><Entry><Instance>x ob</Instance>'
+        "<ValueTable>-2</ValueTable></Entry></Parameter></Func>\n</RewardFunction>")
+    text = text.replace("1 0 0 0 1 0 0 0 1", "1 0 0 0 1 0 0.5 0.5 0")
+    model = flatten(read_pomdpx(text, "hand.pomdpx"))
+    np.testing.assert_allclose(model.expected_reward_a_s(), [[1, -2, -1], [1, 0, 0]])
