@@ -11,6 +11,9 @@ Time column are CPU seconds, so the ratio compares CPU seconds.  Peak memory is 
     python experiments/bench_solve.py --cases tiger dialog-2i2p2r
     python experiments/bench_solve.py --no-sarsop
 
+The aloha case needs Cassandra's pomdp-solve (github:cassandra/pomdp-solve) checked out
+beside the project, in $POMDP_SOLVE_DIR.
+
 Writes experiments/results/solve.{json,md}; cases not run keep their earlier rows there.
 """
 
@@ -38,7 +41,8 @@ DIALOG = ROOT / "encodings" / "dialog"
 class Case:
     name: str
     source: str
-    """"dialog:NiNpNr", "sarsop:FILE" (from $SARSOP_DIR/examples/POMDPX) or "large"."""
+    """"dialog:NiNpNr", "sarsop:FILE" (from $SARSOP_DIR/examples/POMDPX), "pomdp-solve:FILE"
+    (Cassandra's classic files, from $POMDP_SOLVE_DIR/examples/pomdp-files) or "large"."""
     discount: float | None
     precision: float
     timeout: float
@@ -58,6 +62,8 @@ CASES = [
     Case("dialog-10i10p10r", "dialog:10i10p10r", 0.9, 0.1, 600, "gap 0.1 in <= 10 min, no |S|^2 array", 600),
     Case("rocksample-7-8", "sarsop:RockSample_7_8.pomdpx", 0.95, 1e-3, 60,
          "bounds after 60 s beside SARSOP's; LB within 5% of SARSOP's"),
+    Case("aloha-10max", "pomdp-solve:aloha-10max.POMDP", None, 1e-3, 60,
+         "a discount of 0.999 (slotted Aloha, 30 states): bounds after 60 s beside SARSOP's"),
     Case("large", "large", None, 0.1, 600, "10^7 states, certified gap reported, peak <= 2 GiB", memory_gib=2,
          write_policy=False),
 ]
@@ -82,12 +88,18 @@ class Run:
         return None if self.lower is None or self.upper is None else self.upper - self.lower
 
 
+SOURCES = {"sarsop": ("SARSOP_DIR", ("examples", "POMDPX")),
+           "pomdp-solve": ("POMDP_SOLVE_DIR", ("examples", "pomdp-files"))}
+"""Checkouts beside the project that hold other tools' model files (never copied here)."""
+
+
 def model_file(case: Case, directory: Path) -> Path | None:
     """The POMDPX file of a case (compiled or generated into `directory`), None if unavailable."""
     kind, _, argument = case.source.partition(":")
-    if kind == "sarsop":
-        sarsop = os.environ.get("SARSOP_DIR")
-        path = Path(sarsop, "examples", "POMDPX", argument) if sarsop else None
+    if kind in ("sarsop", "pomdp-solve"):
+        variable, folder = SOURCES[kind]
+        root = os.environ.get(variable)
+        path = Path(root, *folder, argument) if root else None
         return path if path is not None and path.is_file() else None
     if kind == "dialog":
         items, persons, rooms = (int(n) for n in re.findall(r"\d+", argument))
@@ -243,7 +255,9 @@ def main() -> None:
         for case in cases:
             path = model_file(case, directory)
             if path is None:
-                runs.append(Run(case.name, "pbcp-dd", "skipped: set SARSOP_DIR to a SARSOP checkout"))
+                kind = case.source.partition(":")[0]
+                variable = SOURCES.get(kind, ("SARSOP_DIR",))[0]
+                runs.append(Run(case.name, "pbcp-dd", f"skipped: set {variable} to a checkout of {kind}"))
                 continue
             print(f"{case.name}: pbcp-dd ...", file=sys.stderr, flush=True)
             runs.append(run_pbcp(case, path, directory))

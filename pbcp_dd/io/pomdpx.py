@@ -351,8 +351,13 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
     state_vars: list[Variable] = []
     prev_name: dict[str, str] = {}
     curr_name: dict[str, str] = {}
+    notes: list[str] = []
     for element in variable_element.findall("StateVar"):
         values = _values(element, at, "s")
+        flag = element.get("fullyObs")
+        if flag not in (None, "true", "false"):
+            notes.append(f"{at(element)}: fullyObs=\"{flag}\" is read as false (as SARSOP does); "
+                         "write true or false")
         previous, current = element.get("vnamePrev", ""), element.get("vnameCurr", "")
         # ItemReq_0 / ItemReq_1 is the state variable ItemReq
         name = previous[:-2] if previous.endswith("_0") and current == previous[:-2] + "_1" else previous
@@ -437,7 +442,6 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
     observation_tables = tuple(tables("ObsFunction", "CondProb", "ProbTable", "observation"))
     observation_cpts = {t.child: t for t in observation_tables}
 
-    notes = []
     terminal = root.find("TerminalStateRewardFunction")
     if terminal is not None:
         notes.append(f"{at(terminal)}: <TerminalStateRewardFunction> is ignored (SARSOP ignores it too: "

@@ -109,3 +109,9 @@ def test_a_reward_on_an_observation_is_its_expectation() -> None:
     text = text.replace("1 0 0 0 1 0 0 0 1", "1 0 0 0 1 0 0.5 0.5 0")
     model = flatten(read_pomdpx(text, "hand.pomdpx"))
     np.testing.assert_allclose(model.expected_reward_a_s(), [[1, -2, -1], [1, 0, 0]])
+
+
+def test_a_fully_observable_flag_that_is_neither_true_nor_false_is_noted() -> None:
+    model = read_pomdpx(BASE.replace('fullyObs="false"', 'fullyObs="maybe"'), "hand.pomdpx")
+    assert model.notes == ('hand.pomdpx:5:1: fullyObs="maybe" is read as false (as SARSOP does); write true or false',)
+    assert not model.state_variables[0].fully_observable
