@@ -65,3 +65,19 @@ def test_initial_bounds_converge_at_a_discount_near_one() -> None:
     assert set(blind) == {"a0"}  # the other blind vectors are dominated
     assert blind["a0"] == pytest.approx([1000.0, 0.0], abs=1e-6)
     assert blind["a0"][0] <= 1000.0 + 1e-12
+
+
+def test_exact_initial_bounds_with_many_action_classes() -> None:
+    """70 actions of different dynamics (more than numpy's choose takes, 64): the machine with
+    extra fixes that cost more, and bounds that stay the same."""
+    stay = [[1, 0], [0, 1]]
+    fix = [[1, 0], [1, 0]]
+    extra = 67
+    model = planning_model(flat_pomdp(
+        trans=[stay, stay, fix] + [[[1 - 0.01 * i, 0.01 * i], [1 - 0.01 * i, 0.01 * i]] for i in range(1, extra + 1)],
+        obs=[[[1, 0, 0], [1, 0, 0]], [[0, 1, 0], [0, 0, 1]], [[1, 0, 0], [1, 0, 0]]] + [[[1, 0, 0], [1, 0, 0]]] * extra,
+        reward_a_s=[[1, 0], [-1, -1], [-10, -10]] + [[-20, -20]] * extra,
+        initial=[0.5, 0.5], discount=GAMMA))
+    assert len(model.action_classes) == 70
+    bounds = initial_bounds(model, [0], deadline=math.inf)
+    assert bounds.corners[0] == pytest.approx([1000.0, 989.0], abs=1e-6)

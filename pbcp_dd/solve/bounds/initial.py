@@ -155,11 +155,9 @@ def _exact_mdp(model: PlanningModel, xs: Sequence[int], rewards: Mapping[tuple[i
         if np.array_equal(chosen, policy) or time.perf_counter() > deadline:
             break
         policy = chosen
-        rows = sparse.vstack([sparse.diags((policy == k).astype(np.float64)) @ m for k, (m, _) in enumerate(matrices)])
-        stacked = sparse.csr_matrix(rows)
-        selector = policy * n + np.arange(n)
-        transition = stacked[selector]
-        rhs = np.choose(policy, best_reward) + np.choose(policy, offsets)
+        transition = sum((sparse.diags((policy == k).astype(np.float64)) @ m for k, (m, _) in enumerate(matrices)),
+                         start=sparse.csr_matrix((n, n)))
+        rhs = (np.stack(best_reward) + np.stack(offsets))[policy, np.arange(n)]  # (np.choose takes 64 at most)
         system = (sparse.identity(n, format="csc") - gamma * transition).tocsc()
         value = np.asarray(splinalg.splu(system).solve(rhs))
     excess = max(0.0, float(np.max(q_values(value).max(axis=0) - value)))
