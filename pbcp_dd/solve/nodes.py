@@ -51,6 +51,7 @@ class Node:
         "point",
         "q_lb",
         "q_ub",
+        "returns",
         "rewards",
         "ub",
         "ub_seen",
@@ -66,6 +67,9 @@ class Node:
         """Log index of the best alpha vector (in the set of the belief's observed value)."""
         self.children: list[list[Child]] | None = None
         self.rewards: FloatArray | None = None
+        self.returns: FloatArray | None = None
+        """Per class of `children`, the probability of an outcome that leads back to this node
+        (set with `children`; None when no outcome does)."""
         self.best_member: list[int] = []
         self.q_lb: FloatArray | None = None
         self.q_ub: FloatArray | None = None

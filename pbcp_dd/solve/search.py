@@ -250,6 +250,8 @@ class SolverRun:
             children.append(row)
         node.children = children
         node.rewards = np.array(rewards_list)
+        returns = np.array([sum(c.probability for c in row if c.node is node) for row in children])
+        node.returns = returns if returns.any() else None
         node.best_member = best
 
     def backup(self, node: Node) -> None:
@@ -331,11 +333,10 @@ class SolverRun:
         the node's own backup: V(b) = max_a (c_a + γ w_a V(b)), with w_a the probability of
         returning and c_a the rest, is max_a c_a / (1 − γ w_a), and the children's bounds
         bound c_a.  One backup then does what thousands would at a discount near 1."""
-        assert node.children is not None
-        gamma = self.gamma
-        returns = np.array([sum(c.probability for c in children if c.node is node) for children in node.children])
-        if not returns.any() or not math.isfinite(node.ub):
+        returns = node.returns
+        if returns is None or not math.isfinite(node.ub):
             return
+        gamma = self.gamma
         rest = q_ub - gamma * returns * node.ub
         fixed = float(np.max(rest / (1.0 - gamma * returns)))
         if fixed < node.ub:
