@@ -1,0 +1,71 @@
+"""The sawtooth ratios φ of the upper bound's point sets, in both layouts (columns for
+small blocks, rows for large ones) and across chunk boundaries, against the definition
+φ = Π_blocks min_{y: point(y) > 0} b(y) / point(y)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pbcp_dd.solve.bounds import upper
+from pbcp_dd.solve.bounds.upper import Columns, PointSet
+
+
+def reference_phi(belief: list[np.ndarray], point: list[np.ndarray]) -> float:
+    phi = 1.0
+    for b, p in zip(belief, point, strict=True):
+        support = p > 0
+        phi *= float(np.min(b[support] / p[support]))
+    return min(phi, 1.0)
+
+
+def random_block(rng: np.random.Generator, n: int, zeros: float) -> np.ndarray:
+    block = rng.random(n) * (rng.random(n) >= zeros)
+    if not block.any():
+        block[rng.integers(n)] = 1.0
+    return block / block.sum()
+
+
+@pytest.mark.parametrize("column_width", [0, 1000])
+@given(seed=st.integers(0, 2**32 - 1), sizes=st.lists(st.integers(1, 12), min_size=1, max_size=3),
+       n_points=st.integers(1, 40), n_beliefs=st.integers(1, 5), chunk=st.sampled_from([16, 64, 1 << 19]))
+@settings(max_examples=40, deadline=None)
+def test_ratios_match_the_definition(column_width: int, seed: int, sizes: list[int], n_points: int,
+                                     n_beliefs: int, chunk: int) -> None:
+    rng = np.random.default_rng(seed)
+    saved = upper.COLUMN_WIDTH, upper.CHUNK_ENTRIES
+    upper.COLUMN_WIDTH, upper.CHUNK_ENTRIES = column_width, chunk
+    try:
+        points = PointSet(sizes)
+        stored = [[random_block(rng, n, 0.3) for n in sizes] for _ in range(n_points)]
+        for blocks in stored:
+            points.add(blocks, 0.0, 0.0)
+        assert all(isinstance(s, Columns) == (n <= column_width) for s, n in zip(points.inverse, sizes, strict=True))
+        beliefs = [[random_block(rng, n, 0.2) for n in sizes] for _ in range(n_beliefs)]
+        since = int(rng.integers(0, n_points))
+        phi = points.ratios(beliefs, since)
+    finally:
+        upper.COLUMN_WIDTH, upper.CHUNK_ENTRIES = saved
+    expected = np.array([[reference_phi(b, p) for p in stored[since:]] for b in beliefs])
+    assert phi.shape == expected.shape
+    # rounded down: never above the exact ratio, and within single precision of it
+    assert np.all(phi <= expected + 1e-15)
+    assert np.allclose(phi, expected, rtol=1e-5, atol=1e-12)
+
+
+def test_compact_keeps_the_living_points_in_both_layouts() -> None:
+    rng = np.random.default_rng(3)
+    points = PointSet([4, 300])
+    stored = [[random_block(rng, 4, 0.2), random_block(rng, 300, 0.2)] for _ in range(10)]
+    for i, blocks in enumerate(stored):
+        points.add(blocks, float(i), 0.0)
+    points.alive[[1, 4, 7]] = False
+    mapping = points.compact()
+    kept = [i for i in range(10) if i not in (1, 4, 7)]
+    assert mapping == {old: new for new, old in enumerate(kept)}
+    belief = [random_block(rng, 4, 0.0), random_block(rng, 300, 0.0)]
+    phi = points.ratios([belief], 0)[0]
+    assert np.allclose(phi, [reference_phi(belief, stored[i]) for i in kept], rtol=1e-5)
+    assert points.values[:points.count].tolist() == [float(i) for i in kept]
