@@ -114,7 +114,8 @@ def build_parser() -> argparse.ArgumentParser:
                            help="wall-clock seconds of solving (compilation excluded; default: no limit)")
     solve_cmd.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the random generator (default 0)")
     solve_cmd.add_argument("-o", "--output", default=None, metavar="POLICY",
-                           help="write the policy as a SARSOP .policy file")
+                           help="write the policy as a SARSOP .policy file (or, named *.alpha, as pomdp-solve's "
+                           "alpha vectors, for flat models)")
     solve_cmd.add_argument("--log", default=None, metavar="FILE.jsonl",
                            help="write the progress as JSON lines (the last one with the stop reason)")
 
@@ -122,12 +123,13 @@ def build_parser() -> argparse.ArgumentParser:
         """A command on a model and a policy for it."""
         sub = commands.add_parser(name, help=help, description=description)
         model_inputs(sub)
-        sub.add_argument("--policy", required=True, metavar="POLICY", help="a .policy file for this model")
+        sub.add_argument("--policy", required=True, metavar="POLICY", help="a policy for this model: SARSOP's .policy (pbcp-dd writes it too) or "
+                         "pomdp-solve's .alpha")
         return sub
 
     simulate_cmd = policy_command(
         "simulate", help="run a policy in simulation with exact belief tracking",
-        description="Simulate POLICY (pbcp-dd's or SARSOP's .policy) from the initial belief: mean discounted "
+        description="Simulate POLICY (pbcp-dd's or SARSOP's .policy, or pomdp-solve's .alpha) from the initial belief: mean discounted "
         "and undiscounted reward with 95% confidence intervals, actions taken and the reward per action.")
     simulate_cmd.add_argument("--trials", type=int, default=1000, metavar="N", help="number of trials (default 1000)")
     simulate_cmd.add_argument("--steps", type=int, default=100, metavar="K",

@@ -82,9 +82,14 @@ def solve_command(arguments: argparse.Namespace) -> int:
     model, name = _load_model(arguments)
     planning = planning_model(model)
     if arguments.output is not None:
-        from ..io.policy import check_policy_writable
+        if str(arguments.output).lower().endswith(".alpha"):
+            from ..io.alpha import check_alpha_model
 
-        check_policy_writable(planning)
+            check_alpha_model(planning, arguments.output)
+        else:
+            from ..io.policy import check_policy_writable
+
+            check_policy_writable(planning)
     quiet = arguments.quiet
     log_file = open(arguments.log, "w", encoding="utf-8") if arguments.log else None  # noqa: SIM115
     log = JsonLog(log_file) if log_file else None

@@ -84,11 +84,18 @@ class AlphaVectorPolicy:
         return sum(len(a) for a in self.actions.values())
 
     def write(self, path: str | Path, *, model_name: str = "") -> None:
-        """Write the policy as a SARSOP ``.policy`` file (a policy over canonical beliefs is
-        expanded first: see :meth:`expanded`)."""
+        """Write the policy as a SARSOP ``.policy`` file, or as pomdp-solve's ``.alpha``
+        vectors when the name ends so (a policy over canonical beliefs is expanded first:
+        see :meth:`expanded`)."""
+        policy = self.expanded() if self.canonical is not None else self
+        if str(path).lower().endswith(".alpha"):
+            from ..io.alpha import save_alpha
+
+            save_alpha(policy, path)
+            return
         from ..io.policy import save_policy
 
-        save_policy(self.expanded() if self.canonical is not None else self, path, model_name=model_name)
+        save_policy(policy, path, model_name=model_name)
 
     def expanded(self, *, weight: float = 1e-6, limit: int = 200_000, seconds: float = 60.0) -> AlphaVectorPolicy:
         """The same policy without canonical forms, for tools that evaluate vectors directly.
@@ -187,7 +194,12 @@ class AlphaVectorPolicy:
 
 
 def read_policy(path: str | Path, model: PlanningModel) -> AlphaVectorPolicy:
-    """Read a SARSOP ``.policy`` file for `model` (checked against its sizes)."""
+    """Read a policy for `model` (checked against its sizes): SARSOP's ``.policy``, or
+    pomdp-solve's ``.alpha`` vectors when the name ends so."""
+    if str(path).lower().endswith(".alpha"):
+        from ..io.alpha import load_alpha
+
+        return load_alpha(path, model)
     from ..io.policy import load_policy
 
     return load_policy(path, model)

@@ -109,6 +109,24 @@ def test_model_files(suffix: str, tmp_path: Path, capsys) -> None:
     assert code == 0 and out.startswith("trials: 20 (0 ended in an absorbing state)")
 
 
+def test_pomdp_solve_alpha_vectors(tmp_path: Path, capsys) -> None:
+    """-o NAME.alpha writes pomdp-solve's vectors; simulate reads them (flat models only)."""
+    path = tmp_path / "tiger.pomdp"
+    save_cassandra(flat(TIGER_PBCP), path)
+    policy = tmp_path / "tiger.alpha"
+    code, out, _ = run(capsys, "solve", path, "-o", policy, "--precision", "0.01", "-q")
+    assert code == 0 and f"written to {policy}" in out
+    lower = float(final(out)["lower"])
+    lines = policy.read_text().split("\n")
+    assert lines[0] in ("0", "1", "2") and lines[2] == ""
+    code, out, _ = run(capsys, "simulate", path, "--policy", policy, "--trials", "1000", "--steps", "120", "-q")
+    assert code == 0
+    mean, half = (float(v) for v in re.search(r"^discounted reward: (\S+) ± (\S+)$", out, re.M).groups())
+    assert abs(mean - lower) <= 3 * half + 0.1  # steps past 120 weigh 0.95^120 = 0.002 each
+    code, out, err = run(capsys, "solve", *BUSY_FILES, "-o", tmp_path / "busy.alpha", "-q")
+    assert code == 1 and "has fully observable variables" in err and "-o model.pomdp" in err
+
+
 def test_discount_on_a_model_file_prints_a_note(tmp_path: Path, capsys) -> None:
     path = tmp_path / "tiger.pomdp"
     save_cassandra(flat(TIGER_PBCP), path)
