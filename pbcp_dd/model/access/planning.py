@@ -293,25 +293,39 @@ class PlanningModel:
             for b, w in successor.state_weights:
                 p *= float(w[values[b]])
             weights.append(p)
-        w = np.array(weights)
-        if w.sum() <= 0:
+        k = _draw(rng, np.array(weights))
+        if k < 0:
             raise ModelError(f"no successor of {self.state_name(x, y)} under {self.actions[action]}")
-        successor = step.successors[int(rng.choice(len(w), p=w / w.sum()))]
+        successor = step.successors[k]
         next_values = []
         for b, transition in enumerate(step.transitions):
             if transition is None:
                 next_values.append(values[b])
             else:
-                row = transition.getrow(values[b])
-                next_values.append(int(row.indices[int(rng.choice(row.nnz, p=row.data / row.data.sum()))]))
+                start, end = transition.indptr[values[b]], transition.indptr[values[b] + 1]
+                j = _draw(rng, transition.data[start:end])
+                if j < 0:
+                    raise ModelError(f"no successor of {self.state_name(x, y)} under {self.actions[action]}")
+                next_values.append(int(transition.indices[start + j]))
         o = 0
         for factor in successor.observation:
-            row = factor.likelihood[0 if factor.block is None else next_values[factor.block]]
-            if row.sum() <= 0:
+            j = _draw(rng, factor.likelihood[0 if factor.block is None else next_values[factor.block]])
+            if j < 0:
                 raise ModelError(f"no observation after {self.actions[action]} in {self.state_name(x, y)}")
-            o += int(factor.codes[int(rng.choice(len(row), p=row / row.sum()))])
+            o += int(factor.codes[j])
         y2 = int(np.ravel_multi_index(tuple(next_values), self.block_shape)) if self.blocks else 0
         return successor.x, y2, o, float(step.reward[y]) if self.dense else self._source.reward_at(action, x, y)
+
+
+def _draw(rng: np.random.Generator, weights: FloatArray) -> int:
+    """An index drawn with probability proportional to `weights` (non-negative), or -1 when
+    they sum to 0: one uniform number and a search (``rng.choice`` checks its argument
+    first, which made it most of a simulation step)."""
+    cumulative = np.cumsum(weights)
+    total = float(cumulative[-1]) if len(cumulative) else 0.0
+    if not total > 0:
+        return -1
+    return min(int(np.searchsorted(cumulative, rng.random() * total, side="right")), len(cumulative) - 1)
 
 
 def _step_entries(step: Step) -> int:
