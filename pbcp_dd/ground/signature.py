@@ -339,7 +339,23 @@ def _warn_unnormalized(program: GroundProgram, source: LpmlnProgram, roles: Mapp
             continue
         values = (TRUE,) if constant.by_presence else domains[constant]
         instance = [by_value.get(v) for v in values]
-        if any(a is None or a not in fact_weight or rules_of.get(a) != fact_rules[a] for a in instance):
+        plain = [a is not None and a in fact_weight and rules_of.get(a) == fact_rules[a] for a in instance]
+        unweighted = [v for v, a in zip(values, instance, strict=True)
+                      if a is not None and a not in fact_weight and rules_of.get(a)
+                      and all(program.rules[i].choice for i in rules_of[a])]
+        if not constant.by_presence and any(plain) and unweighted and sum(plain) + len(unweighted) == len(values):
+            # an unweighted choice weighs 1: next to @log facts it is a probability of its own
+            weights = [fact_weight[a] if a in fact_weight else Fraction(1) for a in instance if a is not None]
+            total = sum(weights, Fraction(0))
+            shares = ", ".join(f"{v}: {float(w / total):.6g}" for v, w in zip(values, weights, strict=True))
+            location = constant_location(source, constant)
+            warnings.warn(PbcpWarning(
+                (f"{location}: " if location else "")
+                + f"the value(s) {', '.join(map(str, unweighted))} of {constant.kind.prefix}{constant} at step {step} "
+                "have no @log weight, only a choice rule, so each weighs 1 beside the @log facts of the others: "
+                f"the distribution is {shares}; give every value its @log(p)"), stacklevel=3)
+            continue
+        if not all(plain):
             continue  # a value without a fact, or other rules derive it: not a plain distribution
         weights = [fact_weight[a] for a in instance if a is not None]
         if constant.by_presence:
@@ -401,8 +417,18 @@ def _utility(symbol: Symbol, source: LpmlnProgram,
     if arguments[1].type != SymbolType.Number:
         raise InputError(f"the time step {arguments[1]} of {symbol} is not an integer", where,
                          notes=["the second argument of utility(V, T, ...) is the step T"])
+    if arguments[0].type == SymbolType.Number and abs(arguments[0].number) >= WRAP_WARNING:
+        warnings.warn(PbcpWarning(
+            f"{str(where) + ': ' if where else ''}the reward {arguments[0].number} of {symbol} is near the end of "
+            "clingo's 32-bit integers: arithmetic beyond ±2147483647 wraps around silently, so it may not be "
+            'the number meant; a large reward can be written as a string, e.g. utility("3000000000", I+1, id)'),
+            stacklevel=3)
     known[arguments[0], arguments[1]] = UtilityAtom(value, arguments[1].number)
     return known[arguments[0], arguments[1]]
+
+
+WRAP_WARNING = 2**30
+"""Integer rewards of at least this size are reported: clingo's arithmetic wraps at 2^31."""
 
 
 def utility_value(symbol: Symbol) -> Fraction | None:

@@ -27,7 +27,7 @@ from ..model.access import PlanningModel, planning_model
 from ..model.factored import FactoredPomdp
 from ..model.flat import FlatPomdp
 from .belief import Belief, Outcome, initial_belief, initial_beliefs, successors, update
-from .bounds import CHUNK_ENTRIES, Rows
+from .bounds import CHUNK_ENTRIES, Rows, column_argmax
 from .policy import AlphaVectorPolicy, read_policy
 from .search import JsonLog, Progress, SolverOptions, SolverRun
 from .simulate import Estimate, SimulationResult, simulate
@@ -112,7 +112,7 @@ def extract_policy(run: SolverRun) -> AlphaVectorPolicy:
             for start in range(0, len(beliefs), 64):
                 joints = np.stack([b.joint() for b in beliefs[start:start + 64]])
                 values, index = alphas.active_values(joints.T)
-                keep.update(int(index[k]) for k in np.argmax(values, axis=0))
+                keep.update(int(index[k]) for k in column_argmax(values))
             best[x] = keep
         else:
             best[x] = {int(i) for i in active}

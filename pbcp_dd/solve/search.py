@@ -45,6 +45,7 @@ from .bounds import (
     LowerBound,
     UpperBound,
     backproject,
+    column_argmax,
     initial_bounds,
     observed_reachable,
 )
@@ -163,7 +164,7 @@ class SolverRun:
             fresh = [n for n in group if n.lb_seen == 0] if lower else []
             if fresh:
                 values, index = alphas.active_values(np.stack([n.belief.joint() for n in fresh]).T)
-                best = np.argmax(values, axis=0)
+                best = column_argmax(values)
                 for j, n in enumerate(fresh):
                     value = float(values[best[j], j])
                     if value > n.lb:
@@ -177,7 +178,7 @@ class SolverRun:
                 values = alphas.since(start, joints.T)  # (vectors, nodes)
                 seen = np.array([n.lb_seen for n in stale]) - start
                 values[np.arange(values.shape[0])[:, None] < seen[None, :]] = -np.inf
-                best = np.argmax(values, axis=0)
+                best = column_argmax(values)
                 for j, n in enumerate(stale):
                     value = float(values[best[j], j])
                     if value > n.lb:
@@ -400,7 +401,7 @@ class SolverRun:
         node = root
         depth = 0
         next_target = root.lb
-        on_path: set[int] = set()
+        used: set[tuple[int, int]] = set()  # (belief, next belief) steps this trial has taken
         while depth < self.options.max_depth:
             if depth % 8 == 7 and time.perf_counter() >= self.deadline:
                 break  # a deep trial (a discount near 1) must not outlast the timeout
@@ -447,10 +448,11 @@ class SolverRun:
                 by_id[id(c.node)] = c.node
             grouped = [(w, by_id[key]) for key, w in weight_of.items()]
             next_expected = target * gamma ** (-(depth + 1))
-            # a belief already on the trial's path (an action that keeps the belief) is not
-            # entered again: the trial would go round the cycle to its depth limit
-            on_path.add(id(node))
-            excess = np.array([w * (n.ub - n.lb - next_expected) if id(n) not in on_path else -math.inf
+            # a step the trial has taken is not taken again: a trial may come back to a belief
+            # (b0 -> flip -> b_h -> bet -> b0 in a coin game, whose other outcome b_t it must
+            # then visit: the cycle's bounds rest on it), but does not go round a cycle to its
+            # depth limit (a belief that an action keeps, as in the slotted Aloha)
+            excess = np.array([w * (n.ub - n.lb - next_expected) if (id(node), id(n)) not in used else -math.inf
                                for w, n in grouped])
             j = int(np.argmax(excess))
             if self.contexts_enabled and self.options.face_descent and node.face_steps < len(self.model.blocks):
@@ -466,6 +468,7 @@ class SolverRun:
             if excess[j] <= 0:
                 break
             chosen_weight, chosen_node = grouped[j]
+            used.add((id(node), id(chosen_node)))
             others = sum(w * n.ub for i, (w, n) in enumerate(grouped) if i != j)
             assert node.rewards is not None
             next_target = ((current_target - node.rewards[klass]) / gamma - others) / chosen_weight

@@ -95,6 +95,32 @@ def test_weight_rules_and_aux_atoms_are_read() -> None:
     assert any(atom not in ground_program.symbols for atom in ground_program.atoms())
 
 
+def test_a_pf_value_with_a_choice_rule_beside_weighted_ones_is_reported() -> None:
+    """An unweighted choice weighs 1: `@log(0.5) pf_P(t)` beside `{pf_P(f)}` gives t 1/3."""
+    import warnings
+
+    from pbcp_dd.errors import PbcpWarning
+
+    text = """
+    astep(0..m-1).
+    :- pf_P(t,I), pf_P(f,I).
+    :- not pf_P(t,I), not pf_P(f,I), astep(I).
+    @log(0.5) pf_P(t,I) :- astep(I).
+    {pf_P(f,I)} :- astep(I).
+    @log(0.5) pf_Q(t,I) :- astep(I).
+    @log(0.5) pf_Q(f,I) :- astep(I).
+    {pf_Q(f,I)} :- astep(I).
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", PbcpWarning)
+        signature(text)
+    messages = [str(w.message) for w in caught]
+    # pf_Q's choice rule changes nothing (its value has its @log fact): no warning
+    assert messages == ["t.lpmln:5:15: the value(s) f of pf_P at step 0 have no @log weight, only a choice rule, "
+                        "so each weighs 1 beside the @log facts of the others: the distribution is f: 0.666667, "
+                        "t: 0.333333; give every value its @log(p)"]
+
+
 def test_pf_probabilities_that_do_not_sum_to_one_are_reported() -> None:
     import warnings
 

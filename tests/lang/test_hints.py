@@ -43,6 +43,11 @@ PBCP_CASES = [
      "{path}:6:1: error: unexpected '/'\n  note: expected one of `:-`, `at`, `caused`, `default`, `exactly`, `exogenous`, `inertial`, `initially`, `noconcurrency`, `nonexecutable`, `observed`, `reward`, the end of the file\n  note: comments start with % (to the end of the line) or %* ... *% (a block), not //"),
     ('slash-comment-after-law', 'reward -1 after Listen. // listening costs 1',
      "{path}:6:25: error: unexpected '/'\n  note: expected one of `:-`, `at`, `caused`, `default`, `exactly`, `exogenous`, `inertial`, `initially`, `noconcurrency`, `nonexecutable`, `observed`, `reward`, the end of the file\n  note: comments start with % (to the end of the line) or %* ... *% (a block), not //"),
+    # the laws after an unclosed block comment were compiled: `%*` fell back to a line comment
+    ('unclosed-block-comment', 'reward -1 after Listen.\n%* left out for now:\ncaused Tiger = Left after Listen.',
+     "{path}:7:1: error: this `%*` block comment is not closed: no `*%` follows\n  note: close it with `*%`, or write `%` for a comment up to the end of the line"),
+    ('comments-of-both-kinds', 'reward -1 after Listen. %* a block\n*% %% a line %* not a block\n%%* a line too',
+     None),
     ('decimal-comma-distribution', 'caused Pf = {true: 0,85, false: 0,15}.',
      "{path}:6:24: error: unexpected ','\n  note: expected `:`\n  note: decimals are written with a point: 0.85, not 0,85"),
     ('decimal-comma-parameter', ':- parameters acc = 0,85.',
@@ -66,6 +71,9 @@ PBCP_CASES = [
 def test_pbcp_message(tmp_path: Path, name: str, law: str, expected: str) -> None:
     path = tmp_path / "case.pbcp"
     path.write_text(BASE + law + "\n", encoding="utf-8")
+    if expected is None:  # valid: the comments hide nothing that would compile
+        load_program([path])
+        return
     with pytest.raises(PbcpError) as info:
         load_program([path])
     assert info.value.render() == expected.format(path=path)
@@ -85,6 +93,11 @@ LPMLN_CASES = [
     ("decimal-comma-weight", "@log(0,85) a.\n",
      "{path}:1:1: error: unexpected ',' in the weight expression\n  note: decimals are written with a point: 0.85, "
      "not 0,85\n  note: a weight is @log(p) with p built from numbers, #const constants, + - * / and parentheses"),
+    # clingo read 3000000000 as -1294967296: a reward changed sign without a word
+    ("integer-beyond-32-bits", "a.\nutility(3000000000, 1, big) :- a.\nb(x3000000000).\n",
+     "{path}:2:9: error: the integer 3000000000 is beyond clingo's integers (at most 2,147,483,647)\n"
+     "  note: clingo's integers are 32-bit and it reads larger ones wrapped around, silently\n"
+     '  note: a reward may be a string, e.g. utility("3000000000", I+1, id); or measure it in larger units'),
     ("division-by-zero-weight", "#const n = 1.\n@log(1 / (n - 1)) a.\n",
      "{path}:2:1: error: division by zero in the weight expression\n  note: the divisor `(n - 1)` is 0\n"
      "  note: with n = 1: change the constants (#const or -c NAME=VALUE)\n  note: a weight is @log(p) with p built "
@@ -147,3 +160,26 @@ def test_an_object_may_belong_to_several_sorts(tmp_path: Path) -> None:
     serve = model.actions.index("Serve")
     assert trans[serve, state["water/coke"], state["coke/coke"]] == 1.0  # the item Coke is the drink Coke
     assert trans[serve, state["water/burger"], state["water/burger"]] == 1.0
+
+
+def test_a_reward_at_the_end_of_clingos_integers_is_reported(tmp_path: Path) -> None:
+    """Arithmetic wraps silently in clingo (2147483647 + 1 = -2147483648); a string does not."""
+    path = tmp_path / "wrap.lpmln"
+    steps = ("astep(0..m-1). step(0..m). boolean(t;f).\n{act_Go(B, I)} :- boolean(B), astep(I).\n"
+             ":- act_Go(t, I), act_Go(f, I).\n:- not act_Go(t, I), not act_Go(f, I), astep(I).\n"
+             "{fl_X(B, 0)} :- boolean(B).\n{fl_X(B, I+1)} :- fl_X(B, I), astep(I).\n"
+             ":- not 1 { fl_X(B, I) } 1, step(I).\n")
+    path.write_text(steps + "utility(2147483647 + 1, I+1, big) :- act_Go(t, I).\n")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", PbcpWarning)
+        compile_flat(load_program([path]), 0.9)
+    assert [str(w.message) for w in caught] == [
+        f"{path}:8:1: the reward -2147483648 of utility(-2147483648,1,big) is near the end of clingo's 32-bit "
+        "integers: arithmetic beyond ±2147483647 wraps around silently, so it may not be the number meant; a large "
+        'reward can be written as a string, e.g. utility("3000000000", I+1, id)']
+    path.write_text(steps + 'utility("3000000000", I+1, big) :- act_Go(t, I).\n')
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", PbcpWarning)
+        model = compile_flat(load_program([path]), 0.9)
+    assert not caught
+    assert model.reward_a_s_s2.to_dense().max() == 3e9

@@ -14,6 +14,9 @@ from fractions import Fraction
 from ...errors import InputError, SourceLocation, UnsupportedError
 from ..hints import LPMLN_OPERATORS, character_hint
 
+CLINGO_INT_MAX = 2**31 - 1
+"""clingo's integers are 32-bit (two's complement): literals and arithmetic beyond wrap."""
+
 _NUMBER = re.compile(r"[+-]?(?:\d+\.\d+|\d+\.(?![.\d])|\.\d+|\d+)(?:[eE][+-]?\d+)?")
 _INTEGER = re.compile(r"[+-]?\d+")
 _CLINGO_BOUND_FOLLOWERS = ("{", "#", "<", ">", "=", "!", ";", ",", ")", ".", "(")
@@ -216,7 +219,8 @@ def _decimal_point(text: str, k: int) -> bool:
 
 def check_ascii(text: str, path: str) -> None:
     """clingo reads ASCII outside strings and comments (and aborts the process on some other
-    characters): refuse them first, with the ASCII spelling of typeset operators."""
+    characters): refuse them first, with the ASCII spelling of typeset operators; and
+    integers beyond its 32 bits, which it would read wrapped around."""
     positions = Positions(text, path)
     i, n = 0, len(text)
     while i < n:
@@ -228,6 +232,18 @@ def check_ascii(text: str, path: str) -> None:
             while i < n and text[i] != '"':
                 i += 2 if text[i] == "\\" else 1
             i += 1
+        elif c.isdigit() and not (i > 0 and (text[i - 1].isalnum() or text[i - 1] in "_'")):
+            end = i
+            while end < n and text[end].isdigit():
+                end += 1
+            if end - i >= 10 and int(text[i:end]) > CLINGO_INT_MAX:
+                raise InputError(
+                    f"the integer {text[i:end]} is beyond clingo's integers (at most {CLINGO_INT_MAX:,})",
+                    positions.location(i),
+                    notes=["clingo's integers are 32-bit and it reads larger ones wrapped around, silently",
+                           'a reward may be a string, e.g. utility("3000000000", I+1, id); '
+                           "or measure it in larger units"])
+            i = end
         elif c.isascii():
             i += 1
         else:

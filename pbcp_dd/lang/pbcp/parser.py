@@ -120,6 +120,10 @@ def _syntax_error(error: UnexpectedInput, text: str, path: str) -> InputError:
     if isinstance(error, UnexpectedCharacters):
         position = error.pos_in_stream if error.pos_in_stream is not None else -1
         character = text[position] if 0 <= position < len(text) else "?"
+        if text.startswith("%*", position):
+            return InputError("this `%*` block comment is not closed: no `*%` follows",
+                              SourceLocation(path, line, column),
+                              notes=["close it with `*%`, or write `%` for a comment up to the end of the line"])
         hint = character_hint(character, UNICODE_OPERATORS)
         return InputError(f"unexpected character {character!r}", SourceLocation(path, line, column),
                           notes=[hint or "names are letters, digits, _ and '; comments start with %"])

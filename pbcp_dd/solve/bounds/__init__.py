@@ -32,7 +32,7 @@ from .initial import (
     mdp_upper,
     symbolic_start,
 )
-from .lower import CHUNK_ENTRIES, FLOOR, AlphaSet, LowerBound, Rows, Vector
+from .lower import CHUNK_ENTRIES, FLOOR, AlphaSet, LowerBound, Rows, Vector, column_argmax
 from .projection import along, backproject, observed_reachable, plain_successor
 from .upper import PointSet, UpperBound
 
@@ -51,6 +51,7 @@ __all__ = [
     "Vector",
     "along",
     "backproject",
+    "column_argmax",
     "initial_bounds",
     "mdp_upper",
     "observed_reachable",

@@ -40,6 +40,15 @@ with the number of vectors or points (a model with 10^5 hidden states keeps 5 ro
 chunk, the dialog domain hundreds)."""
 
 
+def column_argmax(values: np.ndarray) -> np.ndarray:
+    """``np.argmax(values, axis=0)`` (the first maximum of each column) for a 2-d array, four
+    times faster at thousands of rows: numpy's argmax goes down a column number by number,
+    its max and comparison take whole rows at a time."""
+    if values.shape[0] <= 1:
+        return np.zeros(values.shape[1], dtype=np.intp)
+    return np.argmax(values == values.max(axis=0), axis=0)
+
+
 class Rows:
     """Append-only rows of a fixed width, in chunks of at most :data:`CHUNK_ENTRIES`."""
 
