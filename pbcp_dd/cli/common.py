@@ -39,11 +39,21 @@ def write_file(writer: Callable[[TextIO], None], output: str, encoding: str) -> 
         writer(sys.stdout)
         return
     target = Path(output)
+    if target.is_symlink() and target.exists():
+        target = target.resolve()  # write what the link points to, and keep the link
     directory = target.parent if str(target.parent) else Path(".")
     if not directory.is_dir():
         raise UsageError(f"cannot write {output!r}: the directory {str(directory)!r} does not exist")
     if target.is_dir():
         raise UsageError(f"cannot write {output!r}: it is a directory", notes=["give a file name, e.g. -o model.pomdpx"])
+    if target.exists() and not target.is_file():
+        # a device or a named pipe (/dev/stdout, a FIFO): written in place, never replaced
+        try:
+            with open(target, "w", encoding=encoding, errors="xmlcharrefreplace") as out:
+                writer(out)
+        except OSError as error:
+            raise UsageError(f"cannot write {output!r}: {error.strerror or error}") from None
+        return
     try:
         handle, temporary = tempfile.mkstemp(prefix=f".{target.name}.", dir=directory)
     except OSError as error:

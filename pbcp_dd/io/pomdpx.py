@@ -347,6 +347,9 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
     except ValueError:
         raise FormatError(f"<Discount> holds {discount_text!r}, not a number", at(discount_element),
                           notes=["for example <Discount>0.95</Discount>"]) from None
+    if not 0.0 <= discount <= 1.0:
+        raise FormatError(f"the discount {discount_text} is not in [0, 1]", at(discount_element),
+                          notes=["a discount is a number from 0 to 1, for example <Discount>0.95</Discount>"])
     variable_element = need(root, "Variable")
     state_vars: list[Variable] = []
     prev_name: dict[str, str] = {}
