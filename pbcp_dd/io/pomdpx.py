@@ -510,6 +510,11 @@ def expected_over_observations(values: npt.NDArray[np.float64], tokens: Sequence
     return Table(tuple(result_parents), folded, None)
 
 
+MAX_VALUES = 1_000_000
+"""Most values a <NumValues> may declare (a table over 10^8 values took the reader past 6 GB
+before it found the first wrong entry), as the `.pomdp` reader's counts."""
+
+
 def _values(element: ET.Element, at: Callable[[ET.Element], SourceLocation], prefix: str) -> list[str]:
     """The values of a variable: its <ValueEnum>, or for <NumValues>n</NumValues> the names
     SARSOP's parser gives them (prefix s for states, a for actions, o for observations)."""
@@ -522,6 +527,11 @@ def _values(element: ET.Element, at: Callable[[ET.Element], SourceLocation], pre
         if not text.isdigit() or int(text) < 1:
             raise FormatError(f"<NumValues> of {element.get('vname') or element.get('vnamePrev')} "
                               f"must be a positive integer, not {text!r}", at(count))
+        if int(text) > MAX_VALUES:
+            raise FormatError(f"<NumValues> of {element.get('vname') or element.get('vnamePrev')} is {int(text):,}, "
+                              f"more than the {MAX_VALUES:,} values a variable may have", at(count),
+                              notes=["every value of a variable gets a name and a row in each of its tables; "
+                                     "split a large quantity into several variables (digits, coordinates)"])
         return [f"{prefix}{i}" for i in range(int(text))]
     raise FormatError(f"variable {element.get('vname') or element.get('vnamePrev')} has no values", at(element),
                       notes=["give them as <ValueEnum>v1 v2 ...</ValueEnum> or <NumValues>n</NumValues>"])

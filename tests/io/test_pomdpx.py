@@ -131,6 +131,8 @@ READER_ERRORS = [
     ("<pomdpx>", FormatError, "not well-formed XML"),
     ("<model/>", FormatError, "the root element is <model>, not <pomdpx>"),
     (GENERAL.replace("<Discount>0.95</Discount>", ""), FormatError, "missing <Discount>"),
+    (GENERAL.replace("<NumValues>2</NumValues>", "<NumValues>100000000</NumValues>"), FormatError,
+     "<NumValues> of tiger_0 is 100,000,000, more than the 1,000,000 values a variable may have"),
     (GENERAL.replace("<Discount>0.95</Discount>", "<Discount>-0.1</Discount>"), FormatError,
      r"general.pomdpx:3:1: error: the discount -0.1 is not in \[0, 1\]"),
     (GENERAL.replace("<Discount>0.95</Discount>", "<Discount>nan</Discount>"), FormatError,

@@ -91,3 +91,48 @@ def test_a_model_without_actions(form: str) -> None:
     model = _no_actions_flat() if form == "flat" else dataclasses.replace(factored(TIGER_PBCP), actions=())
     with pytest.raises(ModelError, match="no actions"):
         solve(model)
+
+
+def coupled_bits(n: int) -> str:
+    """POMDPX text: n hidden bits, uniform at the start, each next bit the xor of itself and
+    its neighbour's (a ring: one belief block of 2^n states)."""
+    states = "".join(f'<StateVar vnamePrev="b{i}_0" vnameCurr="b{i}_1" fullyObs="false"><NumValues>2</NumValues>'
+                     "</StateVar>" for i in range(n))
+    initial = "".join(f"<CondProb><Var>b{i}_0</Var><Parent>null</Parent><Parameter type=\"TBL\"><Entry>"
+                      "<Instance>-</Instance><ProbTable>0.5 0.5</ProbTable></Entry></Parameter></CondProb>"
+                      for i in range(n))
+    transitions = "".join(
+        f"<CondProb><Var>b{i}_1</Var><Parent>b{i}_0 b{(i + 1) % n}_0</Parent><Parameter type=\"TBL\">"
+        "<Entry><Instance>s0 s0 -</Instance><ProbTable>1 0</ProbTable></Entry>"
+        "<Entry><Instance>s1 s1 -</Instance><ProbTable>1 0</ProbTable></Entry>"
+        "<Entry><Instance>s0 s1 -</Instance><ProbTable>0 1</ProbTable></Entry>"
+        "<Entry><Instance>s1 s0 -</Instance><ProbTable>0 1</ProbTable></Entry></Parameter></CondProb>"
+        for i in range(n))
+    return (f'<?xml version="1.0"?><pomdpx version="0.1"><Discount>0.9</Discount><Variable>{states}'
+            '<ObsVar vname="o"><NumValues>1</NumValues></ObsVar><ActionVar vname="a"><NumValues>1</NumValues>'
+            '</ActionVar><RewardVar vname="r"/></Variable>'
+            f"<InitialStateBelief>{initial}</InitialStateBelief><StateTransitionFunction>{transitions}"
+            "</StateTransitionFunction><ObsFunction><CondProb><Var>o</Var><Parent>a</Parent><Parameter type=\"TBL\">"
+            "<Entry><Instance>* -</Instance><ProbTable>1</ProbTable></Entry></Parameter></CondProb></ObsFunction>"
+            "<RewardFunction><Func><Var>r</Var><Parent>b0_0</Parent><Parameter type=\"TBL\"><Entry>"
+            "<Instance>-</Instance><ValueTable>0 1</ValueTable></Entry></Parameter></Func></RewardFunction></pomdpx>")
+
+
+def test_a_start_over_too_many_coupled_hidden_states_is_refused_at_once() -> None:
+    """2^40 coupled states held 6 GB and no message after 200 s: the initial support is now
+    counted as it grows, against the dense limit of the solver."""
+    import time
+
+    from pbcp_dd.io.pomdpx import read_pomdpx
+    from pbcp_dd.model.access.data import HIDDEN_LIMIT
+
+    model = read_pomdpx(coupled_bits(40), "ring.pomdpx")
+    started = time.process_time()
+    message = message_of(ModelError, lambda: planning_model(model))
+    assert message.startswith(f"error: the initial belief gives more than {HIDDEN_LIMIT:,} hidden states a positive "
+                              "probability, more than the solver keeps dense vectors for")
+    assert "1.1e+12 states" in message
+    assert time.process_time() - started < 60
+    small = solve(read_pomdpx(coupled_bits(3), "ring.pomdpx"), precision=1e-3)
+    # b0 uniform over 8 states, reward 1 when b0 = s1; the ring keeps half the mass there
+    assert small.lower <= 5.0 + 1e-6 and small.upper >= 5.0 - 1e-6

@@ -113,9 +113,13 @@ class ReachableSource(FactoredSource):
                     factor = restrict(self._initial_table[name], where)
                     for value in np.nonzero(factor.values)[0]:
                         grown.append(({**assignment, name: int(value)}, q * float(factor.values[value])))
-                if len(grown) > REACHABLE_LIMIT:
-                    raise ModelError(f"the initial belief has more than {REACHABLE_LIMIT:,} hidden states with "
-                                     "positive probability: too many for the solver")
+                    if len(grown) > HIDDEN_LIMIT:  # checked as it grows: it doubles with each variable
+                        raise ModelError(
+                            f"the initial belief gives more than {HIDDEN_LIMIT:,} hidden states a positive "
+                            f"probability, more than the solver keeps dense vectors for",
+                            notes=[f"the hidden variables' product has {int(np.prod(self._hsizes, dtype=np.float64)):.3g} "
+                                   "states; belief blocks (independent groups of hidden variables) would keep the "
+                                   "vectors small, but here the variables are coupled"])
                 partial = grown
             weights: dict[int, float] = {}
             for assignment, q in partial:
@@ -195,6 +199,7 @@ class ReachableSource(FactoredSource):
             seen.setdefault(x, set()).update(weights)
             frontier.setdefault(x, set()).update(weights)
         total = sum(len(v) for v in seen.values())
+        hidden: set[int] = set().union(*seen.values())
         while frontier:
             x, ys = frontier.popitem()
             states = np.array(sorted(ys), dtype=np.int64)
@@ -209,6 +214,13 @@ class ReachableSource(FactoredSource):
                         seen[x2].update(new)
                         frontier.setdefault(x2, set()).update(new)
                         total += len(new)
+                        hidden.update(new)
+                        if len(hidden) > HIDDEN_LIMIT:
+                            raise ModelError(
+                                f"more than {HIDDEN_LIMIT:,} hidden states are reachable from b0, more than the "
+                                "solver keeps dense vectors for",
+                                notes=["the hidden variables' product has "
+                                       f"{int(np.prod(self._hsizes, dtype=np.float64)):.3g} states"])
                         if total > REACHABLE_LIMIT:
                             raise ModelError(f"more than {REACHABLE_LIMIT:,} (observed, hidden) states are reachable "
                                              "from b0: the model is too large for the solver")
