@@ -34,3 +34,15 @@ symbolic) → ``io`` (writers, readers) → ``cli``.
 """
 
 __version__ = "0.1.0"
+
+_STAGES = frozenset({"cli", "compile", "diagrams", "ground", "interop", "io", "lang", "model", "solve"})
+
+
+def __getattr__(name: str) -> object:
+    """The stages load when first used (``import pbcp_dd; pbcp_dd.solve.solve(...)``): the
+    package itself imports nothing heavy (clingo, dd, scipy)."""
+    if name in _STAGES:
+        import importlib
+
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

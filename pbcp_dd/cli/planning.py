@@ -158,6 +158,9 @@ def simulate_command(arguments: argparse.Namespace) -> int:
         if "=" not in text:
             raise UsageError(f"--start {text!r} is not CONSTANT=VALUE", notes=["for example --start ItemReq=coke"])
         constant, value = text.split("=", 1)
+        if constant.strip() in start and start[constant.strip()] != value.strip():
+            raise UsageError(f"--start gives {constant.strip()} two values, {start[constant.strip()]} and "
+                             f"{value.strip()}", notes=["fix each constant once"])
         start[constant.strip()] = value.strip()
     planning, policy = _policy_for(arguments)
     result = simulate(planning, policy, trials=arguments.trials, steps=arguments.steps, seed=arguments.seed,

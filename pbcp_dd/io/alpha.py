@@ -20,6 +20,7 @@ observable variables (pomdp-solve's models are flat): others are refused with a 
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
 
@@ -60,6 +61,7 @@ def read_alpha_text(text: str, model: PlanningModel, path: str = "<alpha>") -> A
         return f"{path}:{line}:{offset - line_starts[line - 1] + 1}"
 
     tokens = list(_TOKEN.finditer(text))
+    _check_line_layout(text, n, where)
     if not tokens:
         raise FormatError(f"{path}:1:1: the .alpha file holds no vectors",
                           notes=["pomdp-solve writes each vector as its action, then one number per state"])
@@ -95,6 +97,21 @@ def read_alpha_text(text: str, model: PlanningModel, path: str = "<alpha>") -> A
         vectors.append(reordered)
         actions.append(action)
     return AlphaVectorPolicy(model, {0: np.stack(vectors)}, {0: np.array(actions, dtype=np.int64)})
+
+
+def _check_line_layout(text: str, n: int, where: Callable[[int], str]) -> None:
+    """Where the file has pomdp-solve's layout (the action alone on a line, the vector on the
+    next), a vector of another length is named as such: read as one stream of numbers, its
+    extra or missing numbers would shift every action after it."""
+    lines = [(m.start(), m.group(0).split()) for m in re.finditer(r"[^\n]*\S[^\n]*", text)]
+    if len(lines) < 2 or len(lines) % 2 or not all(
+            len(head) == 1 and re.fullmatch(r"[+-]?\d+", head[0]) for _, head in lines[::2]):
+        return
+    for k, (offset, numbers) in enumerate(lines[1::2]):
+        if len(numbers) != n:
+            raise FormatError(f"{where(offset)}: vector {k + 1} has {len(numbers)} number{'' if len(numbers) == 1 else 's'}; "
+                              f"the model has {n} states",
+                              notes=["was the policy computed for this model?"])
 
 
 def load_alpha(path: str | Path, model: PlanningModel) -> AlphaVectorPolicy:

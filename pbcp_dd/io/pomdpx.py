@@ -355,8 +355,23 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
     prev_name: dict[str, str] = {}
     curr_name: dict[str, str] = {}
     notes: list[str] = []
+    declared: dict[str, str] = {}  # every variable name, with what declared it
+
+    def declare(name: str, what: str, element: ET.Element) -> None:
+        if name in declared:
+            raise FormatError(f"the name {name!r} is declared twice: as {declared[name]} and as {what}", at(element),
+                              notes=["state (vnamePrev, vnameCurr), observation, action and reward variables "
+                                     "need names of their own"])
+        declared[name] = what
+
     for element in variable_element.findall("StateVar"):
         values = _values(element, at, "s")
+        if element.get("vnamePrev", "") == element.get("vnameCurr", ""):
+            raise FormatError(f"a state variable has vnamePrev and vnameCurr both {element.get('vnamePrev', '')!r}",
+                              at(element), notes=["the two time slices need two names, e.g. vnamePrev=\"x_0\" "
+                                                  "vnameCurr=\"x_1\""])
+        declare(element.get("vnamePrev", ""), "the vnamePrev of a state variable", element)
+        declare(element.get("vnameCurr", ""), "the vnameCurr of a state variable", element)
         flag = element.get("fullyObs")
         if flag not in (None, "true", "false"):
             notes.append(f"{at(element)}: fullyObs=\"{flag}\" is read as false (as SARSOP does); "
@@ -368,13 +383,19 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
         curr_name[current] = name
         state_vars.append(Variable(name, tuple(values), (name,), tuple((v,) for v in values),
                                    element.get("fullyObs") == "true"))
-    obs_vars = [Variable(e.get("vname", ""), tuple(_values(e, at, "o")), (e.get("vname", ""),),
-                         tuple((v,) for v in _values(e, at, "o"))) for e in variable_element.findall("ObsVar")]
+    obs_vars = []
+    for e in variable_element.findall("ObsVar"):
+        declare(e.get("vname", ""), "an observation variable", e)
+        obs_values = tuple(_values(e, at, "o"))
+        obs_vars.append(Variable(e.get("vname", ""), obs_values, (e.get("vname", ""),), tuple((v,) for v in obs_values)))
     action_elements = variable_element.findall("ActionVar")
     if len(action_elements) != 1:
         raise FormatError(f"pbcp-dd reads models with exactly one action variable, not {len(action_elements)}",
                           at(action_elements[1] if action_elements else variable_element))
     action_var = action_elements[0].get("vname", "")
+    declare(action_var, "the action variable", action_elements[0])
+    for e in variable_element.findall("RewardVar"):
+        declare(e.get("vname", ""), "a reward variable", e)
     actions = tuple(_values(action_elements[0], at, "a"))
     domains: dict[str, tuple[str, ...]] = {action_var: actions}
     for v in state_vars:
@@ -408,8 +429,15 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
         if element is None:
             return []
         result = []
+        rewarded: set[str] = set()
         for item in element.findall(tag):
             var = (need(item, "Var").text or "").strip()
+            if child_kind == "reward":
+                if var in rewarded:
+                    raise FormatError(f"a second <Func> for the reward variable {var!r}", at(item),
+                                      notes=["each reward variable has one function (SARSOP refuses this too); "
+                                             "declare another <RewardVar> for a reward to be added"])
+                rewarded.add(var)
             table_at.setdefault((section, curr_name.get(var, prev_name.get(var, var))), at(item))
             parameter = need(item, "Parameter")
             kind = parameter.get("type", "TBL")
@@ -520,7 +548,12 @@ def _values(element: ET.Element, at: Callable[[ET.Element], SourceLocation], pre
     SARSOP's parser gives them (prefix s for states, a for actions, o for observations)."""
     enum = element.find("ValueEnum")
     if enum is not None:
-        return (enum.text or "").split()
+        names = (enum.text or "").split()
+        if len(set(names)) < len(names):
+            twice = next(v for i, v in enumerate(names) if v in names[:i])
+            raise FormatError(f"the value {twice!r} is given twice for {element.get('vname') or element.get('vnamePrev')}",
+                              at(enum), notes=["the values of a variable are distinct names (SARSOP refuses this too)"])
+        return names
     count = element.find("NumValues")
     if count is not None:
         text = (count.text or "").strip()

@@ -36,6 +36,8 @@ class Estimate:
         return Estimate(mean, half)
 
     def __str__(self) -> str:
+        if not math.isfinite(self.half_width):
+            return f"{self.mean:.4f} (one trial: no confidence interval)"
         return f"{self.mean:.4f} ± {self.half_width:.4f}"
 
 
@@ -124,7 +126,10 @@ def simulate(model: PlanningModel, policy: AlphaVectorPolicy, *, trials: int = 1
         for b, block in enumerate(belief.blocks):
             p = block * masks[b] if b in masks else block
             if p.sum() <= 0:
-                raise UsageError("the fixed start values have probability 0 in b0")
+                fixed = ", ".join(f"{c}={v}" for c, v in (start or {}).items())
+                raise UsageError(f"the initial belief gives {fixed} probability 0: no start state has these values",
+                                 notes=["--start fixes values that b0 makes possible (the paper fixed the requested "
+                                        "item)"])
             values.append(int(rng.choice(len(p), p=p / p.sum())))
         y = int(np.ravel_multi_index(tuple(values), model.block_shape)) if model.blocks else 0
         total = 0.0

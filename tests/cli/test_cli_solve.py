@@ -184,6 +184,8 @@ ERRORS = [
      "error: 'Tiger' is not a state constant of the model"),
     (["simulate", "tiger.pomdpx", "--policy", "tiger.policy", "--start", "TigerPosition=left", "--start", "A=b"],
      "error: 'A' is not a state constant of the model"),
+    (["simulate", "tiger.pomdpx", "--policy", "tiger.policy", "--start", "TigerPosition=left", "--start",
+      "TigerPosition=right"], "error: --start gives TigerPosition two values, left and right"),
     (["simulate", "tiger.pomdpx", "--policy", "tiger.policy", "--start", "TigerPosition=middle"],
      "error: 'middle' is not a value of TigerPosition"),
     (["simulate", "tiger.pomdpx", "--policy", "tiger.policy", "--trials", "0"], "error: --trials must be at least 1, not 0"),

@@ -56,7 +56,9 @@ def read_policy_text(text: str, model):
 
 @pytest.mark.parametrize(("text", "message"), [
     ("", "p.alpha:1:1: the .alpha file holds no vectors"),
-    ("0\n1.0 2.0\n\n1\n3.0\n", "p.alpha:6:1: vector 2 ends after 1 of its 2 numbers"),
+    ("0\n1.0 2.0\n\n1\n3.0\n", "p.alpha:5:1: vector 2 has 1 number; the model has 2 states"),
+    ("0\n1.0 2.0 3.0\n\n1\n3.0 4.0 5.0\n", "p.alpha:2:1: vector 1 has 3 numbers; the model has 2 states"),
+    ("0 1.0\n2.0 1\n3.0\n", "p.alpha:4:1: vector 2 ends after 1 of its 2 numbers"),
     ("0\n1.0 2.0\n\nx\n3.0 4.0\n", "p.alpha:4:1: expected the action of vector 2 (an integer), found 'x'"),
     ("0\n1.0 2.0\n\n1.5 3.0 4.0\n", "p.alpha:4:1: expected the action of vector 2 (an integer), found '1.5'"),
     ("2\n1.0 2.0\n", "p.alpha:1:1: vector 1 has action 2; the model has 2 actions (0 to 1)"),

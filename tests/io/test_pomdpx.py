@@ -131,6 +131,14 @@ READER_ERRORS = [
     ("<pomdpx>", FormatError, "not well-formed XML"),
     ("<model/>", FormatError, "the root element is <model>, not <pomdpx>"),
     (GENERAL.replace("<Discount>0.95</Discount>", ""), FormatError, "missing <Discount>"),
+    (GENERAL.replace("listen ol or", "listen ol listen"), FormatError, "the value 'listen' is given twice for act"),
+    (GENERAL.replace('vnameCurr="tiger_1"', 'vnameCurr="tiger_0"'), FormatError,
+     "a state variable has vnamePrev and vnameCurr both 'tiger_0'"),
+    (GENERAL.replace('<ObsVar vname="obs">', '<ObsVar vname="tiger_1">'), FormatError,
+     "the name 'tiger_1' is declared twice: as the vnameCurr of a state variable and as an observation variable"),
+    (GENERAL.replace("</Func></RewardFunction>", "</Func><Func><Var>r</Var><Parent>act</Parent><Parameter "
+                     'type="TBL"><Entry><Instance>-</Instance><ValueTable>1 1 1</ValueTable></Entry></Parameter>'
+                     "</Func></RewardFunction>"), FormatError, "a second <Func> for the reward variable 'r'"),
     (GENERAL.replace("<NumValues>2</NumValues>", "<NumValues>100000000</NumValues>"), FormatError,
      "<NumValues> of tiger_0 is 100,000,000, more than the 1,000,000 values a variable may have"),
     (GENERAL.replace("<Discount>0.95</Discount>", "<Discount>-0.1</Discount>"), FormatError,

@@ -156,3 +156,17 @@ def test_a_fixed_start_on_a_flat_model() -> None:
     solution = solve(model, precision=0.1)
     result = simulate(model, solution.policy, trials=20, steps=5, seed=0, start={"TigerPosition": "left"})
     assert result.trials == 20
+
+
+def test_a_fixed_start_of_a_hidden_value_that_b0_excludes_is_named() -> None:
+    from tests.solve.models import flat_pomdp
+
+    stay = [[1, 0], [0, 1]]
+    model = planning_model(flat_pomdp([stay], [[[1.0], [1.0]]], [[1, 0]], [1.0, 0.0], 0.9))
+    solution = solve(model, precision=0.01)
+    with pytest.raises(UsageError) as caught:
+        simulate(model, solution.policy, trials=5, start={"S": "s1"})
+    assert str(caught.value).splitlines()[0] == \
+        "error: the initial belief gives S=s1 probability 0: no start state has these values"
+    one = simulate(model, solution.policy, trials=1, steps=3)
+    assert str(one.discounted) == "2.7100 (one trial: no confidence interval)"

@@ -126,8 +126,13 @@ class _Reader:
         while (token := self.peek()) is not None and token in (
             "discount", "values", "states", "actions", "observations",
         ):
+            where = self.here(0)
             self.take()
             self.expect_colon()
+            if token in seen:
+                raise FormatError(f"{token}: is given twice in the preamble", where,
+                                  notes=["each of discount:, values:, states:, actions: and observations: "
+                                         "is given once"])
             seen.add(token)
             if token == "discount":
                 self.discount = self.number()
@@ -273,7 +278,7 @@ class _Reader:
         n_s = len(self.states)
         token = self.take("`:`, include or exclude")
         if token in ("include", "exclude"):
-            where = self.here()
+            where = self.here(0)
             self.expect_colon()
             chosen = []
             while (nxt := self.peek()) is not None and (
