@@ -153,7 +153,7 @@ def _policy_for(arguments: argparse.Namespace) -> tuple[Any, Any]:
 def simulate_command(arguments: argparse.Namespace) -> int:
     from ..solve import simulate
 
-    start = {}
+    start: dict[str, str] = {}
     for text in arguments.start:
         if "=" not in text:
             raise UsageError(f"--start {text!r} is not CONSTANT=VALUE", notes=["for example --start ItemReq=coke"])
