@@ -549,8 +549,11 @@ def _values(element: ET.Element, at: Callable[[ET.Element], SourceLocation], pre
     enum = element.find("ValueEnum")
     if enum is not None:
         names = (enum.text or "").split()
-        if len(set(names)) < len(names):
-            twice = next(v for i, v in enumerate(names) if v in names[:i])
+        seen: set[str] = set()
+        for twice in names:
+            if twice not in seen:
+                seen.add(twice)
+                continue
             raise FormatError(f"the value {twice!r} is given twice for {element.get('vname') or element.get('vnamePrev')}",
                               at(enum), notes=["the values of a variable are distinct names (SARSOP refuses this too)"])
         return names
