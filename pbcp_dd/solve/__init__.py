@@ -94,20 +94,34 @@ def solve(
                     policy=policy, model=planning, history=tuple(run.history))
 
 
+EXTRACTION_ENTRIES = 2 * 10**9
+"""Beliefs times vectors times hidden states beyond which the policy keeps each belief's
+recorded best vector instead of comparing every belief with every vector again (a second
+or so of numpy work: at 600,000 beliefs and 20,000 vectors that comparison took a minute
+past the timeout)."""
+
+
 def extract_policy(run: SolverRun) -> AlphaVectorPolicy:
     """The alpha vectors that are best at some belief of the search graph (the others
     cannot change the action anywhere the search has been), per observed value, with the
     vectors their policies continue with: the greedy policy of the set then earns at least
     the set's value at every belief (see :mod:`.bounds.lower`)."""
     lower = run.lower
+    run.refresh_roots()
     by_x: dict[int, list[Belief]] = {}
+    recorded: dict[int, set[int]] = {}
     for node in run.nodes.values():
         by_x.setdefault(node.belief.x, []).append(node.belief)
+        recorded.setdefault(node.belief.x, set()).add(node.alpha)
     best: dict[int, set[int]] = {}
     for x, alphas in lower.sets.items():
         active = alphas.active
         beliefs = by_x.get(x, [])
-        if beliefs and len(active) > 1:
+        if len(beliefs) * len(active) * run.model.n_hidden > EXTRACTION_ENTRIES:
+            # past the budget, each belief's best vector as last refreshed (the policy stays
+            # certified: the closure below keeps what those vectors continue with)
+            best[x] = recorded[x] | set(range(max(0, alphas.size - 32), alphas.size)) & {int(i) for i in active}
+        elif beliefs and len(active) > 1:
             keep: set[int] = set()
             for start in range(0, len(beliefs), 64):
                 joints = np.stack([b.joint() for b in beliefs[start:start + 64]])

@@ -216,6 +216,10 @@ class SolverRun:
             face.leaf_bounded = False
             self.information.leaf_bound(face)
 
+    def refresh_roots(self) -> None:
+        """Bring the start beliefs' bounds (and best vectors) up to date."""
+        self._refresh_many([node for _, node in self.roots])
+
     def bounds(self) -> tuple[float, float]:
         lower = sum(p * n.lb for p, n in self.roots)
         upper = sum(p * n.ub for p, n in self.roots)

@@ -54,6 +54,19 @@ def test_the_policy_is_at_most_its_own_backup_where_it_goes(files) -> None:
     assert worst_shortfall(solution) <= 1e-9 * max(1.0, abs(solution.lower))
 
 
+def test_the_policy_of_a_large_search_keeps_its_guarantee(monkeypatch) -> None:
+    """Past its budget, the policy keeps each belief's recorded best vector instead of
+    comparing every belief with every vector: still at most its own backup, and the
+    reported lower bound is its value at b0."""
+    import pbcp_dd.solve as solve_package
+
+    monkeypatch.setattr(solve_package, "EXTRACTION_ENTRIES", 0)
+    solution = solve(factored(*BUSY, discount=0.95), options=SolverOptions(precision=1e-6, max_trials=300))
+    assert worst_shortfall(solution) <= 1e-9 * max(1.0, abs(solution.lower))
+    start = initial_beliefs(solution.model)
+    assert sum(p * solution.policy.value(b) for p, b in start) == pytest.approx(solution.lower, abs=1e-12)
+
+
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(factored_pomdps())
 def test_generated_policies_are_at_most_their_own_backup(model) -> None:
