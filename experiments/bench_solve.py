@@ -60,6 +60,8 @@ CASES = [
     Case("dialog-2i2p2r", "dialog:2i2p2r", 0.9, 0.1, 120, "gap 0.1 in <= 1.6 s (10x faster than SARSOP)", 1.6),
     Case("dialog-4i3p2r", "dialog:4i3p2r", 0.9, 0.1, 600, "gap 0.1 in <= 120 s", 120),
     Case("dialog-10i10p10r", "dialog:10i10p10r", 0.9, 0.1, 600, "gap 0.1 in <= 10 min, no |S|^2 array", 600),
+    Case("room-10", "room:10", 0.9, 0.1, 120,
+         "10i10p10r with the item and person known (10 rooms, 11 states): its smallest part, gap 0.1"),
     Case("rocksample-7-8", "sarsop:RockSample_7_8.pomdpx", 0.95, 1e-3, 60,
          "bounds after 60 s beside SARSOP's; LB within 5% of SARSOP's"),
     Case("aloha-10max", "pomdp-solve:aloha-10max.POMDP", None, 1e-3, 60,
@@ -108,6 +110,10 @@ def model_file(case: Case, directory: Path) -> Path | None:
                         "-c", f"n_items={items}", "-c", f"n_persons={persons}", "-c", f"n_rooms={rooms}",
                         "--discount", str(case.discount), "--factored", "-o", str(path), "-q"], check=True)
         return path
+    if kind == "room":
+        path = directory / f"room-{argument}.pomdp"
+        path.write_text(room_only(int(argument), case.discount or 0.9))
+        return path
     if kind == "large":
         sys.path.insert(0, str(ROOT))
         from pbcp_dd.io.pomdpx import save_pomdpx
@@ -117,6 +123,44 @@ def model_file(case: Case, directory: Path) -> Path | None:
         save_pomdpx(large_model(), path)
         return path
     raise ValueError(case.source)
+
+
+def room_only(rooms: int, discount: float) -> str:
+    """The busy dialog's face with the item and the person known, as a flat .pomdp: only the
+    room is uncertain (uniform); WhichRoom (cost 4) hears the right room with odds 8 : 1
+    against each wrong one, ConfirmRoom(r) (cost 2) is answered right with probability 0.8,
+    Deliver(r) earns 20 in the right room and -30 in a wrong one and ends the dialog (then
+    nothing earns or costs anything).  Every face of 10i10p10r with two blocks known is this
+    problem, so the 10-minute target needs it solved to well within 0.1."""
+    states = [f"r{i}" for i in range(rooms)] + ["done"]
+    actions = ["which"] + [f"confirm{i}" for i in range(rooms)] + [f"deliver{i}" for i in range(rooms)]
+    lines = [f"discount: {discount}", "values: reward", "states: " + " ".join(states),
+             "actions: " + " ".join(actions),
+             "observations: " + " ".join([f"heard{i}" for i in range(rooms)] + ["yes", "no", "none"]),
+             "start: " + " ".join([repr(1 / rooms)] * rooms + ["0"])]
+    for a in actions:
+        target = "done" if a.startswith("deliver") else None
+        lines += [f"T: {a} : {s} : {target or s} 1" for s in states]
+    odds = rooms - 1 + 8
+    for a in actions:
+        for s2 in states:
+            if s2 == "done" or a.startswith("deliver"):
+                lines.append(f"O: {a} : {s2} : none 1")
+            elif a == "which":
+                lines += [f"O: {a} : {s2} : heard{j} {(8 if f'r{j}' == s2 else 1) / odds!r}" for j in range(rooms)]
+            else:
+                right = a[len("confirm"):] == s2[1:]
+                lines += [f"O: {a} : {s2} : yes {0.8 if right else 0.2}", f"O: {a} : {s2} : no {0.2 if right else 0.8}"]
+    for a in actions:
+        for s in states:
+            if a == "which":
+                r = -4
+            elif a.startswith("confirm"):
+                r = -2
+            else:
+                r = 0 if s == "done" else (20 if a[len("deliver"):] == s[1:] else -30)
+            lines.append(f"R: {a} : {s} : * : * {r}")
+    return "\n".join(lines) + "\n"
 
 
 _CHILD = """
