@@ -202,8 +202,6 @@ CASES = [
      "{path}:12:48: error: undeclared name 'Lefft'\n  note: did you mean Left?\n  note: declare it as an object, constant, variable or parameter"),
     ('variable-two-sorts', ':- variables d :: boolean.', {},
      "{path}:12:14: error: the variable d is declared again, now over boolean (before: door)\n  note: give each variable one sort; declare another name, e.g. d'"),
-    ('fraction-arithmetic', '!:- parameters price = 0.5.\n:- sorts level.\n:- objects 0..3 :: level.\n:- constants L :: inertialFluent(level); A :: exogenousAction.\n:- variables n :: level.\nreward price * n after A & L = n.', {},
-     '{path}:6:8: error: 1/2 is not an integer, and arithmetic with variables is integer arithmetic\n  note: use integer parameters where variables are involved (scale the values, e.g. prices in cents)'),
     ('object-na', '!:- sorts element.\n:- objects Na, K :: element.', {},
      '{path}:2:12: error: the object Na would be the clingo name na, the value NA of observation constants\n  note: rename the object (for instance Na1)'),
     ('object-m', '!:- sorts size.\n:- objects S, M, L :: size.', {},

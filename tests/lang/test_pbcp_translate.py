@@ -197,3 +197,43 @@ def test_the_text_is_the_program_the_grounder_gets(paths: list[Path]) -> None:
     assert [(r.index, r.weight, r.text, r.probability) for r in read.soft_rules] == \
         [(r.index, r.weight, r.text, r.probability) for r in program.soft_rules]
     assert len(program.statements) > 10 and program.soft_rules
+
+
+REWARD_TABLES = """\
+:- parameters price = 0.5, cost(1) = 2, cost(2) = 5, cost(3) = 1/4.
+:- sorts level.
+:- objects 1..3 :: level.
+:- constants L :: inertialFluent(level); Go(level) :: exogenousAction.
+:- variables n, n' :: level.
+noconcurrency.
+caused L = n after Go(n).
+reward -cost(n) after Go(n).
+reward price * n if L = n.
+reward 1 / n after L = n & Go(n') where n != n'.
+"""
+
+
+@pytest.mark.parametrize("method", ["symbolic", "enumerate"])
+def test_rewards_with_tables_and_fractions_of_variables(tmp_path: Path, method: str) -> None:
+    """Rewards that clingo's integer arithmetic cannot compute (a table, a fraction, a
+    division) are computed exactly by the translator for every binding of their variables."""
+    from fractions import Fraction
+
+    from pbcp_dd.compile import compile_flat
+    from pbcp_dd.frontend import load_program
+
+    path = tmp_path / "levels.pbcp"
+    path.write_text(REWARD_TABLES)
+    model = compile_flat(load_program([path]), 0.9, method=method)
+    reward = model.expected_reward_a_s()
+    cost = {1: Fraction(2), 2: Fraction(5), 3: Fraction(1, 4)}
+    for a, action in enumerate(model.actions):
+        for s, state in enumerate(model.states):
+            level = int(dict(state)["L"])
+            expected = Fraction(0)
+            if action.startswith("Go"):
+                target = int(action.split("(")[1].rstrip(")"))
+                expected = -cost[target] + Fraction(1, 2) * target + (Fraction(1, level) if target != level else 0)
+            else:
+                expected = Fraction(1, 2) * level
+            assert reward[a, s] == pytest.approx(float(expected), abs=1e-12), (action, state)

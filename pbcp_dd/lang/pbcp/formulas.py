@@ -14,12 +14,20 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 
-from ...errors import AssumptionViolation
+from ...errors import AssumptionViolation, PbcpError
 from ..hints import did_you_mean
 from ..source import Span, located_error
 from . import rules, syntax
-from .expressions import computed_here, distinct, evaluate, holds, mentions_variables, referenced
-from .printer import format_condition
+from .expressions import (
+    computed_here,
+    distinct,
+    evaluate,
+    holds,
+    mentions_variables,
+    referenced,
+    variables_in,
+)
+from .printer import format_condition, format_expression
 from .symbols import BOOLEAN, ConstantInfo, PbcpKind, Symbols, Value
 from .written import clingo_name, known_note, number_text, shown_value, written_name
 
@@ -349,6 +357,43 @@ class Formulas:
                 return rules.Comparison("=" if operator == "!=" else "!=", rules.Ground("0"), rules.Ground("0"))
         return rules.Comparison(operator, self.expression(left, context), self.expression(right, context))
 
+    def tabulated_value(self, expression: syntax.Expression, context: Context) -> tuple[rules.Term, rules.Literal]:
+        """A reward that depends on variables through what clingo cannot compute (a table, a
+        function, a fraction): the translator evaluates it exactly for every binding of its
+        variables and gives clingo the values as facts; the term is the variable bound to the
+        value by the literal."""
+        symbols = self.symbols
+        names = variables_in(expression, symbols)
+        for name in names:
+            context.variables.setdefault(name, symbols.variables[name])
+        domains = [["t", "f"] if symbols.variables[n] == BOOLEAN else symbols.sorts.get(symbols.variables[n], [])
+                   for n in names]
+        span = getattr(expression, "span", context.span)
+        size = math.prod(len(d) for d in domains)
+        if size > _WHERE_LIMIT:
+            raise located_error(f"this reward would be evaluated for {size:,} bindings of {', '.join(names)}, more than "
+                                f"{_WHERE_LIMIT:,}", span,
+                                "rewards with tables or functions of variables are evaluated by the translator for "
+                                "every binding of their variables; give clingo integer arithmetic instead")
+        key = ("reward " + format_expression(expression), tuple(names))
+        predicate = self.where_tables.get(key)
+        if predicate is None:
+            predicate = f"{WHERE_PREDICATE}{len(self.where_tables)}"
+            self.where_tables[key] = predicate
+            self.where_facts.append(rules.Defined(predicate, len(names) + 1))
+            for values in itertools.product(*domains):
+                binding = dict(zip(names, values, strict=True))
+                try:
+                    value = evaluate(expression, symbols, binding)
+                except PbcpError as error:
+                    where = ", ".join(f"{n} = {v}" for n, v in binding.items())
+                    raise located_error(f"{error.message} (with {where})", span, *error.notes) from None
+                fact = rules.Atom(predicate, (*(value_term(v) for v in values), reward_term(value)))
+                self.where_facts.append(rules.Rule(fact, span=span))
+        value_variable = rules.Variable(f"{USER}_reward_{predicate}")
+        arguments = (*(rules.Variable(f"{USER}{n}") for n in names), value_variable)
+        return value_variable, rules.Literal(rules.Atom(predicate, arguments))
+
     def _tabulated(self, conditions: Sequence[syntax.Condition], context: Context) -> rules.Literal:
         """The last condition, with variables that clingo cannot compute (a function, a
         table, a power): the translator evaluates it for every binding of the variables of
@@ -431,6 +476,15 @@ def atom_of(predicate: str, arguments: Sequence[rules.Term], value: rules.Term |
 def sort_atom(sort: str, term: rules.Term) -> rules.Literal:
     """`pbcp_sort_SORT(term)`: the term is an object of the sort."""
     return rules.Literal(rules.Atom(f"pbcp_sort_{sort}", (term,)))
+
+
+def reward_term(value: Fraction) -> rules.Term:
+    """A reward as a utility atom holds it: an integer clingo can hold, else the exact string
+    (``"1/4"``, ``"3000000000"``)."""
+    if value.denominator == 1 and value.numerator in rules.CLINGO_INTEGERS:
+        return rules.Ground(str(value.numerator))
+    text = str(value.numerator) if value.denominator == 1 else f"{value.numerator}/{value.denominator}"
+    return rules.Ground(f'"{text}"')
 
 
 def value_term(value: Value) -> rules.Term:

@@ -30,7 +30,7 @@ import warnings
 from collections.abc import Iterator
 from fractions import Fraction
 
-from ...errors import AssumptionViolation, PbcpWarning
+from ...errors import AssumptionViolation, PbcpError, PbcpWarning
 from ..source import Span, located_error
 from . import rules
 from .distributions import Distributions
@@ -340,8 +340,8 @@ class Laws:
         context = Context("reward", law.span)
         bodies = self._bodies(law, context, rules.NEXT_STEP, rules.STEP)
         assert law.value is not None
-        value = self._reward_value(law.value, context)
-        for name in variables_in(law.value, self.symbols):
+        value, lookup = self._reward_value(law.value, context)
+        for name in variables_in(law.value, self.symbols) if lookup is None else ():
             sort = self.symbols.variables[name]
             objects = self.symbols.sorts.get(sort, []) if sort != BOOLEAN else ["t", "f"]
             if any(not isinstance(o, Fraction) for o in objects):
@@ -351,13 +351,22 @@ class Laws:
         identifier = next(self.utility_ids)
         variables = rules.Function("", tuple(rules.Variable(f"{USER}{name}") for name in context.variables))
         head = rules.Atom("utility", (value, rules.NEXT_STEP, rules.Ground(str(identifier)), variables), spaced=True)
-        return [Rule(head, (rules.ACTION_STEP, *self.formulas.sort_atoms(context), *body)) for body in bodies]
+        extra = () if lookup is None else (lookup,)
+        return [Rule(head, (rules.ACTION_STEP, *self.formulas.sort_atoms(context), *extra, *body)) for body in bodies]
 
-    def _reward_value(self, expression: Expression, context: Context) -> rules.Term:
+    def _reward_value(self, expression: Expression, context: Context) -> tuple[rules.Term, rules.Literal | None]:
         """The reward of a utility law as a clingo term: a constant one as a number, or as the
-        string of the number where clingo's integers cannot hold it (the string is exact)."""
+        string of the number where clingo's integers cannot hold it (the string is exact); one
+        with variables as clingo's integer arithmetic, or where that cannot compute it (a
+        table, a function, a fraction) as a value looked up in facts the translator computes
+        exactly for every binding (the literal that binds it)."""
         if mentions_variables(expression, self.symbols):
-            return self.formulas.expression(expression, context)
+            try:
+                return self.formulas.expression(expression, context), None
+            except PbcpError:
+                if not all(self._numeric(name) for name in variables_in(expression, self.symbols)):
+                    raise  # a variable over objects that are not numbers: clingo's message says why
+                return self.formulas.tabulated_value(expression, context)
         value = evaluate(expression, self.symbols)
         span = getattr(expression, "span", context.span)
         try:
@@ -368,8 +377,13 @@ class Laws:
             raise located_error("the reward is too large for a reward of the POMDP", span,
                                 "rewards are floating-point numbers (at most about 1.8e308 in size)")
         if rules.fits_clingo(value):
-            return rules.number(value)
-        return rules.Ground(f'"{value.numerator}"')
+            return rules.number(value), None
+        return rules.Ground(f'"{value.numerator}"'), None
+
+    def _numeric(self, name: str) -> bool:
+        """Whether the variable ranges over numbers only."""
+        sort = self.symbols.variables[name]
+        return sort != BOOLEAN and all(isinstance(o, Fraction) for o in self.symbols.sorts.get(sort, []))
 
     def _action_atoms(self, law: Law, written: str) -> list[tuple[rules.Atom, tuple[rules.Literal, ...]]]:
         """Every action constant as the atom `i:a = t` (arguments Y0, Y1, ...) with the sort
