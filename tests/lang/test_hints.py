@@ -48,6 +48,10 @@ PBCP_CASES = [
      "{path}:7:1: error: this `%*` block comment is not closed: no `*%` follows\n  note: close it with `*%`, or write `%` for a comment up to the end of the line"),
     ('comments-of-both-kinds', 'reward -1 after Listen. %* a block\n*% %% a line %* not a block\n%%* a line too',
      None),
+    # a RecursionError said "nested too deeply" with no place
+    ('deep-parentheses', 'caused Tiger = Left if ' + '(' * 101 + 'Tiger = Left' + ')' * 101 + '.',
+     "{path}:6:124: error: more than 100 parentheses are open here\n  note: split the formula or the expression: name a part with an sdFluent or a parameter"),
+    ('parentheses-in-comments', '%\n%* ' + '(' * 150 + ' *% % ' + '(' * 150 + '\ncaused Tiger = Left if ((Tiger = Left)).', None),
     ('decimal-comma-distribution', 'caused Pf = {true: 0,85, false: 0,15}.',
      "{path}:6:24: error: unexpected ','\n  note: expected `:`\n  note: decimals are written with a point: 0.85, not 0,85"),
     ('decimal-comma-parameter', ':- parameters acc = 0,85.',

@@ -95,8 +95,38 @@ def _literal_text(name: str) -> str:
     return name.lower()
 
 
+MAX_NESTING = 100
+"""Most parentheses (brackets, braces) open at once: the parser and the translator recurse
+into nested expressions, and Python's stack ends a few hundred levels down."""
+
+
+def _check_nesting(text: str, path: str) -> None:
+    """A located error where more than :data:`MAX_NESTING` brackets are open at once."""
+    depth = 0
+    i, n = 0, len(text)
+    while i < n:
+        c = text[i]
+        if c == "%":  # a comment: %* ... *%, or to the end of the line
+            block = text.startswith("%*", i)
+            end = text.find("*%" if block else "\n", i + 2 if block else i)
+            i = n if end < 0 else end + (2 if block else 0)
+            continue
+        if c in "([{":
+            depth += 1
+            if depth > MAX_NESTING:
+                line = text.count("\n", 0, i) + 1
+                raise InputError(f"more than {MAX_NESTING} parentheses are open here",
+                                 SourceLocation(path, line, i - text.rfind("\n", 0, i)),
+                                 notes=["split the formula or the expression: name a part with an sdFluent or a "
+                                        "parameter"])
+        elif c in ")]}":
+            depth = max(0, depth - 1)
+        i += 1
+
+
 def parse_pbcp(text: str, path: str = "<input>") -> Program:
     """Parse a pBC+ action description; raise InputError with the position and what was expected."""
+    _check_nesting(text, path)
     try:
         tree = _parser().parse(text)
     except UnexpectedInput as error:
