@@ -11,6 +11,7 @@ import argparse
 import contextlib
 import gc
 import io
+import os
 import sys
 import warnings
 from collections.abc import Callable, Iterator, Sequence
@@ -90,6 +91,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RecursionError:
         print("error: the input is nested too deeply for pbcp-dd", file=sys.stderr)
         return 1
+    except BrokenPipeError:
+        # the reader of the output went away (`pbcp-dd simulate ... | head`): stop quietly,
+        # with the status of a process ended by SIGPIPE, and keep Python from complaining
+        # again when it flushes stdout at exit
+        with contextlib.suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 @contextlib.contextmanager

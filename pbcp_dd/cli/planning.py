@@ -167,6 +167,16 @@ def simulate_command(arguments: argparse.Namespace) -> int:
                       start=start)
     for line in result.lines():
         print(line)
+    gamma = planning.discount
+    if not arguments.quiet and result.ended_absorbing < result.trials and gamma ** arguments.steps > 0.01:
+        import math
+
+        low, high = planning.reward_bounds()
+        tail = gamma ** arguments.steps / (1.0 - gamma) * max(abs(low), abs(high))
+        enough = math.ceil(math.log(0.01) / math.log(gamma)) if 0 < gamma < 1 else arguments.steps
+        print(f"note: trials stop after {arguments.steps} steps, where the discount still weighs "
+              f"{gamma ** arguments.steps:.3g}: the discounted reward leaves out up to {tail:.4g} per trial; "
+              f"--steps {enough} weighs the rest below 1%", file=sys.stderr)
     return 0
 
 

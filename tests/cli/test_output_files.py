@@ -44,3 +44,32 @@ def test_a_full_device_is_an_error_and_stays_a_device(capsys) -> None:
     assert main(["compile", TIGER, "-o", "/dev/full", "--format", "pomdp", "-q"]) == 1
     assert "cannot write '/dev/full'" in capsys.readouterr().err
     assert stat.S_ISCHR(os.stat("/dev/full").st_mode)
+
+
+def test_a_reader_that_goes_away_ends_the_command_quietly(tmp_path: Path) -> None:
+    """`pbcp-dd ... | head`: the pipe closed before the output is written; no traceback."""
+    import subprocess
+    import sys
+
+    process = subprocess.Popen([sys.executable, "-m", "pbcp_dd", "compile", TIGER, "--format", "pomdp", "-o", "-", "-q"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert process.stdout is not None and process.stderr is not None
+    process.stdout.close()  # long before the compiled model is printed
+    error = process.stderr.read().decode()
+    assert process.wait(timeout=120) == 141
+    assert "Traceback" not in error and "BrokenPipe" not in error, error
+
+
+def test_simulate_says_when_the_step_limit_cuts_the_discounted_reward(tmp_path: Path, capsys) -> None:
+    model = tmp_path / "stay.pomdp"
+    model.write_text("discount: 0.999\nvalues: reward\nstates: 1\nactions: stay\nobservations: 1\nstart: 1.0\n"
+                     "T: * identity\nO: * uniform\nR: stay : * : * : * 1\n")
+    policy = tmp_path / "stay.policy"
+    assert main(["solve", str(model), "-o", str(policy), "-q"]) == 0
+    capsys.readouterr()
+    assert main(["simulate", str(model), "--policy", str(policy), "--trials", "3"]) == 0
+    err = capsys.readouterr().err
+    assert "note: trials stop after 100 steps, where the discount still weighs 0.905: the discounted reward " \
+           "leaves out up to 904.8 per trial; --steps 4603 weighs the rest below 1%" in err
+    assert main(["simulate", str(model), "--policy", str(policy), "--trials", "3", "--steps", "5000"]) == 0
+    assert "note: trials stop" not in capsys.readouterr().err
