@@ -60,6 +60,14 @@ class SolverOptions:
     """After each trial, one trial from the face whose gap weighs most on its beliefs."""
 
     def check(self) -> None:
+        import numbers
+
+        if not isinstance(self.seed, numbers.Integral) or isinstance(self.seed, bool):
+            raise UsageError(f"the seed must be a non-negative integer, not {self.seed!r}", notes=["for example seed=1"])
+        for name in ("precision", "timeout", "improvement"):
+            value = getattr(self, name)
+            if value is not None and (not isinstance(value, numbers.Real) or isinstance(value, bool)):
+                raise UsageError(f"the {name} must be a number, not {value!r}")
         if self.seed < 0:
             raise UsageError(f"the seed must be a non-negative integer, not {self.seed}", notes=["for example --seed 1"])
         if not (self.precision > 0) or math.isinf(self.precision):

@@ -136,3 +136,19 @@ def test_a_start_over_too_many_coupled_hidden_states_is_refused_at_once() -> Non
     small = solve(read_pomdpx(coupled_bits(3), "ring.pomdpx"), precision=1e-3)
     # b0 uniform over 8 states, reward 1 when b0 = s1; the ring keeps half the mass there
     assert small.lower <= 5.0 + 1e-6 and small.upper >= 5.0 - 1e-6
+
+
+@pytest.mark.parametrize(("options", "message"), [
+    ({"seed": 1.5}, "error: the seed must be a non-negative integer, not 1.5"),
+    ({"seed": True}, "error: the seed must be a non-negative integer, not True"),
+    ({"precision": "0.1"}, "error: the precision must be a number, not '0.1'"),
+    ({"timeout": "5"}, "error: the timeout must be a number, not '5'"),
+])
+def test_arguments_of_the_wrong_type(options: dict, message: str) -> None:
+    """The API gets a message of its own, not a TypeError from deep inside."""
+    assert message_of(UsageError, lambda: solve(one_state(), **options)).splitlines()[0] == message
+
+
+def test_numpy_numbers_are_accepted() -> None:
+    solution = solve(one_state(), precision=np.float64(0.01), seed=np.int64(3), timeout=np.float32(10))
+    assert solution.stop == "precision reached"
