@@ -35,7 +35,7 @@ from ..source import Span, located_error
 from . import rules
 from .distributions import Distributions
 from .expressions import evaluate, mentions_variables, variables_in
-from .formulas import USER, Context, Formulas, atom_of, sort_atom
+from .formulas import USER, Context, Formulas, atom_of, reward_term, sort_atom
 from .rules import Rule
 from .symbols import BOOLEAN, PbcpKind
 from .syntax import (
@@ -376,9 +376,7 @@ class Laws:
         if not finite:
             raise located_error("the reward is too large for a reward of the POMDP", span,
                                 "rewards are floating-point numbers (at most about 1.8e308 in size)")
-        if rules.fits_clingo(value):
-            return rules.number(value), None
-        return rules.Ground(f'"{value.numerator}"'), None
+        return reward_term(value), None
 
     def _numeric(self, name: str) -> bool:
         """Whether the variable ranges over numbers only."""
