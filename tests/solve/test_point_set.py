@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pbcp_dd.solve.bounds import upper
-from pbcp_dd.solve.bounds.upper import Columns, PointSet
+from pbcp_dd.solve.bounds import lower, upper
+from pbcp_dd.solve.bounds.upper import PointSet
 
 
 def reference_phi(belief: list[np.ndarray], point: list[np.ndarray]) -> float:
@@ -35,19 +35,19 @@ def random_block(rng: np.random.Generator, n: int, zeros: float) -> np.ndarray:
 def test_ratios_match_the_definition(column_width: int, seed: int, sizes: list[int], n_points: int,
                                      n_beliefs: int, chunk: int) -> None:
     rng = np.random.default_rng(seed)
-    saved = upper.COLUMN_WIDTH, upper.CHUNK_ENTRIES
-    upper.COLUMN_WIDTH, upper.CHUNK_ENTRIES = column_width, chunk
+    saved = upper.COLUMN_WIDTH, upper.CHUNK_ENTRIES, lower.CHUNK_ENTRIES
+    upper.COLUMN_WIDTH, upper.CHUNK_ENTRIES, lower.CHUNK_ENTRIES = column_width, chunk, chunk
     try:
         points = PointSet(sizes)
         stored = [[random_block(rng, n, 0.3) for n in sizes] for _ in range(n_points)]
         for blocks in stored:
             points.add(blocks, 0.0, 0.0)
-        assert all(isinstance(s, Columns) == (n <= column_width) for s, n in zip(points.inverse, sizes, strict=True))
+        assert all((s.order == "F") == (n <= column_width) for s, n in zip(points.inverse, sizes, strict=True))
         beliefs = [[random_block(rng, n, 0.2) for n in sizes] for _ in range(n_beliefs)]
         since = int(rng.integers(0, n_points))
         phi = points.ratios(beliefs, since)
     finally:
-        upper.COLUMN_WIDTH, upper.CHUNK_ENTRIES = saved
+        upper.COLUMN_WIDTH, upper.CHUNK_ENTRIES, lower.CHUNK_ENTRIES = saved
     expected = np.array([[reference_phi(b, p) for p in stored[since:]] for b in beliefs])
     assert phi.shape == expected.shape
     # rounded down: never above the exact ratio, and within single precision of it

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import builtins
 from collections.abc import Iterator, Sequence
+from typing import Literal
 
 import numpy as np
 
@@ -50,22 +51,29 @@ def column_argmax(values: np.ndarray) -> np.ndarray:
 
 
 class Rows:
-    """Append-only rows of a fixed width, in chunks of at most :data:`CHUNK_ENTRIES`."""
+    """Append-only rows of a fixed width, in chunks of at most :data:`CHUNK_ENTRIES`.
 
-    def __init__(self, width: int, dtype: type = np.float64) -> None:
+    With `order` "F" a chunk keeps its rows as columns of memory (the transpose of a view
+    from :meth:`ranges` is then row-contiguous: see :mod:`.upper`)."""
+
+    def __init__(self, width: int, dtype: type = np.float64, order: Literal["C", "F"] = "C") -> None:
         self.width = width
         self.per_chunk = max(1, CHUNK_ENTRIES // max(1, width))
         self.dtype = dtype
+        self.order = order
         self.chunks: list[np.ndarray] = []
         self.size = 0
+
+    def _zeros(self, rows: int) -> np.ndarray:
+        return np.zeros((rows, self.width), dtype=self.dtype, order=self.order)
 
     def append(self, row: np.ndarray) -> int:
         slot = self.size % self.per_chunk
         if slot == 0:
-            self.chunks.append(np.zeros((min(self.per_chunk, max(8, self.size)), self.width), dtype=self.dtype))
+            self.chunks.append(self._zeros(min(self.per_chunk, max(8, self.size))))
         chunk = self.chunks[-1]
         if slot >= len(chunk):
-            grown: np.ndarray = np.zeros((min(self.per_chunk, 2 * len(chunk)), self.width), dtype=self.dtype)
+            grown = self._zeros(min(self.per_chunk, 2 * len(chunk)))
             grown[:len(chunk)] = chunk
             self.chunks[-1] = chunk = grown
         chunk[slot] = row

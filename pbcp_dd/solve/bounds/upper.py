@@ -11,7 +11,7 @@ the sum of the block sizes, not their product.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -21,53 +21,14 @@ from .canonical import Canonical
 from .lower import CHUNK_ENTRIES, Rows, Vector
 
 COLUMN_WIDTH = 128
-"""Blocks of at most this many values keep their points as columns (one column per point):
+"""Blocks of at most this many values keep their points as columns of memory (Fortran order):
 the minimum over a block's values is then taken across rows, which numpy does with whole
 rows at a time; over a short last axis it goes number by number (measured: 9x faster at
 30 values and 2000 points, slower beyond about 256 values)."""
 
 
-def _store(width: int) -> Rows | Columns:
-    return Columns(width, np.float32) if width <= COLUMN_WIDTH else Rows(width, np.float32)
-
-
-class Columns:
-    """Append-only columns of a fixed height, in chunks of at most :data:`CHUNK_ENTRIES`
-    numbers (the transposed twin of :class:`~.lower.Rows`)."""
-
-    def __init__(self, height: int, dtype: type = np.float64) -> None:
-        self.height = height
-        self.per_chunk = max(1, CHUNK_ENTRIES // max(1, height))
-        self.dtype = dtype
-        self.chunks: list[np.ndarray] = []
-        self.size = 0
-
-    def append(self, column: np.ndarray) -> int:
-        slot = self.size % self.per_chunk
-        if slot == 0:
-            self.chunks.append(np.zeros((self.height, min(self.per_chunk, max(8, self.size))), dtype=self.dtype))
-        chunk = self.chunks[-1]
-        if slot >= chunk.shape[1]:
-            grown: np.ndarray = np.zeros((self.height, min(self.per_chunk, 2 * chunk.shape[1])), dtype=self.dtype)
-            grown[:, :chunk.shape[1]] = chunk
-            self.chunks[-1] = chunk = grown
-        chunk[:, slot] = column
-        self.size += 1
-        return self.size - 1
-
-    def row(self, i: int) -> np.ndarray:
-        """Column i (named as in :class:`~.lower.Rows`, whose stores this one stands for)."""
-        return self.chunks[i // self.per_chunk][:, i % self.per_chunk]
-
-    def ranges(self, start: int = 0, stop: int | None = None) -> Iterator[tuple[int, np.ndarray]]:
-        """(first index, view of shape (height, n)) for the columns from `start` to `stop`."""
-        stop = self.size if stop is None else stop
-        i = start
-        while i < stop:
-            c, offset = divmod(i, self.per_chunk)
-            end = min(stop, (c + 1) * self.per_chunk)
-            yield i, self.chunks[c][:, offset:offset + (end - i)]
-            i = end
+def _store(width: int) -> Rows:
+    return Rows(width, np.float32, order="F" if width <= COLUMN_WIDTH else "C")
 
 
 class PointSet:
@@ -126,8 +87,9 @@ class PointSet:
             step = max(1, CHUNK_ENTRIES // max(1, width * len(beliefs)))
             store = self.inverse[b]
             # 0 * inf (neither has mass there) is NaN, which fmin skips
-            if isinstance(store, Columns):
-                for first, inverse in store.ranges(since, self.count):  # (n_B, points)
+            if store.order == "F":
+                for first, rows in store.ranges(since, self.count):
+                    inverse = rows.T  # (n_B, points), each value's row contiguous
                     for lo in range(0, inverse.shape[1], step):
                         part = inverse[:, lo:lo + step]
                         with np.errstate(invalid="ignore", over="ignore"):
