@@ -78,6 +78,19 @@ __all__ = [
 ]
 
 
+FRONTIER_NODES = 200_000
+"""The most beliefs of the greedy graph that the frontier search of a stalled run weighs."""
+
+CORNER_LIMIT = 4096
+"""Models with at most this many corners (observed values times hidden states) get their
+corner values backed up when the search stalls."""
+
+STALL_PROGRESS = 1e-3
+"""A trial that narrows the gap at the start by less than this share of it has stalled."""
+
+STALL_SHARE = 0.5
+"""At most this share of the solver's CPU time goes to runs out of a stall (see `run`)."""
+
 BACKUP_GRACE = 0.5
 """Seconds past the deadline for which a trial still backs up its path (a trial at a
 discount near 1 can be hundreds of beliefs deep; every backup it skips leaves the bounds
@@ -104,6 +117,12 @@ class SolverRun:
         self.trials = 0
         self.backups = 0
         self.shrinks = 0
+        self.stall_seconds = 0.0
+        self.stall_wait = 1
+        self.stall_next = 0
+        self.escapes = 0
+        self.corner_wait = 1
+        self.corner_next = 0
         self.history: list[Progress] = []
         self.stop_reason = ""
         self.nodes: dict[bytes, Node] = {}
@@ -131,7 +150,8 @@ class SolverRun:
                 # positions in bounds.lower[x] are indices after the floor (FLOOR = 0)
                 assert alphas.size == position + 1
                 alphas.add(vector, action, tuple((nx, FLOOR if j is None else j + 1) for nx, j in deps))
-        self.upper = UpperBound(model, bounds.corners, bounds.fib, bounds.ceiling, symmetries=options.symmetries)
+        self.upper = UpperBound(model, bounds.corners, bounds.fib, bounds.ceiling, symmetries=options.symmetries,
+                                worst=bounds.worst, floor=bounds.floor)
         self.information = InformationBound(model, self.upper, self.fibers if self.contexts_enabled else None)
         self.roots = [(p, self._canonical_node(b)) for p, b in starts]
         self.note(f"initial bounds: {self.init_seconds:.2f} s, {len(xs)} observed value(s), "
@@ -489,6 +509,202 @@ class SolverRun:
         path.append(node)
         return path
 
+    def _stalled(self, lower: float, upper: float) -> bool:
+        """Whether the last trial left the gap at the start almost where it was (by less
+        than `STALL_PROGRESS` of it), and the runs out of a stall may have time again."""
+        now_lower, now_upper = self.bounds()
+        if (upper - lower) - (now_upper - now_lower) > STALL_PROGRESS * (upper - lower):
+            return False
+        if self.trials < self.stall_next:
+            return False
+        return self.stall_seconds <= STALL_SHARE * (time.process_time() - self.cpu_started)
+
+    def _escape(self) -> None:
+        """Out of a stall: back up the corners (:meth:`back_up_corners`), settle the upper
+        bounds of the expanded beliefs on each other (:meth:`settle_upper`), then a trial
+        from the unexpanded belief whose gap weighs most on the start's
+        (:meth:`heaviest_frontier`).  When that does not narrow the gap either, the next
+        attempt waits twice as many trials as the last."""
+        began = time.process_time()
+        lower, upper = self.bounds()
+        self.escapes += 1
+        if self.escapes >= self.corner_next:
+            # corners that gave nothing the last time wait twice as many escapes as then
+            self.corner_wait = 1 if self.back_up_corners() else min(2 * self.corner_wait, 256)
+            self.corner_next = self.escapes + self.corner_wait
+        self.settle_upper()
+        frontier = self.heaviest_frontier()
+        if frontier is not None:
+            self.trial(frontier)
+        now_lower, now_upper = self.bounds()
+        if (upper - lower) - (now_upper - now_lower) > STALL_PROGRESS * (upper - lower):
+            self.stall_wait = 1
+        else:
+            self.stall_wait = min(2 * self.stall_wait, 1024)
+        self.stall_next = self.trials + self.stall_wait
+        self.stall_seconds += time.process_time() - began
+
+    def back_up_corners(self) -> int:
+        """Back up the beliefs that know the hidden state (the corners of the upper bound)
+        and lower the corner values to what the backups give; returns how many went down.
+
+        The initial corner values come from the fully observable MDP and the fast informed
+        bound, which assume the state stays known; where it does not (a coin bet on is
+        tossed again), the corners stay far above V* and so does every interpolation.
+        SARSOP lowers a corner when a trial happens to end on it; here all are backed up,
+        in models with at most `CORNER_LIMIT` of them."""
+        model = self.model
+        if not self.upper.corners or len(self.upper.corners) * model.n_hidden > CORNER_LIMIT:
+            return 0
+        shape = model.block_shape
+        lowered = 0
+        for x in list(self.upper.corners):
+            corner = self.upper.corner(x).copy()
+            changed = False
+            for y in range(model.n_hidden):
+                values = np.unravel_index(y, shape) if shape else ()
+                blocks = []
+                for size, value in zip(shape, values, strict=True):
+                    block = np.zeros(size)
+                    block[int(value)] = 1.0
+                    block.flags.writeable = False
+                    blocks.append(block)
+                node = self._canonical_node(Belief(x, tuple(blocks)))
+                self.backup(node)
+                if node.ub < corner[y] - 1e-9 * max(1.0, abs(corner[y])):
+                    corner[y] = node.ub
+                    changed = True
+                    lowered += 1
+            if changed:
+                self.upper.lower_corners(x, corner)
+                # every interpolation changes: compare all beliefs again, against the live
+                # points only (a belief's older points are dead once it has a lower one)
+                mapping = self.upper.point_set(x).compact()
+                for node in self.nodes.values():
+                    if node.belief.x == x:
+                        node.point = mapping.get(node.point, -1)
+                        node.ub_seen = 0
+        return lowered
+
+    def settle_upper(self, sweeps: int | None = None) -> int:
+        """Iterate the upper bound's backup over the expanded beliefs, each outcome valued by
+        its belief's current bound, until it settles; returns the number of beliefs lowered.
+
+        Every iterate is an upper bound (the backup of upper bounds of V* is one), so this is
+        what repeated trials would reach, without the trials: on a cycle of beliefs at a
+        discount near 1 that is thousands of backups each.  Points of lowered beliefs go down
+        with them."""
+        expanded = [n for n in self.nodes.values() if n.children is not None and n.q_ub is not None]
+        if not expanded or len(self.nodes) > FRONTIER_NODES:
+            return 0
+        index = {id(n): i for i, n in enumerate(self.nodes.values())}
+        every = list(self.nodes.values())
+        bound = np.array([n.ub for n in every])
+        own = np.array([index[id(n)] for n in expanded], dtype=np.intp)
+        rewards: list[float] = []
+        firsts: list[int] = []
+        pairs: list[int] = []
+        children: list[int] = []
+        probabilities: list[float] = []
+        for node in expanded:
+            assert node.children is not None and node.rewards is not None
+            firsts.append(len(rewards))
+            for k, outcomes in enumerate(node.children):
+                for child in outcomes:
+                    pairs.append(len(rewards))
+                    children.append(index[id(child.node)])
+                    probabilities.append(child.probability)
+                rewards.append(float(node.rewards[k]))
+        reward = np.array(rewards)
+        first = np.array(firsts, dtype=np.intp)
+        pair, child_index, probability = (np.array(pairs, dtype=np.intp), np.array(children, dtype=np.intp),
+                                          np.array(probabilities))
+        floor = np.array([n.lb for n in expanded])
+        start = bound[own].copy()
+        limit = sweeps if sweeps is not None else int(min(20_000, 20 / max(1e-9, 1.0 - self.gamma)))
+        q = reward
+        for _ in range(limit):
+            q = reward + self.gamma * np.bincount(pair, weights=probability * bound[child_index], minlength=len(reward))
+            lowered = np.maximum(np.minimum(bound[own], np.maximum.reduceat(q, first)), floor)
+            change = float(np.max(bound[own] - lowered))
+            bound[own] = lowered
+            if change <= 1e-12 * max(1.0, float(np.max(np.abs(lowered)))):
+                break
+        scale = 1e-9 * max(1.0, float(np.max(np.abs(start))))
+        count = 0
+        for i, node in enumerate(expanded):
+            assert node.q_ub is not None
+            node.q_ub = np.minimum(node.q_ub, q[first[i]:first[i] + len(node.q_ub)])
+            if bound[own[i]] < start[i] - scale:
+                node.ub = float(bound[own[i]])
+                node.face = None
+                points = self.upper.point_set(node.belief.x)
+                if node.point >= 0:
+                    # lowered in place: beliefs that compared with it before keep the bound
+                    # they had (still valid), new ones see the lower value
+                    points.values[node.point] = min(points.values[node.point], node.ub)
+                else:
+                    node.point = self.upper.add(node.belief, node.ub)
+                count += 1
+        return count
+
+    def heaviest_frontier(self) -> Node | None:
+        """The unexpanded belief whose gap weighs most on the start's, or None.
+
+        Over the beliefs reached from the start by the actions best for the upper bound, a
+        belief's weight is its discounted occupancy d = Σ_t γ^t P(b_t = b).  Where those
+        beliefs form cycles (a coin flipped and bet on at γ = 0.999) their upper bounds are
+        a fixed point of the backups that only the gaps at the graph's unexpanded beliefs
+        can lower, yet a trial follows the heaviest outcome round the cycle and stops when it
+        comes back; this finds the belief that the gap at the start rests on most,
+        d(b) (ub(b) - lb(b)), however far down the cycle it hangs."""
+        index: dict[int, int] = {}
+        nodes: list[Node] = []
+        sources: list[int] = []
+        targets: list[int] = []
+        weights: list[float] = []
+        stack: list[Node] = []
+        for p, root in self.roots:
+            if p > 0 and id(root) not in index:
+                index[id(root)] = len(nodes)
+                nodes.append(root)
+                stack.append(root)
+        while stack and len(nodes) < FRONTIER_NODES:
+            node = stack.pop()
+            if node.children is None or node.q_ub is None:
+                continue
+            i = index[id(node)]
+            for child in node.children[int(np.argmax(node.q_ub))]:
+                j = index.get(id(child.node))
+                if j is None:
+                    j = index[id(child.node)] = len(nodes)
+                    nodes.append(child.node)
+                    stack.append(child.node)
+                sources.append(i)
+                targets.append(j)
+                weights.append(child.probability)
+        if stack:
+            return None  # too large a graph to weigh
+        source, target, weight = np.array(sources, dtype=np.intp), np.array(targets, dtype=np.intp), np.array(weights)
+        first = np.zeros(len(nodes))
+        for p, root in self.roots:
+            if p > 0:
+                first[index[id(root)]] += p
+        occupancy = first.copy()
+        horizon = int(min(20_000, 20 / max(1e-9, 1.0 - self.gamma)))
+        for _ in range(horizon):
+            following = first + self.gamma * np.bincount(target, weights=weight * occupancy[source], minlength=len(nodes))
+            if np.max(np.abs(following - occupancy)) <= 1e-9 * max(1.0, float(following.max())):
+                occupancy = following
+                break
+            occupancy = following
+        best, chosen = self.options.precision, None
+        for node, d in zip(nodes, occupancy.tolist(), strict=True):
+            if node.children is None:
+                value = d * (node.ub - node.lb)
+                if value > best:
+                    best, chosen = value, node
+        return chosen
 
     def progress(self) -> Progress:
         lower, upper = self.bounds()
@@ -534,6 +750,8 @@ class SolverRun:
                     self.prune()
                     next_prune = self.backups + max(500, self.backups // 2)
                 path = self.trial()
+                if self._stalled(lower, upper):
+                    self._escape()
                 if self.contexts_enabled and options.face_trials:
                     # the faces a trial's beliefs rest on are small problems of their own
                     face = self.fibers.face_to_refine(path, self.gamma)

@@ -40,6 +40,10 @@ class InitialBounds:
     :class:`~.lower.AlphaSet`)."""
     corners: dict[int, Vector]
     fib: dict[int, FloatArray]
+    worst: dict[int, Vector]
+    """Per observed value, lower bounds of the value of the worst policy of the fully
+    observable MDP at each hidden state: no plan's value lies below them (see
+    :class:`~.upper.UpperBound`)."""
     floor: float
     ceiling: float
     seconds: float
@@ -269,10 +273,18 @@ def initial_bounds(model: PlanningModel, xs: Sequence[int], *, deadline: float,
             break
     corners = {x: np.max(np.concatenate([q[k, x] for k in range(len(classes))]), axis=0) for x in xs}
     fib = {x: _prune_pointwise_matrix(np.concatenate([q[k, x] for k in range(len(classes))])) for x in xs}
+    # the worst policy's value, from below: the best one's for the negated rewards, from above
+    worst = {x: np.full(model.n_hidden, floor) for x in xs}
+    if len(xs) * model.n_hidden < SYMBOLIC_FROM:
+        negated = {key: -value for key, value in rewards.items()}
+        worst_start = _exact_mdp(model, xs, negated, matrices, -floor, deadline) if exact else None
+        negated_value, _ = mdp_upper(model, xs, steps, negated, -floor, deadline=deadline, tolerance=tolerance,
+                                     start=worst_start)
+        worst = {x: np.maximum(-negated_value[x], floor) for x in xs}
     seconds = time.perf_counter() - started
     if log is not None:
         log(f"initial bounds in {seconds:.2f} s")
-    return InitialBounds(lower, lower_deps, corners, fib, floor, ceiling, seconds)
+    return InitialBounds(lower, lower_deps, corners, fib, worst, floor, ceiling, seconds)
 
 
 def mdp_upper(model: PlanningModel, xs: Sequence[int], steps: Mapping[tuple[int, int], Step],

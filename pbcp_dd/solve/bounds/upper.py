@@ -7,6 +7,13 @@ interpolation (Hauskrecht 2000; HSVI2): by convexity of V*,
 ``V*(b) <= c·b + min_i φ_i (v_i − c·b_i)`` with ``φ_i = min_y b(y)/b_i(y)``.  For product
 beliefs ``φ_i`` is the product over the blocks of the blockwise minima, so a point costs
 the sum of the block sizes, not their product.
+
+Beside it the distance bound: ``V*(b) <= v_i + w·(b − b_i) + (W/2) Σ_B ||b_B − b_{i,B}||_1``
+with w the worst-plan values and W = max(c − w) (see :meth:`UpperBound.interpolate_many`).
+The sawtooth is loose where b and b_i differ by large ratios in states of little mass (the
+posteriors of a needle in ten rooms); the distance bound is tight there.  Together they
+closed that ten-room problem to 0.1 in a prototype where the sawtooth alone was at 0.28
+after twice the time.
 """
 
 from __future__ import annotations
@@ -27,6 +34,20 @@ rows at a time; over a short last axis it goes number by number (measured: 9x fa
 30 values and 2000 points, slower beyond about 256 values)."""
 
 
+DISTANCE_WINDOW = 5000
+"""Beliefs bounded between two judgements of the distance bound's use."""
+
+DISTANCE_SHARE = 0.01
+"""The distance bound is dropped when it is the tighter one for fewer of the beliefs."""
+
+
+def _joint(blocks: Sequence[FloatArray]) -> FloatArray:
+    joint = np.ones(1)
+    for block in blocks:
+        joint = np.multiply.outer(joint, block).reshape(-1)
+    return joint
+
+
 def _store(width: int) -> Rows:
     return Rows(width, np.float32, order="F" if width <= COLUMN_WIDTH else "C")
 
@@ -43,21 +64,28 @@ class PointSet:
         self.block_sizes = tuple(block_sizes)
         self.count = 0
         self.inverse = [_store(n) for n in self.block_sizes]
+        self.blocks = [_store(n) for n in self.block_sizes]
+        """The blocks themselves (single precision), for the distance bound."""
         self.values = np.zeros(16)
         self.corner_values = np.zeros(16)
+        self.worst_values = np.zeros(16)
+        """``w·b_i`` for the worst-plan values w (see :meth:`UpperBound.interpolate_many`)."""
         self.alive = np.zeros(16, dtype=bool)
 
-    def add(self, blocks: Sequence[FloatArray], value: float, corner_value: float) -> int:
+    def add(self, blocks: Sequence[FloatArray], value: float, corner_value: float, worst_value: float) -> int:
         if self.count == len(self.values):
             self.values = np.resize(self.values, 2 * self.count)
             self.corner_values = np.resize(self.corner_values, 2 * self.count)
+            self.worst_values = np.resize(self.worst_values, 2 * self.count)
             self.alive = np.resize(self.alive, 2 * self.count)
         i = self.count
         for b, block in enumerate(blocks):
             with np.errstate(divide="ignore", over="ignore"):
                 self.inverse[b].append(np.where(block > 0, 1.0 / block, np.inf).astype(np.float32))
+            self.blocks[b].append(np.asarray(block, dtype=np.float32))
         self.values[i] = value
         self.corner_values[i] = corner_value
+        self.worst_values[i] = worst_value
         self.alive[i] = True
         self.count += 1
         return i
@@ -66,17 +94,72 @@ class PointSet:
         """Forget the dead points; returns old index -> new index."""
         mapping: dict[int, int] = {}
         inverse = [_store(n) for n in self.block_sizes]
+        blocks = [_store(n) for n in self.block_sizes]
         alive = np.nonzero(self.alive[:self.count])[0]
         for new, old in enumerate(alive):
             for b in range(len(self.block_sizes)):
                 inverse[b].append(self.inverse[b].row(int(old)))
+                blocks[b].append(self.blocks[b].row(int(old)))
             mapping[int(old)] = new
-        self.values = np.resize(self.values[alive], max(16, len(alive)))
-        self.corner_values = np.resize(self.corner_values[alive], max(16, len(alive)))
-        self.alive = np.zeros(max(16, len(alive)), dtype=bool)
+        size = max(16, len(alive))
+        self.values = np.resize(self.values[alive], size)
+        self.corner_values = np.resize(self.corner_values[alive], size)
+        self.worst_values = np.resize(self.worst_values[alive], size)
+        self.alive = np.zeros(size, dtype=bool)
         self.alive[:len(alive)] = True
-        self.inverse, self.count = inverse, len(alive)
+        self.inverse, self.blocks, self.count = inverse, blocks, len(alive)
         return mapping
+
+    def distances(self, beliefs: Sequence[Sequence[FloatArray]], since: int) -> FloatArray:
+        """Σ_B ||b_B − p_B||_1 for the beliefs (by their blocks) and the points from `since`
+        on, rounded up (by the rounding of the points to single precision)."""
+        total = np.zeros((len(beliefs), self.count - since))
+        for b, width in enumerate(self.block_sizes):
+            # in double precision: the points' single-precision rounding is all that is off
+            stacked = np.stack([blocks[b] for blocks in beliefs]).astype(np.float64)  # (beliefs, n_B)
+            step = max(1, CHUNK_ENTRIES // max(1, width * len(beliefs)))
+            store = self.blocks[b]
+            for first, rows in store.ranges(since, self.count):
+                columns = rows.T if store.order == "F" else rows  # (n_B, points) or (points, n_B)
+                axis_points = 1 if store.order == "F" else 0
+                count = columns.shape[axis_points]
+                for lo in range(0, count, step):
+                    if store.order == "F":
+                        part = columns[:, lo:lo + step]
+                        gap = np.abs(stacked[:, :, None] - part[None, :, :]).sum(axis=1)
+                    else:
+                        part = columns[lo:lo + step]
+                        gap = np.abs(stacked[:, None, :] - part[None, :, :]).sum(axis=2)
+                    column = first - since + lo
+                    total[:, column:column + gap.shape[1]] += gap
+        # each block of a point is off by at most 2^-24 of its mass
+        return total * (1.0 + 1e-9) + 1e-7 * len(self.block_sizes)
+
+    def recompute_corner_values(self, corner: FloatArray) -> None:
+        """``c·b_i`` of every point for new corner values c (lowered by the search).
+
+        The points keep their blocks as single-precision reciprocals, so ``c·b_i`` is
+        recomputed from them and lowered by 10^-6 of the largest |c|: a value of c·b_i too
+        small only loosens the bound ``c·b + φ (v_i − c·b_i)``, never breaks it."""
+        if self.count == 0:
+            return
+        shape = self.block_sizes
+        tensor = np.asarray(corner, dtype=np.float64).reshape(shape) if shape else np.asarray(corner)
+        blocks = []
+        for b in range(len(shape)):
+            rows = np.concatenate([np.array(view, dtype=np.float64) for _, view in self.inverse[b].ranges(0, self.count)])
+            with np.errstate(divide="ignore"):
+                blocks.append(np.where(np.isinf(rows), 0.0, 1.0 / rows))
+        if not blocks:
+            values = np.full(self.count, float(tensor.reshape(-1)[0]))
+        else:
+            current = blocks[0] @ tensor.reshape(shape[0], -1)  # (points, rest)
+            for b in range(1, len(shape)):
+                current = current.reshape(self.count, shape[b], -1)
+                current = np.einsum("pi,pir->pr", blocks[b], current)
+            values = current.reshape(self.count)
+        margin = 1e-6 * max(1.0, float(np.max(np.abs(corner))))
+        self.corner_values[:self.count] = values - margin
 
     def ratios(self, beliefs: Sequence[Sequence[FloatArray]], since: int) -> FloatArray:
         """φ[j, i] for the beliefs j (given by their blocks) and the points i from `since` on,
@@ -115,12 +198,21 @@ class UpperBound:
     in that form: a point then bounds every belief a symmetry maps onto it."""
 
     def __init__(self, model: PlanningModel, corners: dict[int, Vector], fib: dict[int, FloatArray],
-                 ceiling: float, *, symmetries: bool = True) -> None:
+                 ceiling: float, *, symmetries: bool = True, worst: dict[int, Vector] | None = None,
+                 floor: float | None = None) -> None:
         self.model = model
         self.canonical = Canonical(model, symmetries)
         self.corners = corners
         self.fib = fib
         self.ceiling = ceiling
+        self.worst = worst if worst is not None else {}
+        self.distance_on = True
+        """Whether beliefs get the distance bound (see :meth:`interpolate_many`)."""
+        self.distance_tries = 0
+        self.distance_wins = 0
+        self.floor = floor
+        """The least discounted reward: the worst-plan values of observed values without
+        their own (None: no distance bound)."""
         """A constant upper bound (the largest discounted reward), for observed values the
         initial bound did not reach."""
         self.points: dict[int, PointSet] = {}
@@ -132,6 +224,25 @@ class UpperBound:
             c = np.full(self.model.n_hidden, self.ceiling)
             self.corners[x] = c
         return c
+
+    def _count_distance(self, tries: int, wins: int) -> None:
+        """Keep the distance bound while it is the tighter one for at least
+        `DISTANCE_SHARE` of the beliefs it bounds (judged every `DISTANCE_WINDOW`): on
+        RockSample it never is, and its cost took a fifth of the trials."""
+        self.distance_tries += tries
+        self.distance_wins += wins
+        if self.distance_tries >= DISTANCE_WINDOW:
+            if self.distance_wins < DISTANCE_SHARE * self.distance_tries:
+                self.distance_on = False
+            self.distance_tries = self.distance_wins = 0
+
+    def worst_values(self, x: int) -> Vector | None:
+        """Lower bounds of every plan's value at each hidden state of x (None: unknown)."""
+        w = self.worst.get(x)
+        if w is None and self.floor is not None:
+            w = np.full(self.model.n_hidden, self.floor)
+            self.worst[x] = w
+        return w
 
     def point_set(self, x: int) -> PointSet:
         points = self.points.get(x)
@@ -169,18 +280,52 @@ class UpperBound:
         since = 0 if seen is None else min(seen)
         if points.count <= since:
             return np.full(len(beliefs), np.inf)
-        phi = points.ratios([self.canonical(b) for b in beliefs], since)
-        corner_values = np.stack([b.joint() for b in beliefs]) @ self.corner(x)
+        canonical = [self.canonical(b) for b in beliefs]
+        phi = points.ratios(canonical, since)
+        corner = self.corner(x)
+        corner_values = np.stack([b.joint() for b in beliefs]) @ corner
         gains = phi * (points.values[since:points.count] - points.corner_values[since:points.count])[None, :]
-        gains[:, ~points.alive[since:points.count]] = np.inf
+        values = corner_values[:, None] + gains
+        worst = self.worst_values(x)
+        if worst is not None and self.distance_on:
+            # V*(b) = α·b for a plan's vector α, and V*(b_i) >= α·b_i, so
+            # V*(b) <= v_i + α·(b − b_i) <= v_i + w·(b − b_i) + (W / 2) ||b − b_i||_1, with
+            # w <= α <= c (the worst-plan values and the corners) and W = max(c − w); for
+            # products ||b − b_i||_1 <= Σ_B ||b_B − b_{i,B}||_1.  Tight where b is near b_i
+            # in every state, which the ratio φ is not: a needle's posteriors differ from
+            # each other little, but in states of little mass by large ratios.
+            spread = float(np.max(corner - worst))
+            worst_of = np.array([float(_joint(c) @ worst) for c in canonical])
+            distance = points.distances(canonical, since)
+            near = (points.values[since:points.count] - points.worst_values[since:points.count])[None, :] \
+                + worst_of[:, None] + 0.5 * spread * distance
+            alive = points.alive[since:points.count]
+            if alive.any():
+                wins = near[:, alive].min(axis=1) < values[:, alive].min(axis=1) - 1e-9 * (1.0 + abs(spread))
+                self._count_distance(len(beliefs), int(wins.sum()))
+            values = np.minimum(values, near)
+        values[:, ~points.alive[since:points.count]] = np.inf
         if seen is not None:
             offsets = np.asarray(seen) - since
-            gains[np.arange(gains.shape[1])[None, :] < offsets[:, None]] = np.inf
-        return corner_values + gains.min(axis=1)
+            values[np.arange(values.shape[1])[None, :] < offsets[:, None]] = np.inf
+        return values.min(axis=1)
+
+    def lower_corners(self, x: int, corner: FloatArray) -> None:
+        """Replace the corner values of observed value x by lower ones (each still an upper
+        bound of V* at its corner); the points' interpolations follow."""
+        current = self.corner(x)
+        assert corner.shape == current.shape
+        self.corners[x] = np.minimum(current, corner)
+        points = self.points.get(x)
+        if points is not None:
+            points.recompute_corner_values(self.corners[x])
 
     def add(self, belief: Belief, value: float) -> int:
         points = self.point_set(belief.x)
-        return points.add(self.canonical(belief), value, float(self.corner(belief.x) @ belief.joint()))
+        worst = self.worst_values(belief.x)
+        canonical = self.canonical(belief)
+        worst_value = 0.0 if worst is None else float(_joint(canonical) @ worst)
+        return points.add(canonical, value, float(self.corner(belief.x) @ belief.joint()), worst_value)
 
     def count(self) -> int:
         return sum(int(p.alive[:p.count].sum()) for p in self.points.values())

@@ -1,0 +1,69 @@
+"""Runs that stall: beliefs whose upper bounds rest on each other round a cycle, at a
+discount near 1, and corner values far above V* (a state known now is not known after the
+next step).  The search then settles the bounds of its graph on each other, backs up the
+corners and refines the unexpanded belief that weighs most on the start (`SolverRun._escape`);
+each of those steps must keep every bound on its side of V*."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import HealthCheck, given, reject, settings
+
+from pbcp_dd.model.access import planning_model
+from pbcp_dd.model.flat import FlatPomdp
+from pbcp_dd.solve import SolverOptions, solve
+from pbcp_dd.solve.belief import Belief
+from pbcp_dd.solve.search import STOP_PRECISION, SolverRun
+from tests.conftest import examples
+from tests.solve.models import FlatView, flat_pomdps
+from tests.solve.reference import TooComplex, solve_exactly
+from tests.solve.test_high_discount import coin
+
+TOLERANCE = 1e-6
+
+
+def test_a_coin_game_at_a_discount_near_one_closes() -> None:
+    """The coin game of test_high_discount at γ = 0.999 (a probe's x17): the bounds stayed at
+    [23.6, 445.6] for as long as the solver ran, while SARSOP certified [65.80, 73.17] after
+    30 s.  The corners (the coin known: 450 from the fast informed bound, which keeps the
+    coin known after a bet that draws a new one) and the cycle b0 -> flips -> bet -> b0 held
+    every upper bound up."""
+    solution = solve(coin(0.999), precision=1.0, timeout=600)
+    assert solution.stop == STOP_PRECISION
+    assert solution.upper - solution.lower <= 1.0
+    assert solution.lower <= 73.17 + TOLERANCE and solution.upper >= 65.80 - TOLERANCE  # SARSOP's interval
+
+
+def _flat_belief(view: FlatView, belief: Belief) -> np.ndarray:
+    flat = np.zeros(len(view.flat.states))
+    flat[view.index[belief.x]] = belief.joint()
+    return flat
+
+
+@settings(max_examples=examples(40), deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(flat_pomdps())
+def test_escapes_from_a_stall_keep_every_bound_on_its_side(model: FlatPomdp) -> None:
+    try:
+        reference = solve_exactly(model, max_vectors=150)
+    except TooComplex:
+        reject()
+    planning = planning_model(model)
+    view = FlatView(model, planning)
+    run = SolverRun(planning, SolverOptions(precision=1e-3, timeout=20))
+    for _, root in run.roots:
+        run.backup(root)
+    for _ in range(5):
+        run.trial()
+        run._escape()  # as if the trial had stalled
+        for node in run.nodes.values():
+            low, high = reference.bounds_at(_flat_belief(view, node.belief))
+            assert node.ub >= low - TOLERANCE, (node.ub, low)
+            assert node.lb <= high + TOLERANCE, (node.lb, high)
+        for x, corner in run.upper.corners.items():
+            for y in range(planning.n_hidden):
+                joint = np.zeros(planning.n_hidden)
+                joint[y] = 1.0
+                low, _ = reference.bounds_at(_flat_belief(view, Belief(x, (joint,))))
+                assert corner[y] >= low - TOLERANCE, (x, y, corner[y], low)
+        lower, upper = run.bounds()
+        assert lower <= reference.upper + TOLERANCE and reference.lower <= upper + TOLERANCE
