@@ -66,6 +66,8 @@ CASES = [
          "bounds after 60 s beside SARSOP's; LB within 5% of SARSOP's"),
     Case("aloha-10max", "pomdp-solve:aloha-10max.POMDP", None, 1e-3, 60,
          "a discount of 0.999 (slotted Aloha, 30 states): bounds after 60 s beside SARSOP's"),
+    Case("coin-0.999", "coin:0.999", 0.999, 0.01, 60,
+         "(a probe's x17) a coin flipped and bet on at 0.999: bounds after 60 s beside SARSOP's"),
     Case("large", "large", None, 0.1, 600, "10^7 states, certified gap reported, peak <= 2 GiB", memory_gib=2,
          write_policy=False),
 ]
@@ -114,6 +116,10 @@ def model_file(case: Case, directory: Path) -> Path | None:
         path = directory / f"room-{argument}.pomdp"
         path.write_text(room_only(int(argument), case.discount or 0.9))
         return path
+    if kind == "coin":
+        path = directory / "coin.pomdp"
+        path.write_text(coin_game(float(argument)))
+        return path
     if kind == "large":
         sys.path.insert(0, str(ROOT))
         from pbcp_dd.io.pomdpx import save_pomdpx
@@ -160,6 +166,28 @@ def room_only(rooms: int, discount: float) -> str:
             else:
                 r = 0 if s == "done" else (20 if a[len("deliver"):] == s[1:] else -30)
             lines.append(f"R: {a} : {s} : * : * {r}")
+    return "\n".join(lines) + "\n"
+
+
+def coin_game(discount: float) -> str:
+    """A coin, fair or biased (90% heads), equally likely; `flip` (cost 0.1) shows a face,
+    the bets pay 1 when right and cost 2 when wrong, and draw a new coin (the face stays).
+    The beliefs go round b0 -> flips -> bet -> b0, and a known coin does not stay known:
+    the fast informed bound's corners (450 at 0.999) are far above V* (about 66)."""
+    states = ["fair_heads", "fair_tails", "biased_heads", "biased_tails"]
+    lines = [f"discount: {discount}", "values: reward", "states: " + " ".join(states),
+             "actions: flip bet_fair bet_biased", "observations: heads tails",
+             "start: 0.5 0 0.5 0"]
+    for s in states:
+        coin, face = s.split("_")
+        heads = 0.5 if coin == "fair" else 0.9
+        lines += [f"T: flip : {s} : {coin}_heads {heads}", f"T: flip : {s} : {coin}_tails {1 - heads:.1f}"]
+        for bet in ("bet_fair", "bet_biased"):
+            lines += [f"T: {bet} : {s} : fair_{face} 0.5", f"T: {bet} : {s} : biased_{face} 0.5"]
+            lines.append(f"R: {bet} : {s} : * : * {1 if bet == 'bet_' + coin else -2}")
+        lines.append(f"R: flip : {s} : * : * -0.1")
+    for s in states:
+        lines.append(f"O: * : {s} : {s.split('_')[1]} 1")
     return "\n".join(lines) + "\n"
 
 
