@@ -67,3 +67,31 @@ def test_escapes_from_a_stall_keep_every_bound_on_its_side(model: FlatPomdp) -> 
                 assert corner[y] >= low - TOLERANCE, (x, y, corner[y], low)
         lower, upper = run.bounds()
         assert lower <= reference.upper + TOLERANCE and reference.lower <= upper + TOLERANCE
+
+
+@settings(max_examples=examples(30), deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(flat_pomdps())
+def test_the_upper_bound_holds_between_the_points(model: FlatPomdp) -> None:
+    """The sawtooth and the distance bound at beliefs that are not points: random ones and
+    ones near the points (where the distance bound is the tighter one)."""
+    try:
+        reference = solve_exactly(model, max_vectors=150)
+    except TooComplex:
+        reject()
+    planning = planning_model(model)
+    view = FlatView(model, planning)
+    run = SolverRun(planning, SolverOptions(precision=1e-3, timeout=20, max_trials=30))
+    run.run()
+    rng = np.random.default_rng(0)
+    nodes = list(run.nodes.values())
+    for x in {node.belief.x for node in nodes}:
+        near = [n.belief.joint() for n in nodes if n.belief.x == x]
+        joints = [rng.dirichlet(np.ones(planning.n_hidden)) for _ in range(10)]
+        for joint in near[:10]:
+            moved = np.clip(joint + rng.normal(scale=1e-3, size=joint.shape) * (joint > 0), 0.0, None)
+            joints.append(moved / moved.sum())
+        beliefs = [Belief(x, (np.asarray(j),)) for j in joints]
+        values = run.upper.interpolate_many(beliefs)
+        for belief, value in zip(beliefs, values.tolist(), strict=True):
+            low, _ = reference.bounds_at(_flat_belief(view, belief))
+            assert value >= low - TOLERANCE, (value, low)
