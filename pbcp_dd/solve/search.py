@@ -81,6 +81,10 @@ __all__ = [
 FRONTIER_NODES = 200_000
 """The most beliefs of the greedy graph that the frontier search of a stalled run weighs."""
 
+SETTLE_EDGES = 2_000_000
+"""The most outcomes (edges of the belief graph) over which a stalled run settles the upper
+bound: the arrays are built in Python, about a second per million."""
+
 CORNER_LIMIT = 4096
 """Models with at most this many corners (observed values times hidden states) get their
 corner values backed up when the search stalls."""
@@ -118,6 +122,8 @@ class SolverRun:
         self.backups = 0
         self.shrinks = 0
         self.stall_seconds = 0.0
+        self.edges = 0
+        """Outcomes of the expanded beliefs (counted as they are expanded, reset by shrink)."""
         self.stall_wait = 1
         self.stall_next = 0
         self.escapes = 0
@@ -274,6 +280,7 @@ class SolverRun:
                 row.append(Child(o.probability, self._node(belief), o.successor, o.columns, perms))
             children.append(row)
         node.children = children
+        self.edges += sum(len(row) for row in children)
         node.rewards = np.array(rewards_list)
         returns = np.array([sum(c.probability for c in row if c.node is node) for row in children])
         node.returns = returns if returns.any() else None
@@ -594,8 +601,10 @@ class SolverRun:
         what repeated trials would reach, without the trials: on a cycle of beliefs at a
         discount near 1 that is thousands of backups each.  Points of lowered beliefs go down
         with them."""
+        if len(self.nodes) > FRONTIER_NODES or self.edges > SETTLE_EDGES:
+            return 0
         expanded = [n for n in self.nodes.values() if n.children is not None and n.q_ub is not None]
-        if not expanded or len(self.nodes) > FRONTIER_NODES:
+        if not expanded:
             return 0
         index = {id(n): i for i, n in enumerate(self.nodes.values())}
         every = list(self.nodes.values())
@@ -628,8 +637,8 @@ class SolverRun:
             lowered = np.maximum(np.minimum(bound[own], np.maximum.reduceat(q, first)), floor)
             change = float(np.max(bound[own] - lowered))
             bound[own] = lowered
-            if change <= 1e-12 * max(1.0, float(np.max(np.abs(lowered)))):
-                break
+            if change <= 1e-12 * max(1.0, float(np.max(np.abs(lowered)))) or time.perf_counter() >= self.deadline:
+                break  # every iterate is an upper bound
         scale = 1e-9 * max(1.0, float(np.max(np.abs(start))))
         count = 0
         for i, node in enumerate(expanded):
@@ -669,7 +678,7 @@ class SolverRun:
                 index[id(root)] = len(nodes)
                 nodes.append(root)
                 stack.append(root)
-        while stack and len(nodes) < FRONTIER_NODES:
+        while stack and len(nodes) < FRONTIER_NODES and len(sources) < SETTLE_EDGES:
             node = stack.pop()
             if node.children is None or node.q_ub is None:
                 continue
@@ -698,6 +707,8 @@ class SolverRun:
                 occupancy = following
                 break
             occupancy = following
+            if time.perf_counter() >= self.deadline:
+                break
         best, chosen = self.options.precision, None
         for node, d in zip(nodes, occupancy.tolist(), strict=True):
             if node.children is None:
@@ -776,6 +787,7 @@ class SolverRun:
             node.face_seen = []
             node.in_contexts = []
         self.nodes = keep
+        self.edges = 0
         self.fibers.contexts = {}
         mappings: dict[int, dict[int, int]] = {}
         for x, alphas in self.lower.sets.items():
