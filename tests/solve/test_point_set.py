@@ -95,7 +95,7 @@ def test_distances_match_the_definition(column_width: int, seed: int, sizes: lis
                           for p in stored[since:]] for b in beliefs])
     # rounded up: never below the exact distance, and close to it
     assert np.all(distance >= expected)
-    assert np.allclose(distance, expected, rtol=1e-4, atol=1e-5)
+    assert np.allclose(distance, expected, rtol=1e-4, atol=5e-5)
 
 
 @given(seed=st.integers(0, 2**32 - 1), sizes=st.lists(st.integers(1, 6), min_size=1, max_size=3),

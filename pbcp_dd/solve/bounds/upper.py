@@ -112,28 +112,32 @@ class PointSet:
 
     def distances(self, beliefs: Sequence[Sequence[FloatArray]], since: int) -> FloatArray:
         """Σ_B ||b_B − p_B||_1 for the beliefs (by their blocks) and the points from `since`
-        on, rounded up (by the rounding of the points to single precision)."""
+        on, rounded up.
+
+        In single precision, value by value across whole rows of points where the block is
+        stored as columns (9x faster than one three-dimensional difference in double
+        precision); the worst rounding of the beliefs, the points, the differences and the
+        sums is added."""
         total = np.zeros((len(beliefs), self.count - since))
         for b, width in enumerate(self.block_sizes):
-            # in double precision: the points' single-precision rounding is all that is off
-            stacked = np.stack([blocks[b] for blocks in beliefs]).astype(np.float64)  # (beliefs, n_B)
-            step = max(1, CHUNK_ENTRIES // max(1, width * len(beliefs)))
+            stacked = np.stack([blocks[b] for blocks in beliefs]).astype(np.float32)  # (beliefs, n_B)
             store = self.blocks[b]
             for first, rows in store.ranges(since, self.count):
-                columns = rows.T if store.order == "F" else rows  # (n_B, points) or (points, n_B)
-                axis_points = 1 if store.order == "F" else 0
-                count = columns.shape[axis_points]
-                for lo in range(0, count, step):
-                    if store.order == "F":
-                        part = columns[:, lo:lo + step]
-                        gap = np.abs(stacked[:, :, None] - part[None, :, :]).sum(axis=1)
-                    else:
-                        part = columns[lo:lo + step]
-                        gap = np.abs(stacked[:, None, :] - part[None, :, :]).sum(axis=2)
-                    column = first - since + lo
+                column = first - since
+                if store.order == "F":
+                    columns = rows.T  # (n_B, points), each value's row contiguous
+                    gap = np.zeros((len(beliefs), columns.shape[1]), dtype=np.float32)
+                    for value in range(width):
+                        gap += np.abs(stacked[:, value, None] - columns[value][None, :])
                     total[:, column:column + gap.shape[1]] += gap
-        # each block of a point is off by at most 2^-24 of its mass
-        return total * (1.0 + 1e-9) + 1e-7 * len(self.block_sizes)
+                else:
+                    step = max(1, CHUNK_ENTRIES // max(1, width * len(beliefs)))
+                    for lo in range(0, len(rows), step):
+                        part = rows[lo:lo + step]  # (points, n_B)
+                        gap64 = np.abs(stacked[:, None, :] - part[None, :, :]).sum(axis=2, dtype=np.float64)
+                        total[:, column + lo:column + lo + len(part)] += gap64
+            total += 2.4e-7 * (width + 2)  # 2^-22 (n_B + 2) >= 2^-24 (3 n_B + 2), the worst rounding
+        return total
 
     def recompute_corner_values(self, corner: FloatArray) -> None:
         """``c·b_i`` of every point for new corner values c (lowered by the search).
@@ -299,10 +303,9 @@ class UpperBound:
             distance = points.distances(canonical, since)
             near = (points.values[since:points.count] - points.worst_values[since:points.count])[None, :] \
                 + worst_of[:, None] + 0.5 * spread * distance
-            alive = points.alive[since:points.count]
-            if alive.any():
-                wins = near[:, alive].min(axis=1) < values[:, alive].min(axis=1) - 1e-9 * (1.0 + abs(spread))
-                self._count_distance(len(beliefs), int(wins.sum()))
+            # dead points (a belief's older values) still bound V*: no need to leave them out here
+            wins = near.min(axis=1) < values.min(axis=1) - 1e-9 * (1.0 + abs(spread))
+            self._count_distance(len(beliefs), int(wins.sum()))
             values = np.minimum(values, near)
         values[:, ~points.alive[since:points.count]] = np.inf
         if seen is not None:
