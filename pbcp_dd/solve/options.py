@@ -58,6 +58,13 @@ class SolverOptions:
     """Trials may descend into a face of a belief's fibers when its weighted gap is the largest."""
     face_trials: bool = True
     """After each trial, one trial from the face whose gap weighs most on its beliefs."""
+    distance: bool = True
+    """Bound beliefs by their distance to the points too, beside the sawtooth (see
+    :mod:`pbcp_dd.solve.bounds.upper`); dropped during the run where it rarely helps."""
+    escapes: bool = True
+    """When a trial leaves the gap at the start where it was: corner backups, the upper bound
+    settled over the belief graph and a trial from its heaviest unexpanded belief (see
+    :meth:`pbcp_dd.solve.search.SolverRun.run`)."""
 
     def check(self) -> None:
         import numbers

@@ -158,6 +158,7 @@ class SolverRun:
                 alphas.add(vector, action, tuple((nx, FLOOR if j is None else j + 1) for nx, j in deps))
         self.upper = UpperBound(model, bounds.corners, bounds.fib, bounds.ceiling, symmetries=options.symmetries,
                                 worst=bounds.worst, floor=bounds.floor)
+        self.upper.distance_on = options.distance
         self.information = InformationBound(model, self.upper, self.fibers if self.contexts_enabled else None)
         self.roots = [(p, self._canonical_node(b)) for p, b in starts]
         self.note(f"initial bounds: {self.init_seconds:.2f} s, {len(xs)} observed value(s), "
@@ -519,6 +520,8 @@ class SolverRun:
     def _stalled(self, lower: float, upper: float) -> bool:
         """Whether the last trial left the gap at the start almost where it was (by less
         than `STALL_PROGRESS` of it), and the runs out of a stall may have time again."""
+        if not self.options.escapes:
+            return False
         now_lower, now_upper = self.bounds()
         if (upper - lower) - (now_upper - now_lower) > STALL_PROGRESS * (upper - lower):
             return False

@@ -95,3 +95,14 @@ def test_the_upper_bound_holds_between_the_points(model: FlatPomdp) -> None:
         for belief, value in zip(beliefs, values.tolist(), strict=True):
             low, _ = reference.bounds_at(_flat_belief(view, belief))
             assert value >= low - TOLERANCE, (value, low)
+
+
+def test_the_escapes_and_the_distance_bound_can_be_switched_off() -> None:
+    model = planning_model(coin(0.999))
+    plain = SolverRun(model, SolverOptions(precision=1.0, max_trials=300, escapes=False, distance=False))
+    plain.run()
+    assert plain.escapes == 0 and not plain.upper.distance_on
+    full = SolverRun(model, SolverOptions(precision=1.0, max_trials=300))
+    full.run()
+    assert full.escapes > 0
+    assert full.bounds()[1] < plain.bounds()[1]  # the corners and the cycle settle the upper bound
