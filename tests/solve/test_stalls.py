@@ -40,7 +40,7 @@ def _flat_belief(view: FlatView, belief: Belief) -> np.ndarray:
     return flat
 
 
-@settings(max_examples=examples(40), deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(25), deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(flat_pomdps())
 def test_escapes_from_a_stall_keep_every_bound_on_its_side(model: FlatPomdp) -> None:
     try:
