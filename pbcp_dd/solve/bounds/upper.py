@@ -142,18 +142,16 @@ class PointSet:
     def recompute_corner_values(self, corner: FloatArray) -> None:
         """``c·b_i`` of every point for new corner values c (lowered by the search).
 
-        The points keep their blocks as single-precision reciprocals, so ``c·b_i`` is
-        recomputed from them and lowered by 10^-6 of the largest |c|: a value of c·b_i too
-        small only loosens the bound ``c·b + φ (v_i − c·b_i)``, never breaks it."""
+        The points keep their blocks in single precision, so ``c·b_i`` is recomputed from
+        them and lowered by (K + 10) 10^-7 of the largest |c| (K blocks, each rounded by at
+        most 2^-24): a value of c·b_i too small only loosens the bound
+        ``c·b + φ (v_i − c·b_i)``, never breaks it."""
         if self.count == 0:
             return
         shape = self.block_sizes
         tensor = np.asarray(corner, dtype=np.float64).reshape(shape) if shape else np.asarray(corner)
-        blocks = []
-        for b in range(len(shape)):
-            rows = np.concatenate([np.array(view, dtype=np.float64) for _, view in self.inverse[b].ranges(0, self.count)])
-            with np.errstate(divide="ignore"):
-                blocks.append(np.where(np.isinf(rows), 0.0, 1.0 / rows))
+        blocks = [np.concatenate([np.array(view, dtype=np.float64) for _, view in self.blocks[b].ranges(0, self.count)])
+                  for b in range(len(shape))]
         if not blocks:
             values = np.full(self.count, float(tensor.reshape(-1)[0]))
         else:
@@ -162,7 +160,7 @@ class PointSet:
                 current = current.reshape(self.count, shape[b], -1)
                 current = np.einsum("pi,pir->pr", blocks[b], current)
             values = current.reshape(self.count)
-        margin = 1e-6 * max(1.0, float(np.max(np.abs(corner))))
+        margin = 1e-7 * (len(shape) + 10) * max(1.0, float(np.max(np.abs(corner))))  # >= K 2^-24 |c|
         self.corner_values[:self.count] = values - margin
 
     def ratios(self, beliefs: Sequence[Sequence[FloatArray]], since: int) -> FloatArray:
