@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,6 +21,14 @@ from ..model.access import FloatArray, PlanningModel
 
 _DIGITS = 12
 """Beliefs equal to this many decimals are the same belief point (for the solver's cache)."""
+
+
+def product(blocks: Sequence[FloatArray]) -> FloatArray:
+    """The distribution over the hidden index y of independent blocks (the last varies fastest)."""
+    joint = np.ones(1)
+    for block in blocks:
+        joint = np.multiply.outer(joint, block).reshape(-1)
+    return joint
 
 
 @dataclass(frozen=True, eq=False)
@@ -38,9 +47,7 @@ class Belief:
         if len(self.blocks) == 1:
             return self.blocks[0]
         if not self._joint:
-            joint = np.ones(1)
-            for block in self.blocks:
-                joint = np.multiply.outer(joint, block).reshape(-1)
+            joint = product(self.blocks)
             joint.flags.writeable = False
             self._joint.append(joint)
         return self._joint[0]

@@ -5,11 +5,15 @@ bound, Σ_blocks ||b − point||_1, and the corner values c·point recomputed fo
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from pbcp_dd.solve.belief import product
 from pbcp_dd.solve.bounds import lower, upper
 from pbcp_dd.solve.bounds.upper import PointSet
 
@@ -29,6 +33,26 @@ def random_block(rng: np.random.Generator, n: int, zeros: float) -> np.ndarray:
     return block / block.sum()
 
 
+@contextlib.contextmanager
+def layout(column_width: int, chunk: int) -> Iterator[None]:
+    """Point sets made inside keep blocks up to `column_width` values as columns, in chunks of
+    `chunk` numbers."""
+    saved = upper.COLUMN_WIDTH, upper.CHUNK_ENTRIES, lower.CHUNK_ENTRIES
+    upper.COLUMN_WIDTH, upper.CHUNK_ENTRIES, lower.CHUNK_ENTRIES = column_width, chunk, chunk
+    try:
+        yield
+    finally:
+        upper.COLUMN_WIDTH, upper.CHUNK_ENTRIES, lower.CHUNK_ENTRIES = saved
+
+
+def stored_points(rng: np.random.Generator, sizes: list[int], n_points: int) -> tuple[PointSet, list[list[np.ndarray]]]:
+    points = PointSet(sizes)
+    stored = [[random_block(rng, n, 0.3) for n in sizes] for _ in range(n_points)]
+    for blocks in stored:
+        points.add(blocks, 0.0, 0.0, 0.0)
+    return points, stored
+
+
 @pytest.mark.parametrize("column_width", [0, 1000])
 @given(seed=st.integers(0, 2**32 - 1), sizes=st.lists(st.integers(1, 12), min_size=1, max_size=3),
        n_points=st.integers(1, 40), n_beliefs=st.integers(1, 5), chunk=st.sampled_from([16, 64, 1 << 19]))
@@ -36,19 +60,12 @@ def random_block(rng: np.random.Generator, n: int, zeros: float) -> np.ndarray:
 def test_ratios_match_the_definition(column_width: int, seed: int, sizes: list[int], n_points: int,
                                      n_beliefs: int, chunk: int) -> None:
     rng = np.random.default_rng(seed)
-    saved = upper.COLUMN_WIDTH, upper.CHUNK_ENTRIES, lower.CHUNK_ENTRIES
-    upper.COLUMN_WIDTH, upper.CHUNK_ENTRIES, lower.CHUNK_ENTRIES = column_width, chunk, chunk
-    try:
-        points = PointSet(sizes)
-        stored = [[random_block(rng, n, 0.3) for n in sizes] for _ in range(n_points)]
-        for blocks in stored:
-            points.add(blocks, 0.0, 0.0, 0.0)
+    with layout(column_width, chunk):
+        points, stored = stored_points(rng, sizes, n_points)
         assert all((s.order == "F") == (n <= column_width) for s, n in zip(points.inverse, sizes, strict=True))
         beliefs = [[random_block(rng, n, 0.2) for n in sizes] for _ in range(n_beliefs)]
         since = int(rng.integers(0, n_points))
         phi = points.ratios(beliefs, since)
-    finally:
-        upper.COLUMN_WIDTH, upper.CHUNK_ENTRIES, lower.CHUNK_ENTRIES = saved
     expected = np.array([[reference_phi(b, p) for p in stored[since:]] for b in beliefs])
     assert phi.shape == expected.shape
     # rounded down: never above the exact ratio, and within single precision of it
@@ -79,18 +96,11 @@ def test_compact_keeps_the_living_points_in_both_layouts() -> None:
 def test_distances_match_the_definition(column_width: int, seed: int, sizes: list[int], n_points: int,
                                         n_beliefs: int, chunk: int) -> None:
     rng = np.random.default_rng(seed)
-    saved = upper.COLUMN_WIDTH, upper.CHUNK_ENTRIES, lower.CHUNK_ENTRIES
-    upper.COLUMN_WIDTH, upper.CHUNK_ENTRIES, lower.CHUNK_ENTRIES = column_width, chunk, chunk
-    try:
-        points = PointSet(sizes)
-        stored = [[random_block(rng, n, 0.3) for n in sizes] for _ in range(n_points)]
-        for blocks in stored:
-            points.add(blocks, 0.0, 0.0, 0.0)
+    with layout(column_width, chunk):
+        points, stored = stored_points(rng, sizes, n_points)
         beliefs = [[random_block(rng, n, 0.2) for n in sizes] for _ in range(n_beliefs)]
         since = int(rng.integers(0, n_points))
         distance = points.distances(beliefs, since)
-    finally:
-        upper.COLUMN_WIDTH, upper.CHUNK_ENTRIES, lower.CHUNK_ENTRIES = saved
     expected = np.array([[sum(float(np.abs(bb - pb).sum()) for bb, pb in zip(b, p, strict=True))
                           for p in stored[since:]] for b in beliefs])
     # rounded up: never below the exact distance, and close to it
@@ -103,13 +113,10 @@ def test_distances_match_the_definition(column_width: int, seed: int, sizes: lis
 @settings(max_examples=30, deadline=None)
 def test_corner_values_recomputed_for_lower_corners(seed: int, sizes: list[int], n_points: int) -> None:
     rng = np.random.default_rng(seed)
-    points = PointSet(sizes)
-    stored = [[random_block(rng, n, 0.3) for n in sizes] for _ in range(n_points)]
-    for blocks in stored:
-        points.add(blocks, 0.0, 0.0, 0.0)
+    points, stored = stored_points(rng, sizes, n_points)
     corner = rng.normal(size=int(np.prod(sizes))) * 100
     points.recompute_corner_values(corner)
-    exact = np.array([upper._joint(blocks) @ corner for blocks in stored])
+    exact = np.array([product(blocks) @ corner for blocks in stored])
     computed = points.corner_values[:points.count]
     # never above c·b_i (a smaller c·b_i only loosens the sawtooth bound), and close to it
     assert np.all(computed <= exact)

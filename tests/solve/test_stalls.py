@@ -16,7 +16,7 @@ from pbcp_dd.solve.belief import Belief
 from pbcp_dd.solve.search import STOP_PRECISION, SolverRun
 from tests.conftest import examples
 from tests.solve.models import FlatView, flat_pomdps
-from tests.solve.reference import TooComplex, solve_exactly
+from tests.solve.reference import ReferenceValue, TooComplex, solve_exactly
 from tests.solve.test_high_discount import coin
 
 TOLERANCE = 1e-6
@@ -34,6 +34,16 @@ def test_a_coin_game_at_a_discount_near_one_closes() -> None:
     assert solution.lower <= 73.17 + TOLERANCE and solution.upper >= 65.80 - TOLERANCE  # SARSOP's interval
 
 
+def _referenced_run(model: FlatPomdp, max_trials: int | None = None) -> tuple[ReferenceValue, FlatView, SolverRun]:
+    """The exact value of a generated model (rejected when too complex) and a solver run on it."""
+    try:
+        reference = solve_exactly(model, max_vectors=150)
+    except TooComplex:
+        reject()
+    view = FlatView(model, planning_model(model))
+    return reference, view, SolverRun(view.planning, SolverOptions(precision=1e-3, timeout=20, max_trials=max_trials))
+
+
 def _flat_belief(view: FlatView, belief: Belief) -> np.ndarray:
     flat = np.zeros(len(view.flat.states))
     flat[view.index[belief.x]] = belief.joint()
@@ -43,13 +53,8 @@ def _flat_belief(view: FlatView, belief: Belief) -> np.ndarray:
 @settings(max_examples=examples(25), deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(flat_pomdps())
 def test_escapes_from_a_stall_keep_every_bound_on_its_side(model: FlatPomdp) -> None:
-    try:
-        reference = solve_exactly(model, max_vectors=150)
-    except TooComplex:
-        reject()
-    planning = planning_model(model)
-    view = FlatView(model, planning)
-    run = SolverRun(planning, SolverOptions(precision=1e-3, timeout=20))
+    reference, view, run = _referenced_run(model)
+    planning = view.planning
     for _, root in run.roots:
         run.backup(root)
     for _ in range(5):
@@ -74,13 +79,8 @@ def test_escapes_from_a_stall_keep_every_bound_on_its_side(model: FlatPomdp) -> 
 def test_the_upper_bound_holds_between_the_points(model: FlatPomdp) -> None:
     """The sawtooth and the distance bound at beliefs that are not points: random ones and
     ones near the points (where the distance bound is the tighter one)."""
-    try:
-        reference = solve_exactly(model, max_vectors=150)
-    except TooComplex:
-        reject()
-    planning = planning_model(model)
-    view = FlatView(model, planning)
-    run = SolverRun(planning, SolverOptions(precision=1e-3, timeout=20, max_trials=30))
+    reference, view, run = _referenced_run(model, max_trials=30)
+    planning = view.planning
     run.run()
     rng = np.random.default_rng(0)
     nodes = list(run.nodes.values())

@@ -23,7 +23,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ...model.access import FloatArray, PlanningModel
-from ..belief import Belief
+from ..belief import Belief, product
 from .canonical import Canonical
 from .lower import CHUNK_ENTRIES, Rows, Vector
 
@@ -39,13 +39,6 @@ DISTANCE_WINDOW = 5000
 
 DISTANCE_SHARE = 0.01
 """The distance bound is dropped when it is the tighter one for fewer of the beliefs."""
-
-
-def _joint(blocks: Sequence[FloatArray]) -> FloatArray:
-    joint = np.ones(1)
-    for block in blocks:
-        joint = np.multiply.outer(joint, block).reshape(-1)
-    return joint
 
 
 def _store(width: int) -> Rows:
@@ -297,7 +290,7 @@ class UpperBound:
             # in every state, which the ratio φ is not: a needle's posteriors differ from
             # each other little, but in states of little mass by large ratios.
             spread = float(np.max(corner - worst))
-            worst_of = np.array([float(_joint(c) @ worst) for c in canonical])
+            worst_of = np.array([float(product(c) @ worst) for c in canonical])
             distance = points.distances(canonical, since)
             near = (points.values[since:points.count] - points.worst_values[since:points.count])[None, :] \
                 + worst_of[:, None] + 0.5 * spread * distance
@@ -325,7 +318,7 @@ class UpperBound:
         points = self.point_set(belief.x)
         worst = self.worst_values(belief.x)
         canonical = self.canonical(belief)
-        worst_value = 0.0 if worst is None else float(_joint(canonical) @ worst)
+        worst_value = 0.0 if worst is None else float(product(canonical) @ worst)
         return points.add(canonical, value, float(self.corner(belief.x) @ belief.joint()), worst_value)
 
     def count(self) -> int:
