@@ -101,6 +101,23 @@ discount near 1 can be hundreds of beliefs deep; every backup it skips leaves th
 valid, only less tight)."""
 
 
+class Backoff:
+    """Waits twice as long after each attempt that gave nothing, and not at all after one
+    that helped (counted in whatever the caller counts: trials, escapes)."""
+
+    def __init__(self, limit: int) -> None:
+        self.limit = limit
+        self.wait = 1
+        self.next = 0
+
+    def ready(self, count: int) -> bool:
+        return count >= self.next
+
+    def record(self, helped: bool, count: int) -> None:
+        self.wait = 1 if helped else min(2 * self.wait, self.limit)
+        self.next = count + self.wait
+
+
 class SolverRun:
     """One run of the solver on a model (the bounds, the belief graph, the statistics)."""
 
@@ -124,11 +141,11 @@ class SolverRun:
         self.stall_seconds = 0.0
         self.edges = 0
         """Outcomes of the expanded beliefs (counted as they are expanded, reset by shrink)."""
-        self.stall_wait = 1
-        self.stall_next = 0
+        self.stall_backoff = Backoff(1024)
+        """Trials to wait before the next escape from a stall (see `_escape`)."""
         self.escapes = 0
-        self.corner_wait = 1
-        self.corner_next = 0
+        self.corner_backoff = Backoff(256)
+        """Escapes to wait before the next corner backups."""
         self.history: list[Progress] = []
         self.stop_reason = ""
         self.nodes: dict[bytes, Node] = {}
@@ -522,12 +539,19 @@ class SolverRun:
         than `STALL_PROGRESS` of it), and the runs out of a stall may have time again."""
         if not self.options.escapes:
             return False
-        now_lower, now_upper = self.bounds()
-        if (upper - lower) - (now_upper - now_lower) > STALL_PROGRESS * (upper - lower):
-            return False
-        if self.trials < self.stall_next:
+        if self._narrowed(lower, upper) or not self.stall_backoff.ready(self.trials):
             return False
         return self.stall_seconds <= STALL_SHARE * (time.process_time() - self.cpu_started)
+
+    def _narrowed(self, lower: float, upper: float) -> bool:
+        """Whether the gap at the start is narrower than [lower, upper] by more than
+        `STALL_PROGRESS` of it."""
+        now_lower, now_upper = self.bounds()
+        return (upper - lower) - (now_upper - now_lower) > STALL_PROGRESS * (upper - lower)
+
+    def _sweep_limit(self) -> int:
+        """Sweeps over the belief graph that reduce an error by e^-20 at the run's discount."""
+        return int(min(20_000, 20 / max(1e-9, 1.0 - self.gamma)))
 
     def _escape(self) -> None:
         """Out of a stall: back up the corners (:meth:`back_up_corners`), settle the upper
@@ -538,20 +562,13 @@ class SolverRun:
         began = time.process_time()
         lower, upper = self.bounds()
         self.escapes += 1
-        if self.escapes >= self.corner_next:
-            # corners that gave nothing the last time wait twice as many escapes as then
-            self.corner_wait = 1 if self.back_up_corners() else min(2 * self.corner_wait, 256)
-            self.corner_next = self.escapes + self.corner_wait
+        if self.corner_backoff.ready(self.escapes):
+            self.corner_backoff.record(self.back_up_corners() > 0, self.escapes)
         self.settle_upper()
         frontier = self.heaviest_frontier()
         if frontier is not None:
             self.trial(frontier)
-        now_lower, now_upper = self.bounds()
-        if (upper - lower) - (now_upper - now_lower) > STALL_PROGRESS * (upper - lower):
-            self.stall_wait = 1
-        else:
-            self.stall_wait = min(2 * self.stall_wait, 1024)
-        self.stall_next = self.trials + self.stall_wait
+        self.stall_backoff.record(self._narrowed(lower, upper), self.trials)
         self.stall_seconds += time.process_time() - began
 
     def back_up_corners(self) -> int:
@@ -633,7 +650,7 @@ class SolverRun:
                                           np.array(probabilities))
         floor = np.array([n.lb for n in expanded])
         start = bound[own].copy()
-        limit = sweeps if sweeps is not None else int(min(20_000, 20 / max(1e-9, 1.0 - self.gamma)))
+        limit = sweeps if sweeps is not None else self._sweep_limit()
         q = reward
         for _ in range(limit):
             q = reward + self.gamma * np.bincount(pair, weights=probability * bound[child_index], minlength=len(reward))
@@ -703,8 +720,7 @@ class SolverRun:
             if p > 0:
                 first[index[id(root)]] += p
         occupancy = first.copy()
-        horizon = int(min(20_000, 20 / max(1e-9, 1.0 - self.gamma)))
-        for _ in range(horizon):
+        for _ in range(self._sweep_limit()):
             following = first + self.gamma * np.bincount(target, weights=weight * occupancy[source], minlength=len(nodes))
             if np.max(np.abs(following - occupancy)) <= 1e-9 * max(1.0, float(following.max())):
                 occupancy = following
