@@ -277,12 +277,12 @@ class SolverRun:
         children: list[list[Child]] = []
         rewards_list: list[float] = []
         best = []
-        signature = self.canonical.tie_signature(model, node.belief) if self.merge else None
-        orbits: set[str] = set()
+        orbit_of = self.canonical.tie_orbits(model, node.belief) if self.merge else None
+        orbits: set[int] = set()
         node.klasses = []  # a node expanded again (after shrink) starts afresh
         for k, klass in enumerate(model.action_classes):
-            if signature is not None and len(klass.members) == 1:
-                orbit = signature(model.actions[klass.representative])
+            if orbit_of is not None and len(klass.members) == 1:
+                orbit = int(orbit_of[klass.representative])
                 if orbit in orbits:
                     continue  # a symmetry that fixes the belief maps it onto a class already here
                 orbits.add(orbit)

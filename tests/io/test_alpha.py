@@ -96,6 +96,9 @@ def test_vectors_of_the_written_pomdp_file_fit_the_description(tmp_path: Path) -
     policy = read_policy(tmp_path / "p.alpha", description)
     rng = np.random.default_rng(2)
     flat_model = on_file.model
+    # the file's vectors themselves (the solver's policy is over canonical beliefs: the
+    # flat file's tigers are symmetric, so the file holds its vectors expanded)
+    written = read_policy(tmp_path / "p.alpha", flat_model)
     for _ in range(20):
         b = rng.dirichlet(np.ones(flat_model.n_hidden))
         # the same belief in both frames: the file's states are the description's in declaration order
@@ -103,4 +106,4 @@ def test_vectors_of_the_written_pomdp_file_fit_the_description(tmp_path: Path) -
         in_description[description.declaration_order()] = b[flat_model.declaration_order()]
         assert len(description.blocks) == 1  # the two positions form one block (never equal)
         blocks = (in_description,)
-        assert policy.value(Belief(0, blocks)) == pytest.approx(on_file.policy.value(Belief(0, (b,))), abs=1e-9)
+        assert policy.value(Belief(0, blocks)) == pytest.approx(written.value(Belief(0, (b,))), abs=1e-9)

@@ -102,12 +102,6 @@ def test_compound_variables_are_not_considered() -> None:
     assert reported(FlatView(factored(TWO_TIGERS_PBCP))) == {"TigerPosition(t1)*TigerPosition(t2)": [()][:0]}
 
 
-def test_flat_models_have_none() -> None:
-    from tests.solve.models import flat
-
-    assert planning_model(flat(TIGER_PBCP)).symmetries() == ((),)
-
-
 def test_a_reward_that_favours_one_item_breaks_the_item_symmetry(tmp_path: Path) -> None:
     bonus = tmp_path / "bonus.pbcp"
     bonus.write_text(":- variables bi :: item; bp :: person; bx :: room.\n"
@@ -160,3 +154,25 @@ def test_symmetries_do_not_change_the_bounds() -> None:
     with_symmetries = solve(model, options=SolverOptions(precision=0.01))
     without = solve(model, options=SolverOptions(precision=0.01, symmetries=False))
     assert with_symmetries.lower <= without.upper + 1e-9 and without.lower <= with_symmetries.upper + 1e-9
+
+
+@pytest.mark.parametrize("seed", [None, 4])
+def test_a_flat_model_solved_in_its_canonical_form(seed: int | None) -> None:
+    """The rooms of a flat file (numbered at random with a seed): with the symmetries found
+    from the tables the bounds agree with those of the plain search, and the policy, which
+    maps canonical actions back through the tables' action permutations, is at most its own
+    backup wherever it goes (a wrong action map breaks that)."""
+    from pbcp_dd.solve import SolverOptions
+    from tests.model.test_flat_symmetries import model_of, rooms, shuffled
+    from tests.solve.test_policy_certificate import worst_shortfall
+
+    tables = rooms(4)
+    if seed is not None:
+        tables, _ = shuffled(tables, seed)
+    model = model_of(tables)
+    with_symmetries = solve(model, options=SolverOptions(precision=0.01))
+    without = solve(model, options=SolverOptions(precision=0.01, symmetries=False))
+    assert any(planning_model(model).symmetries())
+    assert with_symmetries.lower <= without.upper + 1e-9 and without.lower <= with_symmetries.upper + 1e-9
+    assert with_symmetries.upper - with_symmetries.lower <= 0.01
+    assert worst_shortfall(with_symmetries) <= 1e-9 * max(1.0, abs(with_symmetries.lower))

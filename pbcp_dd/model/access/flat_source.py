@@ -14,8 +14,10 @@ import numpy as np
 from ...errors import ModelError
 from ..factored import Variable
 from ..flat import Assignment, FlatPomdp
+from ..sparse import IntArray
 from .data import ActionClass, Block, InitialState, ObservationFactor, Step, Successor
 from .source import Source
+from .symmetries import FlatSymmetries, flat_symmetries
 from .tables import csr, csr_key, is_identity
 
 
@@ -66,6 +68,20 @@ class FlatSource(Source):
             fingerprints.setdefault(key, []).append(a)
         self.action_classes = tuple(ActionClass(tuple(m)) for m in fingerprints.values())
         self.initial = (InitialState(0, 1.0, (np.array(model.initial, dtype=np.float64),)),)
+
+        self._symmetries: FlatSymmetries | None = None
+        self._initial = np.array(model.initial, dtype=np.float64)
+
+    def _found_symmetries(self) -> FlatSymmetries:
+        if self._symmetries is None:
+            self._symmetries = flat_symmetries(self._trans, self._obs, self._reward, self._initial)
+        return self._symmetries
+
+    def symmetries(self) -> tuple[tuple[tuple[int, ...], ...], ...]:
+        return (self._found_symmetries().classes,)
+
+    def action_permutation(self, perms: Sequence[IntArray | None]) -> IntArray:
+        return self._found_symmetries().action_permutation(perms[0])
 
     def reward_bounds(self) -> tuple[float, float]:
         return float(self._reward.min()), float(self._reward.max())

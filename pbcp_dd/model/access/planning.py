@@ -21,7 +21,6 @@ from .factored_source import FactoredSource
 from .flat_source import FlatSource
 from .reachable_source import REACHABLE_FROM, ReachableSource
 from .source import Source
-from .symmetries import word_pattern
 
 _ATOL = 1e-12
 
@@ -213,29 +212,14 @@ class PlanningModel:
     def action_permutation(self, perms: Sequence[IntArray | None]) -> IntArray:
         """For value permutations of the symmetric blocks (``canonical[i] = actual[perm[i]]``,
         see :meth:`symmetries`), the action of the actual frame for each action of the
-        canonical frame: names are rewritten value by value (``ConfirmItem(coffee)`` becomes
-        ``ConfirmItem(coke)`` where coke stands at coffee's place)."""
+        canonical frame (``ConfirmItem(coffee)`` becomes ``ConfirmItem(coke)`` where coke
+        stands at coffee's place; in a flat model, the action the tables map it onto)."""
         key = tuple(None if p is None else p.tobytes() for p in perms)
         cached = self._action_perms.get(key)
-        if cached is not None:
-            return cached
-        rename: dict[str, str] = {}
-        for block, perm in zip(self.blocks, perms, strict=True):
-            if perm is None:
-                continue
-            variable = self.hidden[block.variables[0]]
-            for i, j in enumerate(perm):
-                if i != int(j):
-                    rename[variable.values[i]] = variable.values[int(j)]
-        if not rename:
-            result = np.arange(len(self.actions), dtype=np.int64)
-        else:
-            word = word_pattern(sorted(rename, key=len, reverse=True))
-            index = {name: k for k, name in enumerate(self.actions)}
-            result = np.array([index[word.sub(lambda m: rename[m.group(0)], name)] for name in self.actions],
-                              dtype=np.int64)
-        self._action_perms[key] = result
-        return result
+        if cached is None:
+            cached = self._source.action_permutation(perms)
+            self._action_perms[key] = cached
+        return cached
 
     def source_hidden_variables(self) -> tuple[Variable, ...]:
         """The hidden variables as the model declares them (before any restriction)."""
@@ -259,7 +243,9 @@ class PlanningModel:
         with the actions and observation values named after them (``ConfirmItem(coffee)``
         and ``ConfirmItem(coke)``), leaves every table of the model unchanged: then
         V*(b) = V*(σ b) for the swap σ, and a belief may be sorted within each class.
-        Only blocks of one variable are considered; flat models have none."""
+        Only blocks of one variable are considered.  A flat model's states have no names to
+        go by: swaps of two states are found from the tables, with whatever permutation of
+        the actions and observations maps every table onto itself."""
         if self._symmetries is None:
             self._symmetries = self._source.symmetries()
         return self._symmetries
@@ -271,6 +257,14 @@ class PlanningModel:
             lines.append(f"observed: {', '.join(v.name for v in self.observed)} ({self.n_observed} values)")
         names = [" * ".join(self.hidden[v].name for v in b.variables) + f" ({b.size})" for b in self.blocks]
         lines.append(f"hidden: {self.n_hidden} values in {len(self.blocks)} belief block(s): " + "; ".join(names))
+        symmetric = []
+        for block, classes in zip(self.blocks, self.symmetries(), strict=True):
+            if classes:
+                sizes = "+".join(str(len(c)) for c in classes)
+                name = " * ".join(self.hidden[v].name for v in block.variables)
+                symmetric.append(f"{name}: {sizes} interchangeable values")
+        if symmetric:
+            lines.append("symmetries: " + "; ".join(symmetric))
         return lines
 
     # --- sampling ----------------------------------------------------------------------

@@ -8,10 +8,13 @@ planning model caches and combines what a source gives and never asks what kind 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from ...errors import ModelError
 from ..factored import FactoredPomdp, Variable
 from ..sparse import IntArray
 from .data import ActionClass, Block, InitialState, Step
+from .symmetries import renamed_actions
 
 
 class Source:
@@ -36,6 +39,10 @@ class Source:
 
     def symmetries(self) -> tuple[tuple[tuple[int, ...], ...], ...]:
         return tuple(() for _ in self.blocks)
+
+    def action_permutation(self, perms: Sequence[IntArray | None]) -> IntArray:
+        """See :meth:`PlanningModel.action_permutation`: by the names of the values."""
+        return renamed_actions(self.actions, self.hidden, self.blocks, perms)
 
     def reward_bounds(self) -> tuple[float, float]:
         raise NotImplementedError

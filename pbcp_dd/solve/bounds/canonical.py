@@ -2,18 +2,17 @@
 
 Values of a block that the model cannot tell apart (:meth:`PlanningModel.symmetries`) are
 sorted by their probability, so that beliefs a symmetry maps onto each other get one form
-and share one node, one point and one value; actions are renamed along (see
-:func:`~pbcp_dd.model.access.word_pattern`).
+and share one node, one point and one value; actions are mapped along
+(:meth:`PlanningModel.action_permutation`).
 """
 
 from __future__ import annotations
 
-import re
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
-from ...model.access import FloatArray, IntArray, PlanningModel, word_pattern
+from ...model.access import FloatArray, IntArray, PlanningModel
 from ..belief import Belief
 
 
@@ -55,48 +54,38 @@ class Canonical:
             belief.cache["canonical"] = cached
         return cached  # type: ignore[return-value]
 
-    def tie_signature(self, model: PlanningModel, belief: Belief) -> Callable[[str], str] | None:
+    def tie_orbits(self, model: PlanningModel, belief: Belief) -> IntArray | None:
         """At a canonical belief with equal probabilities inside a class of interchangeable
-        values, actions that swap such values (ConfirmItem(coffee) and ConfirmItem(coke) at
-        a uniform belief) have the same value: a function naming each action's orbit, or
-        None when the belief has no such ties."""
+        values, the swaps of such values fix the belief, and the actions they map onto each
+        other (ConfirmItem(coffee) and ConfirmItem(coke) at a uniform belief) have the same
+        value: per action, the smallest action of its orbit under those swaps, or None when
+        the belief has no such ties."""
         if not self.active:
             return None
-        groups: dict[str, int] = {}
+        generators: list[IntArray] = []
         for b, (block, classes) in enumerate(zip(belief.blocks, self.classes, strict=True)):
-            if not classes:
-                continue
-            variable = model.hidden[model.blocks[b].variables[0]]
             for members in classes:
                 values = block[list(members)]
                 start = 0
                 for i in range(1, len(members) + 1):
                     if i == len(members) or abs(values[i] - values[start]) > 1e-12:
-                        if i - start > 1:
-                            gid = len(set(groups.values()))
-                            for j in range(start, i):
-                                name = variable.values[members[j]]
-                                if name in groups:
-                                    return None  # a name in two groups: no renaming is safe
-                                groups[name] = gid
+                        for j in range(start + 1, i):
+                            swap = np.arange(len(block))
+                            swap[members[start]], swap[members[j]] = members[j], members[start]
+                            perms: list[IntArray | None] = [None] * len(belief.blocks)
+                            perms[b] = swap
+                            generators.append(model.action_permutation(perms))
                         start = i
-        if not groups:
+        if not generators:
             return None
-        word = word_pattern(sorted(groups, key=len, reverse=True))
-
-        def signature(name: str) -> str:
-            seen: dict[str, str] = {}
-
-            def rename(match: re.Match[str]) -> str:
-                value = match.group(0)
-                if value not in seen:
-                    gid = groups[value]
-                    seen[value] = f"\x00{gid}.{sum(1 for v in seen if groups[v] == gid)}"
-                return seen[value]
-
-            return word.sub(rename, name)
-
-        return signature
+        orbit = np.arange(len(model.actions), dtype=np.int64)
+        while True:
+            before = orbit
+            for g in generators:
+                orbit = np.minimum(orbit, orbit[g])
+                orbit[g] = np.minimum(orbit[g], orbit)
+            if np.array_equal(orbit, before):
+                return orbit
 
     def canonical_belief(self, belief: Belief) -> tuple[Belief, tuple[IntArray | None, ...]]:
         """The belief in canonical form (itself when nothing moves) and the permutations."""

@@ -1,0 +1,185 @@
+"""Symmetries of flat models, found from the tables alone (states, actions and observations
+without telling names): every reported class is checked here by brute force — for random
+reorderings inside the classes, the action permutation the access layer gives and some
+permutation of the observations map every table onto itself — and symmetries that a
+perturbation breaks are not reported."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pbcp_dd.model.access import planning_model
+from pbcp_dd.model.access.symmetries import flat_symmetries
+from pbcp_dd.model.flat import FlatPomdp
+from tests.conftest import examples
+from tests.solve.models import TIGER_PBCP, flat, flat_pomdp, flat_pomdps
+
+
+def rooms(n: int, *, accuracy: float = 0.8, odds: float = 8.0, discount: float = 0.9,
+          confirm_accuracy: dict[int, float] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The dialog's room part as dense tables: n rooms and `done`; `which` (cost 4) hears
+    the right room with odds `odds` : 1, `confirm i` (cost 2) is answered right with
+    `accuracy`, `deliver i` earns 20 or costs 30 and ends the dialog."""
+    n_s, done = n + 1, n
+    actions = 1 + 2 * n
+    n_o = n + 3  # heard i, yes, no, none
+    trans = np.zeros((actions, n_s, n_s))
+    obs = np.zeros((actions, n_s, n_o))
+    reward = np.zeros((actions, n_s))
+    for a in range(actions):
+        trans[a] = np.eye(n_s)
+    for a in range(1 + n, actions):
+        trans[a, :, :] = 0.0
+        trans[a, :, done] = 1.0
+    for s in range(n):
+        obs[0, s, :n] = 1.0 / (odds + n - 1)
+        obs[0, s, s] = odds / (odds + n - 1)
+        for i in range(n):
+            acc = (confirm_accuracy or {}).get(i, accuracy)
+            right = acc if s == i else 1 - acc
+            obs[1 + i, s, n], obs[1 + i, s, n + 1] = right, 1 - right
+            reward[1 + n + i, s] = 20.0 if s == i else -30.0
+    obs[:, done, :] = 0.0
+    obs[:, done, n + 2] = 1.0
+    obs[1 + n:, :, :] = 0.0
+    obs[1 + n:, :, n + 2] = 1.0
+    reward[0, :n] = -4.0
+    reward[1:1 + n, :n] = -2.0
+    initial = np.array([1.0 / n] * n + [0.0])
+    return trans, obs, reward, initial
+
+
+def shuffled(tables, seed: int):
+    """The same model with its states, actions and observations numbered at random."""
+    trans, obs, reward, initial = tables
+    rng = np.random.default_rng(seed)
+    ps, pa, po = (rng.permutation(k) for k in (trans.shape[1], trans.shape[0], obs.shape[2]))
+    return (trans[np.ix_(pa, ps, ps)], obs[np.ix_(pa, ps, po)], reward[np.ix_(pa, ps)], initial[ps]), ps
+
+
+def model_of(tables, discount: float = 0.9) -> FlatPomdp:
+    return flat_pomdp(*tables, discount)
+
+
+def observation_map(obs: np.ndarray, states: np.ndarray, actions: np.ndarray) -> np.ndarray | None:
+    """Some τ with obs[actions[a], states[s], τ[o]] = obs[a, s, o] for all a, s, o."""
+    n_o = obs.shape[2]
+    image = obs[np.ix_(actions, states)]  # image[a, s, o'] = obs[π(a), f(s), o']
+    tau = np.full(n_o, -1)
+    taken: set[int] = set()
+    for o in range(n_o):
+        for candidate in range(n_o):
+            if candidate not in taken and np.allclose(image[:, :, candidate], obs[:, :, o], atol=1e-12, rtol=0):
+                tau[o] = candidate
+                taken.add(candidate)
+                break
+        else:
+            return None
+    return tau
+
+
+def assert_symmetries_hold(model: FlatPomdp, rng: np.random.Generator, draws: int = 20) -> None:
+    """Random reorderings inside the reported classes, with the reported action maps, are
+    automorphisms of every table (checked densely, independently of the detection)."""
+    planning = planning_model(model)
+    (classes,) = planning.symmetries()
+    trans = model.trans_a_s_s2.to_dense()
+    obs = model.obs_a_s2_o.to_dense()
+    reward = model.expected_reward_a_s()
+    n_s = trans.shape[1]
+    for _ in range(draws):
+        perm = np.arange(n_s)
+        for members in classes:
+            index = np.array(members)
+            perm[index] = index[rng.permutation(len(index))]
+        actions = planning.action_permutation((perm,))
+        # canonical state i is actual state perm[i]; canonical action a is actual actions[a]
+        assert np.allclose(trans[np.ix_(actions, perm, perm)], trans, atol=1e-12, rtol=0)
+        assert np.allclose(reward[np.ix_(actions, perm)], reward, atol=1e-12, rtol=0)
+        assert np.allclose(model.initial[perm], model.initial, atol=1e-12, rtol=0)
+        assert observation_map(obs, perm, actions) is not None
+
+
+def test_the_rooms_are_interchangeable() -> None:
+    model = model_of(rooms(6))
+    assert planning_model(model).symmetries() == (((0, 1, 2, 3, 4, 5),),)
+    assert_symmetries_hold(model, np.random.default_rng(1))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_rooms_are_found_whatever_the_numbering(seed: int) -> None:
+    tables, ps = shuffled(rooms(5), seed)
+    model = model_of(tables)
+    (classes,) = planning_model(model).symmetries()
+    rooms_now = sorted(int(np.nonzero(ps == r)[0][0]) for r in range(5))
+    assert [sorted(c) for c in classes] == [rooms_now]
+    assert_symmetries_hold(model, np.random.default_rng(seed))
+
+
+def test_a_room_answered_differently_leaves_its_class() -> None:
+    model = model_of(rooms(5, confirm_accuracy={2: 0.75}))
+    assert planning_model(model).symmetries() == (((0, 1, 3, 4),),)
+    assert_symmetries_hold(model, np.random.default_rng(2))
+
+
+def test_a_start_that_favours_a_room_breaks_its_symmetry() -> None:
+    trans, obs, reward, initial = rooms(4)
+    initial = np.array([0.4, 0.2, 0.2, 0.2, 0.0])
+    assert planning_model(model_of((trans, obs, reward, initial))).symmetries() == (((1, 2, 3),),)
+
+
+def test_the_flat_tiger_is_symmetric_under_left_and_right() -> None:
+    model = flat(TIGER_PBCP)
+    assert planning_model(model).symmetries() == (((0, 1),),)
+    assert_symmetries_hold(model, np.random.default_rng(3))
+
+
+def test_the_budget_keeps_only_verified_classes() -> None:
+    trans, obs, reward, initial = rooms(5)
+    found = flat_symmetries([m for m in trans], [m for m in obs], reward, initial, budget=0)
+    assert found.classes == ()
+
+
+@st.composite
+def symmetrized(draw: st.DrawFn) -> FlatPomdp:
+    """A generated model made invariant under swapping states 0 and 1 together with an
+    involution of the actions and one of the observations (averaging each table with its
+    image), numbered at random."""
+    model = draw(flat_pomdps())
+    trans = model.trans_a_s_s2.to_dense()
+    obs = model.obs_a_s2_o.to_dense()
+    reward = model.expected_reward_a_s()
+    n_a, n_s, _ = trans.shape
+    n_o = obs.shape[2]
+    sigma = np.arange(n_s)
+    sigma[[0, 1]] = [1, 0]
+    pi = np.arange(n_a)
+    if draw(st.booleans()):
+        pi[[0, 1]] = [1, 0]
+    tau = np.arange(n_o)
+    if draw(st.booleans()):
+        tau[[0, 1]] = [1, 0]
+    trans = (trans + trans[np.ix_(pi, sigma, sigma)]) / 2
+    obs = (obs + obs[np.ix_(pi, sigma, tau)]) / 2
+    reward = (reward + reward[np.ix_(pi, sigma)]) / 2
+    initial = (model.initial + model.initial[sigma]) / 2
+    seed = draw(st.integers(0, 1000))
+    tables, _ = shuffled((trans, obs, reward, initial), seed)
+    return model_of(tables, model.discount)
+
+
+@settings(max_examples=examples(60), deadline=None)
+@given(symmetrized())
+def test_constructed_symmetries_are_found_and_hold(model: FlatPomdp) -> None:
+    (classes,) = planning_model(model).symmetries()
+    assert classes  # states 0 and 1 of the construction, wherever they went
+    assert_symmetries_hold(model, np.random.default_rng(0), draws=5)
+
+
+@settings(max_examples=examples(60), deadline=None)
+@given(flat_pomdps())
+def test_whatever_is_reported_on_generated_models_holds(model: FlatPomdp) -> None:
+    assert_symmetries_hold(model, np.random.default_rng(0), draws=5)
