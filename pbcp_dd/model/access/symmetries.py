@@ -207,26 +207,22 @@ def _state_signatures(trans: Sequence[Matrix], obs: Sequence[Matrix], reward: Fl
                       initial: FloatArray) -> IntArray:
     """A group number per state, equal for states that a symmetry may swap (a filter only:
     every swap is verified on the tables).  It starts from the start probability and, as a
-    multiset over the actions, the reward, the self-loop, the sizes and power sums of the
+    multiset over the actions, the reward, the self-loop and the multisets of values of the
     state's transition row and column and of its observation row; then colour refinement:
     each round adds the multisets of (probability, group) over the state's successors and
     predecessors, action by action, as order-free sums of random 64-bit keys."""
     n_a, n_s = reward.shape
-    features = np.empty((n_s, n_a, 11))
+    features = np.empty((n_s, n_a, 8), dtype=np.uint64)
     edges = []
     for a in range(n_a):
         t = sp.csr_matrix(trans[a])
-        o = sp.csr_matrix(obs[a])
-        columns: list[FloatArray] = [reward[a], t.diagonal()]
-        for m, axis in ((t, 1), (t, 0), (o, 1)):
-            columns.append(np.asarray((m != 0).sum(axis=axis)).ravel())
-            columns.append(np.asarray(m.multiply(m).sum(axis=axis)).ravel())
-            columns.append(np.asarray(m.multiply(m).multiply(m).sum(axis=axis)).ravel())
+        columns = [_rounded(reward[a]).view(np.uint64), _rounded(t.diagonal()).view(np.uint64)]
+        for m in (t, sp.csr_matrix(t.T), sp.csr_matrix(obs[a])):
+            columns.extend(_row_multisets(m))
         features[:, a, :] = np.stack(columns, axis=1)
         coo = t.tocoo()
         edges.append((coo.row.astype(np.int64), coo.col.astype(np.int64),
                       np.unique(_rounded(coo.data), return_inverse=True)[1].ravel().astype(np.int64)))
-    features = np.round(features, 9) + 0.0
     per_action = np.sort(_numbered(features.reshape(n_s * n_a, -1)).reshape(n_s, n_a), axis=1)
     _, start = np.unique(_rounded(initial), return_inverse=True)
     groups = _numbered(np.column_stack([start.ravel(), per_action]))
@@ -248,6 +244,21 @@ def _state_signatures(trans: Sequence[Matrix], obs: Sequence[Matrix], reward: Fl
 
 
 _MIX = np.random.default_rng(0xC0FFEE).integers(1, 2**63, size=64, dtype=np.int64).astype(np.uint64) | np.uint64(1)
+
+
+def _row_multisets(m: Matrix) -> tuple[IntArray, IntArray]:
+    """Per row, its number of entries and a hash of the multiset of its (rounded) values:
+    a sum of 64-bit mixes of the values' bits, which no reordering changes (no arithmetic
+    on the values themselves, whose sums could round differently)."""
+    m = sp.csr_matrix(m)
+    bits = _rounded(m.data).view(np.uint64)
+    with np.errstate(over="ignore"):
+        mixed = (bits ^ (bits >> np.uint64(31))) * _MIX[0]
+        mixed ^= mixed >> np.uint64(29)
+        mixed *= _MIX[1]
+    sums = np.zeros(m.shape[0], dtype=np.uint64)
+    np.add.at(sums, np.repeat(np.arange(m.shape[0]), np.diff(m.indptr)), mixed)
+    return np.diff(m.indptr).astype(np.uint64), sums
 
 
 def _numbered(rows: np.ndarray) -> IntArray:
