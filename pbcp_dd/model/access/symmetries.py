@@ -216,7 +216,7 @@ def _state_signatures(trans: Sequence[Matrix], obs: Sequence[Matrix], reward: Fl
     edges = []
     for a in range(n_a):
         t = sp.csr_matrix(trans[a])
-        columns = [_rounded(reward[a]).view(np.uint64), _rounded(t.diagonal()).view(np.uint64)]
+        columns: list[np.ndarray] = [_rounded(reward[a]).view(np.uint64), _rounded(t.diagonal()).view(np.uint64)]
         for m in (t, sp.csr_matrix(t.T), sp.csr_matrix(obs[a])):
             columns.extend(_row_multisets(m))
         features[:, a, :] = np.stack(columns, axis=1)
@@ -246,7 +246,7 @@ def _state_signatures(trans: Sequence[Matrix], obs: Sequence[Matrix], reward: Fl
 _MIX = np.random.default_rng(0xC0FFEE).integers(1, 2**63, size=64, dtype=np.int64).astype(np.uint64) | np.uint64(1)
 
 
-def _row_multisets(m: Matrix) -> tuple[IntArray, IntArray]:
+def _row_multisets(m: Matrix) -> tuple[np.ndarray, np.ndarray]:
     """Per row, its number of entries and a hash of the multiset of its (rounded) values:
     a sum of 64-bit mixes of the values' bits, which no reordering changes (no arithmetic
     on the values themselves, whose sums could round differently)."""
