@@ -70,11 +70,10 @@ class FlatSource(Source):
         self.initial = (InitialState(0, 1.0, (np.array(model.initial, dtype=np.float64),)),)
 
         self._symmetries: FlatSymmetries | None = None
-        self._initial = np.array(model.initial, dtype=np.float64)
 
     def _found_symmetries(self) -> FlatSymmetries:
         if self._symmetries is None:
-            self._symmetries = flat_symmetries(self._trans, self._obs, self._reward, self._initial)
+            self._symmetries = flat_symmetries(self._trans, self._obs, self._reward, self.initial[0].blocks[0])
         return self._symmetries
 
     def symmetries(self) -> tuple[tuple[tuple[int, ...], ...], ...]:

@@ -26,6 +26,7 @@ from ...union_find import UnionFind
 from ..factored import FactoredPomdp, Slice, Variable
 from ..sparse import FloatArray, IntArray
 from .data import Block, Matrix
+from .tables import csr_key
 
 
 def word_pattern(names: Sequence[str]) -> re.Pattern[str]:
@@ -182,11 +183,11 @@ def _rounded(values: FloatArray) -> FloatArray:
 
 
 def _matrix_key(m: Matrix) -> bytes:
-    m = sp.csr_matrix(m)
+    """:func:`csr_key` of the matrix with its entries rounded (to 12 decimals)."""
+    m = sp.csr_matrix(m, copy=True)
     m.data = _rounded(m.data)
     m.eliminate_zeros()
-    m.sort_indices()
-    return _digest(m.indptr.tobytes(), m.indices.tobytes(), m.data.tobytes())
+    return _digest(*csr_key(m))
 
 
 def _column_keys(m: Matrix) -> list[bytes]:
@@ -275,8 +276,8 @@ def _numbered(rows: np.ndarray) -> IntArray:
 
 
 def _swap_actions(trans: Sequence[Matrix], obs: Sequence[Matrix], reward: FloatArray,
-                  action_keys: dict[bytes, list[int]], obs_signatures: list[bytes],
-                  obs_by_signature: dict[bytes, list[int]], i: int, j: int) -> IntArray | None:
+                  action_keys: dict[bytes, list[int]], obs_by_signature: dict[bytes, list[int]],
+                  i: int, j: int) -> IntArray | None:
     """If swapping states i and j (with some permutation of the observations) maps the
     model onto itself, the action each action becomes; else None."""
     n_s = reward.shape[1]
@@ -289,7 +290,7 @@ def _swap_actions(trans: Sequence[Matrix], obs: Sequence[Matrix], reward: FloatA
     # action with the same transitions and rewards
     dynamics = [_digest(_matrix_key(swapped_t[a]), _rounded(reward[a][sigma]).tobytes()) for a in range(n_a)]
     columns = [_column_keys(m) for m in swapped_o]
-    n_o = len(obs_signatures)
+    n_o = swapped_o[0].shape[1]
     tau = np.full(n_o, -1, dtype=np.int64)
     taken = np.zeros(n_o, dtype=bool)
     for o in range(n_o):
@@ -352,8 +353,7 @@ def flat_symmetries(trans: Sequence[Matrix], obs: Sequence[Matrix], reward: Floa
                 if spent + cost > budget:
                     break
                 spent += cost
-                found = _swap_actions(trans, obs, reward, action_keys, obs_signatures, obs_by_signature,
-                                      members[0], s)
+                found = _swap_actions(trans, obs, reward, action_keys, obs_by_signature, members[0], s)
                 if found is not None:
                     swaps[(members[0], s)] = found
                     members.append(s)
