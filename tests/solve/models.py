@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+from collections import deque
 from collections.abc import Sequence
 from fractions import Fraction
 from pathlib import Path
@@ -20,6 +21,7 @@ from pbcp_dd.model.factored import ACTION_PARENT, FactoredPomdp, Parent, Table, 
 from pbcp_dd.model.flat import FlatPomdp
 from pbcp_dd.model.sparse import SparseTensor3
 from pbcp_dd.solve import Belief
+from pbcp_dd.solve.belief import initial_beliefs, successors
 from tests.conftest import ELABORATIONS, ENCODINGS
 from tests.solve.reference import ReferenceValue, Tables, solve_exactly
 
@@ -73,6 +75,73 @@ def flat_pomdp(trans: object, obs: object, reward_a_s: object, initial: object, 
         obs_a_s2_o=SparseTensor3.from_dense(o),
         reward_a_s_s2=SparseTensor3.from_dense(reward),
     )
+
+
+def rooms(n: int, *, accuracy: float = 0.8, odds: float = 8.0, discount: float = 0.9,
+          confirm_accuracy: dict[int, float] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The dialog's room part as dense tables: n rooms and `done`; `which` (cost 4) hears
+    the right room with odds `odds` : 1, `confirm i` (cost 2) is answered right with
+    `accuracy`, `deliver i` earns 20 or costs 30 and ends the dialog."""
+    n_s, done = n + 1, n
+    actions = 1 + 2 * n
+    n_o = n + 3  # heard i, yes, no, none
+    trans = np.zeros((actions, n_s, n_s))
+    obs = np.zeros((actions, n_s, n_o))
+    reward = np.zeros((actions, n_s))
+    for a in range(actions):
+        trans[a] = np.eye(n_s)
+    for a in range(1 + n, actions):
+        trans[a, :, :] = 0.0
+        trans[a, :, done] = 1.0
+    for s in range(n):
+        obs[0, s, :n] = 1.0 / (odds + n - 1)
+        obs[0, s, s] = odds / (odds + n - 1)
+        for i in range(n):
+            acc = (confirm_accuracy or {}).get(i, accuracy)
+            right = acc if s == i else 1 - acc
+            obs[1 + i, s, n], obs[1 + i, s, n + 1] = right, 1 - right
+            reward[1 + n + i, s] = 20.0 if s == i else -30.0
+    obs[:, done, :] = 0.0
+    obs[:, done, n + 2] = 1.0
+    obs[1 + n:, :, :] = 0.0
+    obs[1 + n:, :, n + 2] = 1.0
+    reward[0, :n] = -4.0
+    reward[1:1 + n, :n] = -2.0
+    initial = np.array([1.0 / n] * n + [0.0])
+    return trans, obs, reward, initial
+
+
+def shuffled(tables, seed: int):
+    """The same model with its states, actions and observations numbered at random."""
+    trans, obs, reward, initial = tables
+    rng = np.random.default_rng(seed)
+    ps, pa, po = (rng.permutation(k) for k in (trans.shape[1], trans.shape[0], obs.shape[2]))
+    return (trans[np.ix_(pa, ps, ps)], obs[np.ix_(pa, ps, po)], reward[np.ix_(pa, ps)], initial[ps]), ps
+
+
+def model_of(tables, discount: float = 0.9) -> FlatPomdp:
+    return flat_pomdp(*tables, discount)
+
+
+def worst_shortfall(solution, *, beliefs: int = 400, weight: float = 1e-4) -> float:
+    """The largest value(b) - Q(b, policy action) (one step on the policy's own values) over
+    the beliefs the policy reaches from b0 (breadth first, probability above `weight`)."""
+    model, policy = solution.model, solution.policy
+    worst = -np.inf
+    queue = deque((b, p) for p, b in initial_beliefs(model))
+    seen: set[bytes] = set()
+    while queue and len(seen) < beliefs:
+        belief, mass = queue.popleft()
+        if belief.key in seen:
+            continue
+        seen.add(belief.key)
+        action = policy.action(belief)
+        outcomes = successors(model, belief, action)
+        reward = float(model.step(action, belief.x).reward @ belief.joint())
+        q = reward + model.discount * sum(o.probability * policy.value(o.belief) for o in outcomes)
+        worst = max(worst, policy.value(belief) - q)
+        queue.extend((o.belief, mass * o.probability) for o in outcomes if mass * o.probability > weight)
+    return worst
 
 
 def variable(name: str, size: int, *, observable: bool = False, values: Sequence[str] | None = None) -> Variable:

@@ -10,7 +10,6 @@ over canonical beliefs keeps its guarantee at the start."""
 from __future__ import annotations
 
 import os
-from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -19,31 +18,17 @@ from hypothesis import HealthCheck, given, settings
 
 from pbcp_dd.model.access import planning_model
 from pbcp_dd.solve import SolverOptions, solve
-from pbcp_dd.solve.belief import Belief, initial_beliefs, successors
-from tests.solve.models import BUSY, ENCODINGS, factored, factored_pomdps, tiny_momdp
+from pbcp_dd.solve.belief import Belief, initial_beliefs
+from tests.solve.models import (
+    BUSY,
+    ENCODINGS,
+    factored,
+    factored_pomdps,
+    tiny_momdp,
+    worst_shortfall,
+)
 
 ROCKSAMPLE = (ENCODINGS / "rocksample" / "rocksample.pbcp", ENCODINGS / "rocksample" / "map_3_2.pbcp")
-
-
-def worst_shortfall(solution, *, beliefs: int = 400, weight: float = 1e-4) -> float:
-    """The largest value(b) - Q(b, policy action) (one step on the policy's own values) over
-    the beliefs the policy reaches from b0 (breadth first, probability above `weight`)."""
-    model, policy = solution.model, solution.policy
-    worst = -np.inf
-    queue = deque((b, p) for p, b in initial_beliefs(model))
-    seen: set[bytes] = set()
-    while queue and len(seen) < beliefs:
-        belief, mass = queue.popleft()
-        if belief.key in seen:
-            continue
-        seen.add(belief.key)
-        action = policy.action(belief)
-        outcomes = successors(model, belief, action)
-        reward = float(model.step(action, belief.x).reward @ belief.joint())
-        q = reward + model.discount * sum(o.probability * policy.value(o.belief) for o in outcomes)
-        worst = max(worst, policy.value(belief) - q)
-        queue.extend((o.belief, mass * o.probability) for o in outcomes if mass * o.probability > weight)
-    return worst
 
 
 @pytest.mark.parametrize("files", [ROCKSAMPLE, BUSY], ids=["rocksample-3-2", "busy-dialog"])

@@ -163,8 +163,7 @@ def test_a_flat_model_solved_in_its_canonical_form(seed: int | None) -> None:
     maps canonical actions back through the tables' action permutations, is at most its own
     backup wherever it goes (a wrong action map breaks that)."""
     from pbcp_dd.solve import SolverOptions
-    from tests.model.test_flat_symmetries import model_of, rooms, shuffled
-    from tests.solve.test_policy_certificate import worst_shortfall
+    from tests.solve.models import model_of, rooms, shuffled, worst_shortfall
 
     tables = rooms(4)
     if seed is not None:

@@ -14,6 +14,17 @@ The sawtooth is loose where b and b_i differ by large ratios in states of little
 posteriors of a needle in ten rooms); the distance bound is tight there.  Together they
 closed that ten-room problem to 0.1 in a prototype where the sawtooth alone was at 0.28
 after twice the time.
+
+Where the model has interchangeable values (:meth:`PlanningModel.symmetries`), V* is
+convex and invariant under their permutations, so V*(b) <= V*(b') for every b' that
+majorizes b within each class (b is then a mixture of permutations of b').  The sawtooth
+is taken at the best such b' = φ b_i + (1 − φ) r: r puts its mass on the top value of each
+class, and φ is the least ratio of the *tails* of the classes (the sums of their smallest
+k values, k = 1..|C|) and of the values in no class.  A tail's ratio is at least the least
+ratio of its values, so this φ is never below the plain one; over ten items, answered
+noisily, it is often 1 where the plain one is 0.6.  The term c·b' equals c·b because the
+corner values are made constant on each class (the least over the class bounds V* at all
+of its states).
 """
 
 from __future__ import annotations
@@ -65,16 +76,20 @@ class PointSet:
         """``w·b_i`` for the worst-plan values w (see :meth:`UpperBound.interpolate_many`)."""
         self.alive = np.zeros(16, dtype=bool)
 
-    def add(self, blocks: Sequence[FloatArray], value: float, corner_value: float, worst_value: float) -> int:
+    def add(self, blocks: Sequence[FloatArray], value: float, corner_value: float, worst_value: float,
+            features: Sequence[FloatArray] | None = None) -> int:
+        """A point by its canonical blocks and their features (:meth:`UpperBound.features`,
+        the blocks themselves by default): the ratios φ are taken between features, the
+        distances between blocks."""
         if self.count == len(self.values):
             self.values = np.resize(self.values, 2 * self.count)
             self.corner_values = np.resize(self.corner_values, 2 * self.count)
             self.worst_values = np.resize(self.worst_values, 2 * self.count)
             self.alive = np.resize(self.alive, 2 * self.count)
         i = self.count
-        for b, block in enumerate(blocks):
+        for b, (block, feature) in enumerate(zip(blocks, blocks if features is None else features, strict=True)):
             with np.errstate(divide="ignore", over="ignore"):
-                self.inverse[b].append(np.where(block > 0, 1.0 / block, np.inf).astype(np.float32))
+                self.inverse[b].append(np.where(feature > 0, 1.0 / feature, np.inf).astype(np.float32))
             self.blocks[b].append(np.asarray(block, dtype=np.float32))
         self.values[i] = value
         self.corner_values[i] = corner_value
@@ -157,8 +172,8 @@ class PointSet:
         self.corner_values[:self.count] = values - margin
 
     def ratios(self, beliefs: Sequence[Sequence[FloatArray]], since: int) -> FloatArray:
-        """φ[j, i] for the beliefs j (given by their blocks) and the points i from `since` on,
-        rounded down."""
+        """φ[j, i] for the beliefs j (given by the features of their blocks) and the points i
+        from `since` on, rounded down."""
         phi = np.ones((len(beliefs), self.count - since))
         for b, width in enumerate(self.block_sizes):
             stacked = np.stack([blocks[b] for blocks in beliefs]).astype(np.float32)  # (beliefs, n_B)
@@ -197,7 +212,10 @@ class UpperBound:
                  floor: float | None = None) -> None:
         self.model = model
         self.canonical = Canonical(model, symmetries)
+        self.classes = self.canonical.classes
         self.corners = corners
+        for x in list(corners):
+            corners[x] = self.symmetric(corners[x])
         self.fib = fib
         self.ceiling = ceiling
         self.worst = worst if worst is not None else {}
@@ -212,6 +230,39 @@ class UpperBound:
         initial bound did not reach."""
         self.points: dict[int, PointSet] = {}
         self.fib_used: dict[int, set[int]] = {}
+
+    def symmetric(self, corner: Vector) -> Vector:
+        """The corner values made constant on every class of interchangeable values: the least
+        over a class is still at least V* at each of its states (V* is the same on them),
+        and the majorized sawtooth needs c·b' = c·b (see the module)."""
+        if not any(self.classes):
+            return corner
+        tensor = np.array(corner, dtype=np.float64).reshape(self.model.block_shape)
+        for axis, classes in enumerate(self.classes):
+            for members in classes:
+                index = np.array(members)
+                least = np.take(tensor, index, axis=axis).min(axis=axis, keepdims=True)
+                slicer: list[slice | FloatArray] = [slice(None)] * tensor.ndim
+                slicer[axis] = index
+                tensor[tuple(slicer)] = np.broadcast_to(least, tensor[tuple(slicer)].shape)
+        return tensor.reshape(-1)
+
+    def features(self, blocks: Sequence[FloatArray]) -> tuple[FloatArray, ...]:
+        """Canonical blocks with each class of interchangeable values replaced by its tails
+        (the value at a class's k-th member is the sum of the class from that member on, the
+        class being sorted downwards): the plain ratios between features are the ratios of
+        the majorized sawtooth (see the module)."""
+        if not any(self.classes):
+            return tuple(blocks)
+        features: list[FloatArray] = []
+        for block, classes in zip(blocks, self.classes, strict=True):
+            if classes:
+                block = np.array(block, dtype=np.float64)
+                for members in classes:
+                    index = np.array(members)
+                    block[index] = np.cumsum(block[index][::-1])[::-1]
+            features.append(block)
+        return tuple(features)
 
     def corner(self, x: int) -> Vector:
         c = self.corners.get(x)
@@ -276,7 +327,7 @@ class UpperBound:
         if points.count <= since:
             return np.full(len(beliefs), np.inf)
         canonical = [self.canonical(b) for b in beliefs]
-        phi = points.ratios(canonical, since)
+        phi = points.ratios([self.features(c) for c in canonical], since)
         corner = self.corner(x)
         corner_values = np.stack([b.joint() for b in beliefs]) @ corner
         gains = phi * (points.values[since:points.count] - points.corner_values[since:points.count])[None, :]
@@ -309,7 +360,7 @@ class UpperBound:
         bound of V* at its corner); the points' interpolations follow."""
         current = self.corner(x)
         assert corner.shape == current.shape
-        self.corners[x] = np.minimum(current, corner)
+        self.corners[x] = self.symmetric(np.minimum(current, corner))
         points = self.points.get(x)
         if points is not None:
             points.recompute_corner_values(self.corners[x])
@@ -319,7 +370,8 @@ class UpperBound:
         worst = self.worst_values(belief.x)
         canonical = self.canonical(belief)
         worst_value = 0.0 if worst is None else float(product(canonical) @ worst)
-        return points.add(canonical, value, float(self.corner(belief.x) @ belief.joint()), worst_value)
+        return points.add(canonical, value, float(self.corner(belief.x) @ belief.joint()), worst_value,
+                          self.features(canonical))
 
     def count(self) -> int:
         return sum(int(p.alive[:p.count].sum()) for p in self.points.values())
