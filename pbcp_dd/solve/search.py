@@ -579,16 +579,22 @@ class SolverRun:
         bound, which assume the state stays known; where it does not (a coin bet on is
         tossed again), the corners stay far above V* and so does every interpolation.
         SARSOP lowers a corner when a trial happens to end on it; here all are backed up,
-        in models with at most `CORNER_LIMIT` of them."""
+        in models with at most `CORNER_LIMIT` of them, until the deadline."""
         model = self.model
         if not self.upper.corners or len(self.upper.corners) * model.n_hidden > CORNER_LIMIT:
             return 0
         shape = model.block_shape
         lowered = 0
+        out_of_time = False
         for x in list(self.upper.corners):
+            if out_of_time:
+                break
             corner = self.upper.corner(x).copy()
             changed = False
             for y in range(model.n_hidden):
+                if y % 16 == 15 and time.perf_counter() >= self.deadline:
+                    out_of_time = True  # the corners lowered so far still count
+                    break
                 values = np.unravel_index(y, shape) if shape else ()
                 blocks = []
                 for size, value in zip(shape, values, strict=True):

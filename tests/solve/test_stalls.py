@@ -6,6 +6,8 @@ each of those steps must keep every bound on its side of V*."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from hypothesis import HealthCheck, given, reject, settings
 
@@ -106,3 +108,21 @@ def test_the_escapes_and_the_distance_bound_can_be_switched_off() -> None:
     full.run()
     assert full.escapes > 0
     assert full.bounds()[1] < plain.bounds()[1]  # the corners and the cycle settle the upper bound
+
+
+def test_the_corner_backups_stop_at_the_deadline() -> None:
+    """Backing up every corner (870 on TagAvoid) ran past a 5 s timeout by 4 s: past the
+    deadline it stops within 16 corners, and the corners lowered so far are kept."""
+    from tests.solve.models import model_of, rooms
+
+    model = planning_model(model_of(rooms(40)))
+    run = SolverRun(model, SolverOptions(precision=1e-3))
+    before = run.upper.corner(0).copy()
+    run.deadline = -math.inf
+    backups = run.backups
+    run.back_up_corners()
+    assert 0 < run.backups - backups <= 16 < model.n_hidden
+    assert np.all(run.upper.corner(0) <= before)
+    run.deadline = math.inf
+    run.back_up_corners()
+    assert run.backups - backups > model.n_hidden

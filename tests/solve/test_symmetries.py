@@ -4,6 +4,7 @@ and rooms are found, and values that look alike by name but differ in a table ar
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 
@@ -175,3 +176,31 @@ def test_a_flat_model_solved_in_its_canonical_form(seed: int | None) -> None:
     assert with_symmetries.lower <= without.upper + 1e-9 and without.lower <= with_symmetries.upper + 1e-9
     assert with_symmetries.upper - with_symmetries.lower <= 0.01
     assert worst_shortfall(with_symmetries) <= 1e-9 * max(1.0, abs(with_symmetries.lower))
+
+
+@pytest.mark.parametrize("name", ["busy 4i3p2r", "busy 10 items", "deliveries", "hallway2"])
+def test_the_digest_prefilter_finds_the_same_classes(name: str, monkeypatch) -> None:
+    """Values of different table digests are never compared; with every pair compared the
+    classes are the same (Hallway2's 92 cells took 10 s that way)."""
+    from pbcp_dd.model.access import symmetries
+
+    if name == "hallway2":
+        root = os.environ.get("SARSOP_DIR")
+        path = Path(root or "", "examples", "POMDPX", "Hallway2.pomdpx")
+        if not root or not path.is_file():
+            pytest.skip("SARSOP_DIR with examples/POMDPX/Hallway2.pomdpx is needed")
+        from pbcp_dd.io.pomdpx import load_pomdpx
+
+        model = load_pomdpx(path)
+    elif name == "deliveries":
+        model = deliveries(rewards=(10, 10))
+    else:
+        constants = {"n_items": "4", "n_persons": "3", "n_rooms": "2"} if "4i" in name else \
+            {"n_items": "10", "n_persons": "2", "n_rooms": "2"}
+        model = factored(*BUSY, discount=0.9, **constants)
+    found = {}
+    for limit in (0, 10**9):
+        monkeypatch.setattr(symmetries, "DIGEST_FROM", limit)
+        found[limit] = planning_model(model).symmetries()
+    assert found[0] == found[10**9]
+    assert any(found[0])

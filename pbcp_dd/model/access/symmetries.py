@@ -46,15 +46,51 @@ def block_symmetries(model: FactoredPomdp, hidden: Sequence[Variable], blocks: S
             continue
         variable = hidden[block.variables[0]]
         uf = UnionFind(variable.size)
-        for i in range(variable.size):
-            for j in range(i + 1, variable.size):
-                if uf.find(i) != uf.find(j) and swap_is_symmetry(model, variable, i, j):
-                    uf.union([i, j])
+        if not variable.is_compound:
+            alike: dict[bytes, list[int]] = {}
+            signatures = (_value_signatures(model, variable) if variable.size > DIGEST_FROM
+                          else [b""] * variable.size)
+            for v, signature in enumerate(signatures):
+                alike.setdefault(signature, []).append(v)
+            for group in alike.values():
+                for a, i in enumerate(group):
+                    for j in group[a + 1:]:
+                        if uf.find(i) != uf.find(j) and swap_is_symmetry(model, variable, i, j):
+                            uf.union([i, j])
         classes: dict[int, list[int]] = {}
         for v in range(variable.size):
             classes.setdefault(uf.find(v), []).append(v)
         result.append(tuple(tuple(c) for c in classes.values() if len(c) > 1))
     return tuple(result)
+
+
+DIGEST_FROM = 8
+"""Variables of more values than this have their pairs prefiltered by :func:`_value_signatures`
+(a few pairs are cheaper to check directly: most fail on the first small table, while a
+digest reads every table the variable is in, 8e6 entries for RockSample_11_11's sensor)."""
+
+
+def _value_signatures(model: FactoredPomdp, variable: Variable) -> list[bytes]:
+    """Per value of `variable`, a digest of the multisets of entries (to 9 decimals) of every
+    table's slice at that value, along each axis of the variable.  A swap of i and j that
+    leaves the tables unchanged maps each slice at i onto the one at j, permuted along the
+    other axes, so values of different digests are never swapped: only values of one digest
+    need :func:`swap_is_symmetry` (Hallway2's 92 cells: 4186 pairs, 10 s, before).  Rounded
+    coarser than that check compares (1e-12), so entries it takes as equal land in different
+    digests only within 1e-16 of a rounding boundary."""
+    digests = [hashlib.blake2b(digest_size=16) for _ in range(variable.size)]
+    for number, table in enumerate((*model.initial, *model.transitions, *model.observations, *model.rewards)):
+        axes = [axis for axis, parent in enumerate(table.parents)
+                if parent.slice is not Slice.ACTION and parent.variable == variable.name]
+        if table.child == variable.name:
+            axes.append(table.values.ndim - 1)
+        for axis in axes:
+            slices = np.moveaxis(np.round(np.asarray(table.values, dtype=np.float64), 9), axis, 0)
+            rows = np.sort(slices.reshape(slices.shape[0], -1), axis=1) + 0.0  # -0.0 as 0.0
+            for v in range(variable.size):
+                digests[v].update(f"{number}:{axis}:".encode())
+                digests[v].update(rows[v].tobytes())
+    return [d.digest() for d in digests]
 
 
 def swap_is_symmetry(model: FactoredPomdp, variable: Variable, i: int, j: int) -> bool:
