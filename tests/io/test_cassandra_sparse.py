@@ -149,6 +149,24 @@ def test_errors_keep_their_locations() -> None:
         read_cassandra(base + "T: a0 : 0 : 0\nR: * : * : * : * 1\n", "x.pomdp")
 
 
+ROWS = "discount: 0.9\nstates: a b\nactions: go stay\nobservations: x y\nT: stay identity\n"
+
+
+@pytest.mark.parametrize(("entries", "expected"), [
+    # the second statement is the last to touch row (go, a); the third does not
+    ("T: go : a : b 0.5\nT: go : * : a 0.4\nT: go : b : b 0.6\nO: * uniform\n",
+     r"x.pomdp:7:1: error: the T row of action go in state a sums to 0.9, not 1"),
+    ("T: go\n0.5 0.5\n0.2 0.7\nO: * uniform\n",
+     r"x.pomdp:6:1: error: the T row of action go in state b sums to 0.9, not 1"),
+    ("T: go identity\nO: * : a : x 0.3\nO: go : b uniform\nO: stay : b : y 1\n",
+     r"x.pomdp:7:1: error: the O row of action go in next state a sums to 0.3, not 1"),
+])
+def test_a_row_that_does_not_sum_to_one_is_located(entries: str, expected: str) -> None:
+    with pytest.raises(FormatError, match=expected) as error:
+        read_cassandra(ROWS + entries, "x.pomdp")
+    assert "never renormalizes" in error.value.render()
+
+
 def test_a_dense_wildcard_on_a_huge_model_is_refused() -> None:
     text = "states: 20000\nactions: 1\nobservations: 1\nT: * : * : * 0.5\n"
     with pytest.raises(FormatError, match=r"x.pomdp:4:1: error: this entry sets 400000000 entries of T"):

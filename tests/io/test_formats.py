@@ -11,7 +11,7 @@ import pytest
 
 from pbcp_dd import __version__
 from pbcp_dd.compile import compile_flat
-from pbcp_dd.errors import FormatError, ModelError
+from pbcp_dd.errors import FormatError
 from pbcp_dd.io.cassandra import read_cassandra, write_cassandra
 from pbcp_dd.io.json_model import KEYS, load_json, model_from_json, model_to_json, write_json
 from pbcp_dd.lang.lpmln import load_lpmln
@@ -137,7 +137,8 @@ def test_reader_errors(text: str, message: str) -> None:
 
 
 def test_reader_checks_rows() -> None:
-    with pytest.raises(ModelError, match="the T row of action listen in state"):
+    # a file's rows are checked where they are read, and the message points at the statement
+    with pytest.raises(FormatError, match=r"<input>:\d+:1: error: the T row of action listen in state"):
         read_cassandra(GENERAL.replace("T: listen identity", "T: listen uniform\nT: listen : 0 : 0 0.9"))
 
 

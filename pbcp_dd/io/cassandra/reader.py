@@ -177,8 +177,40 @@ class _Reader:
             notes=("`values: cost`: the R entries are costs, read as negative rewards (SARSOP's pomdpsol "
                    "ignores the line and reads them as rewards)",) if self.cost else (),
         )
+        self._check_rows(model)
         check_model(model, tolerance=1e-5)
         return model
+
+    def _check_rows(self, model: FlatPomdp) -> None:
+        """Rows of T and O that do not sum to one (within 1e-5, as in SARSOP), reported at
+        the last statement that sets an entry of the row."""
+        for kind, table, role in (("T", model.trans_a_s_s2, "state"), ("O", model.obs_a_s2_o, "next state")):
+            sums = table.sums_over_last()
+            bad = np.argwhere(np.abs(sums - 1.0) > 1e-5)
+            if not len(bad):
+                continue
+            a, s = (int(x) for x in bad[0])
+            notes = [f"{len(bad)} row(s) of {kind} are off by more than 1e-05",
+                     "pbcp-dd never renormalizes a distribution"]
+            where = self._last_statement(kind, a, s)
+            if where is not None:
+                notes.insert(0, f"this is the last `{kind}:` statement that sets an entry of that row")
+            raise FormatError(f"the {kind} row of action {self.actions[a]} in {role} {self.states[s]} sums to "
+                              f"{float(sums[a, s]):.10g}, not 1", where, notes=notes)
+
+    def _last_statement(self, kind: str, a: int, s: int) -> SourceLocation | None:
+        """The last `kind:` statement (T or O) whose action and first state selector cover
+        (a, s); a statement without a state selector (a matrix) covers every row."""
+        tokens, found = self.tokens, None
+        for i in range(len(tokens) - 2):
+            if tokens[i] != kind or tokens[i + 1] != ":":
+                continue
+            if self.action_map.get(tokens[i + 2], -2) not in (-1, a):
+                continue
+            if i + 4 < len(tokens) and tokens[i + 3] == ":" and self.state_map.get(tokens[i + 4], -2) not in (-1, s):
+                continue
+            found = i
+        return None if found is None else self.t.location(found)
 
     def _entries(self) -> None:
         """All entries after the preamble; single cells without wildcards are read inline."""
