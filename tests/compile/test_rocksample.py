@@ -219,7 +219,7 @@ def test_rocksample_7_8_is_written_compactly_and_reads_back(rocksample_7_8: Fact
 def test_sarsop_solves_our_rocksample_3_2_to_the_value_of_the_definition(tmp_path: Path) -> None:
     """Item 5 at a size SARSOP solves in a second: our POMDPX file and the one written from
     the definition have the same value (bounds within SARSOP's precision of each other)."""
-    from tests.solve.test_sarsop import sarsop
+    from tests.solve.sarsop_runs import sarsop
 
     ours, reference = tmp_path / "ours.pomdpx", tmp_path / "reference.pomdpx"
     save_pomdpx(_compiled(ROCKSAMPLE, MAP_3_2_FILE), ours)

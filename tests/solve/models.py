@@ -144,6 +144,21 @@ def worst_shortfall(solution, *, beliefs: int = 400, weight: float = 1e-4) -> fl
     return worst
 
 
+def coin(discount: float = 0.95):
+    """A coin, fair or biased (90% heads), equally likely; `flip` shows a face (cost 0.1),
+    the bets pay 1 when right and cost 2 when wrong, and draw a new coin.  A bet at the
+    belief after heads leads back to b0: trials go round b0 -> flip -> b_h -> bet -> b0, and
+    the bounds of that cycle rest on the other outcome b_t, which they must visit.  Found
+    by a probe: the bounds froze at [-1.54, 7.06] (SARSOP: [1.1468, 1.1547] in 0.04 s)."""
+    states = ["fh", "ft", "bh", "bt"]
+    flip = [[0.5, 0.5, 0, 0], [0.5, 0.5, 0, 0], [0, 0, 0.9, 0.1], [0, 0, 0.9, 0.1]]
+    bet = [[0.5, 0, 0.5, 0], [0, 0.5, 0, 0.5], [0.5, 0, 0.5, 0], [0, 0.5, 0, 0.5]]
+    face = [[1, 0], [0, 1], [1, 0], [0, 1]]
+    assert len(states) == 4
+    return flat_pomdp([flip, bet, bet], [face] * 3,
+                      [[-0.1] * 4, [1, 1, -2, -2], [-2, -2, 1, 1]], [0.5, 0, 0.5, 0], discount)
+
+
 def variable(name: str, size: int, *, observable: bool = False, values: Sequence[str] | None = None) -> Variable:
     names = tuple(values) if values is not None else tuple(f"{name.lower()}{k}" for k in range(size))
     return Variable(name, names, (name,), tuple((v,) for v in names), fully_observable=observable)

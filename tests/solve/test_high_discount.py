@@ -19,7 +19,7 @@ import pytest
 from pbcp_dd.solve import SolverOptions, planning_model, solve
 from pbcp_dd.solve.bounds.initial import initial_bounds
 from pbcp_dd.solve.search import STOP_PRECISION, SolverRun
-from tests.solve.models import flat_pomdp
+from tests.solve.models import coin, flat_pomdp
 from tests.solve.reference import solve_exactly
 
 GAMMA = 0.999
@@ -54,21 +54,6 @@ def test_a_trial_does_not_go_round_a_belief_that_an_action_keeps() -> None:
         steps = list(itertools.pairwise(path))
         assert len({(id(a), id(b)) for a, b in steps}) == len(steps)  # no step taken twice
         assert len(path) < 10
-
-
-def coin(discount: float = 0.95):
-    """A coin, fair or biased (90% heads), equally likely; `flip` shows a face (cost 0.1),
-    the bets pay 1 when right and cost 2 when wrong, and draw a new coin.  A bet at the
-    belief after heads leads back to b0: trials go round b0 -> flip -> b_h -> bet -> b0, and
-    the bounds of that cycle rest on the other outcome b_t, which they must visit.  Found
-    by a probe: the bounds froze at [-1.54, 7.06] (SARSOP: [1.1468, 1.1547] in 0.04 s)."""
-    states = ["fh", "ft", "bh", "bt"]
-    flip = [[0.5, 0.5, 0, 0], [0.5, 0.5, 0, 0], [0, 0, 0.9, 0.1], [0, 0, 0.9, 0.1]]
-    bet = [[0.5, 0, 0.5, 0], [0, 0.5, 0, 0.5], [0.5, 0, 0.5, 0], [0, 0.5, 0, 0.5]]
-    face = [[1, 0], [0, 1], [1, 0], [0, 1]]
-    assert len(states) == 4
-    return flat_pomdp([flip, bet, bet], [face] * 3,
-                      [[-0.1] * 4, [1, 1, -2, -2], [-2, -2, 1, 1]], [0.5, 0, 0.5, 0], discount)
 
 
 def test_trials_come_back_to_a_belief_and_take_its_other_outcomes() -> None:

@@ -9,7 +9,6 @@ import os
 import re
 import shutil
 import subprocess
-from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -19,40 +18,14 @@ from pbcp_dd.model.access import planning_model
 from pbcp_dd.model.factored import FactoredPomdp
 from pbcp_dd.solve import read_policy, simulate, solve
 from tests.solve.models import BUSY, TIGER_PBCP, TWO_TIGERS_PBCP, factored, two_questions
+from tests.solve.sarsop_runs import POMDPSOL, Printed, sarsop
 
-POMDPSOL = shutil.which("pomdpsol")
 POMDPEVAL = shutil.which("pomdpeval")
 POMDPSIM = shutil.which("pomdpsim")
 SARSOP_DIR = os.environ.get("SARSOP_DIR")
 
 pytestmark = pytest.mark.skipif(POMDPSOL is None, reason="SARSOP's pomdpsol is not on PATH")
 needs_examples = pytest.mark.skipif(not SARSOP_DIR, reason="$SARSOP_DIR (SARSOP's sources, for its examples) is not set")
-
-
-@dataclass(frozen=True)
-class Printed:
-    """A number as SARSOP printed it, with half a unit of its last digit."""
-
-    value: float
-    rounding: float
-
-    @staticmethod
-    def of(text: str) -> Printed:
-        decimals = len(text.split(".")[1]) if "." in text else 0
-        return Printed(float(text), 0.5 * 10.0 ** -decimals)
-
-
-def sarsop(model: Path, tmp_path: Path, *, precision: float, timeout: float) -> tuple[Printed, Printed, Path]:
-    """pomdpsol's final lower and upper bound and its policy file."""
-    assert POMDPSOL is not None
-    policy = tmp_path / f"{model.stem}-sarsop.policy"
-    result = subprocess.run([POMDPSOL, str(model), "--precision", str(precision), "--timeout", str(timeout),
-                             "-o", str(policy)], capture_output=True, text=True, cwd=tmp_path, timeout=timeout + 120)
-    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
-    rows = re.findall(r"^\s*[\d.]+\s+\d+\s+\d+\s+(-?[\d.]+)\s+(-?[\d.]+)\s", result.stdout, re.M)
-    assert rows, result.stdout[-2000:]
-    low, high = rows[-1]
-    return Printed.of(low), Printed.of(high), policy
 
 
 def evaluation(tool: str | None, model: Path, policy: Path, tmp_path: Path, *, steps: int,

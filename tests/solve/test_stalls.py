@@ -17,9 +17,8 @@ from pbcp_dd.solve import SolverOptions, solve
 from pbcp_dd.solve.belief import Belief
 from pbcp_dd.solve.search import STOP_PRECISION, SolverRun
 from tests.conftest import examples
-from tests.solve.models import FlatView, flat_pomdps
+from tests.solve.models import FlatView, coin, flat_pomdps
 from tests.solve.reference import ReferenceValue, TooComplex, solve_exactly
-from tests.solve.test_high_discount import coin
 
 TOLERANCE = 1e-6
 
