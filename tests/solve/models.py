@@ -1,6 +1,7 @@
 """Models for the solver tests: the bundled encodings (compiled once), hand-made and
-generated POMDPs, and the map between a planning model's (x, y) and the flat states of
-the flattened factored model."""
+generated POMDPs (the rooms of the dialog as dense tables, the coin game), the map between
+a planning model's (x, y) and the flat states of the flattened factored model, and
+`worst_shortfall`, the check that a policy earns what its vectors promise."""
 
 from __future__ import annotations
 

@@ -20,7 +20,7 @@ from pbcp_dd.solve.belief import Belief
 from pbcp_dd.solve.bounds.initial import initial_bounds
 from pbcp_dd.solve.bounds.upper import PointSet, UpperBound
 from tests.solve.models import TIGER_PBCP, flat, model_of, rooms, shuffled
-from tests.solve.reference import solve_exactly
+from tests.solve.reference import ReferenceValue, solve_exactly
 
 
 def tiger() -> FlatPomdp:
@@ -37,7 +37,7 @@ def random_beliefs(rng: np.random.Generator, n: int, count: int) -> list[np.ndar
     return beliefs
 
 
-def setting(model: FlatPomdp, tolerance: float, raised: int | None) -> tuple[UpperBound, object]:
+def setting(model: FlatPomdp, tolerance: float, raised: int | None) -> tuple[UpperBound, ReferenceValue]:
     """The upper bound from the model's initial corner values, one of them raised by 40 (still
     an upper bound, but not the same across its class: the bound must even them out)."""
     planning = planning_model(model)
