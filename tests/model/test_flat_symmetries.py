@@ -15,46 +15,15 @@ from pbcp_dd.model.access import planning_model
 from pbcp_dd.model.access.symmetries import flat_symmetries
 from pbcp_dd.model.flat import FlatPomdp
 from tests.conftest import examples
-from tests.solve.models import TIGER_PBCP, flat, flat_pomdps, model_of, rooms, shuffled
-
-
-def observation_map(obs: np.ndarray, states: np.ndarray, actions: np.ndarray) -> np.ndarray | None:
-    """Some τ with obs[actions[a], states[s], τ[o]] = obs[a, s, o] for all a, s, o."""
-    n_o = obs.shape[2]
-    image = obs[np.ix_(actions, states)]  # image[a, s, o'] = obs[π(a), f(s), o']
-    tau = np.full(n_o, -1)
-    taken: set[int] = set()
-    for o in range(n_o):
-        for candidate in range(n_o):
-            if candidate not in taken and np.allclose(image[:, :, candidate], obs[:, :, o], atol=1e-12, rtol=0):
-                tau[o] = candidate
-                taken.add(candidate)
-                break
-        else:
-            return None
-    return tau
-
-
-def assert_symmetries_hold(model: FlatPomdp, rng: np.random.Generator, draws: int = 20) -> None:
-    """Random reorderings inside the reported classes, with the reported action maps, are
-    automorphisms of every table (checked densely, independently of the detection)."""
-    planning = planning_model(model)
-    (classes,) = planning.symmetries()
-    trans = model.trans_a_s_s2.to_dense()
-    obs = model.obs_a_s2_o.to_dense()
-    reward = model.expected_reward_a_s()
-    n_s = trans.shape[1]
-    for _ in range(draws):
-        perm = np.arange(n_s)
-        for members in classes:
-            index = np.array(members)
-            perm[index] = index[rng.permutation(len(index))]
-        actions = planning.action_permutation((perm,))
-        # canonical state i is actual state perm[i]; canonical action a is actual actions[a]
-        assert np.allclose(trans[np.ix_(actions, perm, perm)], trans, atol=1e-12, rtol=0)
-        assert np.allclose(reward[np.ix_(actions, perm)], reward, atol=1e-12, rtol=0)
-        assert np.allclose(model.initial[perm], model.initial, atol=1e-12, rtol=0)
-        assert observation_map(obs, perm, actions) is not None
+from tests.solve.models import (
+    TIGER_PBCP,
+    assert_symmetries_hold,
+    flat,
+    flat_pomdps,
+    model_of,
+    rooms,
+    shuffled,
+)
 
 
 def test_the_rooms_are_interchangeable() -> None:

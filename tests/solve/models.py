@@ -160,6 +160,48 @@ def coin(discount: float = 0.95):
                       [[-0.1] * 4, [1, 1, -2, -2], [-2, -2, 1, 1]], [0.5, 0, 0.5, 0], discount)
 
 
+def observation_map(obs: np.ndarray, states: np.ndarray, actions: np.ndarray) -> np.ndarray | None:
+    """Some τ with obs[actions[a], states[s], τ[o]] = obs[a, s, o] for all a, s, o."""
+    n_o = obs.shape[2]
+    image = obs[np.ix_(actions, states)]  # image[a, s, o'] = obs[π(a), f(s), o']
+    tau = np.full(n_o, -1)
+    taken: set[int] = set()
+    for o in range(n_o):
+        for candidate in range(n_o):
+            if candidate not in taken and np.allclose(image[:, :, candidate], obs[:, :, o], atol=1e-12, rtol=0):
+                tau[o] = candidate
+                taken.add(candidate)
+                break
+        else:
+            return None
+    return tau
+
+
+def assert_symmetries_hold(model: FlatPomdp, rng: np.random.Generator, draws: int = 20,
+                           planning: PlanningModel | None = None) -> None:
+    """Random reorderings inside the reported classes, with the reported action maps, are
+    automorphisms of every table (checked densely, independently of the detection).  A
+    factored model of one state variable is checked on its flattening, with its own
+    `planning` model."""
+    planning = planning or planning_model(model)
+    (classes,) = planning.symmetries()
+    trans = model.trans_a_s_s2.to_dense()
+    obs = model.obs_a_s2_o.to_dense()
+    reward = model.expected_reward_a_s()
+    n_s = trans.shape[1]
+    for _ in range(draws):
+        perm = np.arange(n_s)
+        for members in classes:
+            index = np.array(members)
+            perm[index] = index[rng.permutation(len(index))]
+        actions = planning.action_permutation((perm,))
+        # canonical state i is actual state perm[i]; canonical action a is actual actions[a]
+        assert np.allclose(trans[np.ix_(actions, perm, perm)], trans, atol=1e-12, rtol=0)
+        assert np.allclose(reward[np.ix_(actions, perm)], reward, atol=1e-12, rtol=0)
+        assert np.allclose(model.initial[perm], model.initial, atol=1e-12, rtol=0)
+        assert observation_map(obs, perm, actions) is not None
+
+
 def variable(name: str, size: int, *, observable: bool = False, values: Sequence[str] | None = None) -> Variable:
     names = tuple(values) if values is not None else tuple(f"{name.lower()}{k}" for k in range(size))
     return Variable(name, names, (name,), tuple((v,) for v in names), fully_observable=observable)

@@ -4,6 +4,7 @@ and rooms are found, and values that look alike by name but differ in a table ar
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import re
 from pathlib import Path
@@ -12,7 +13,7 @@ import numpy as np
 import pytest
 
 from pbcp_dd.model.access import planning_model
-from pbcp_dd.model.factored import ACTION_PARENT, FactoredPomdp, Parent, Table
+from pbcp_dd.model.factored import ACTION_PARENT, FactoredPomdp, Parent, Table, flatten
 from pbcp_dd.model.flat import Assignment
 from pbcp_dd.solve import solve
 from tests.conftest import ELABORATIONS
@@ -22,6 +23,7 @@ from tests.solve.models import (
     TIGER_PBCP,
     TWO_TIGERS_PBCP,
     FlatView,
+    assert_symmetries_hold,
     factored,
     variable,
 )
@@ -98,9 +100,34 @@ def test_the_tiger_is_symmetric_under_left_and_right() -> None:
     assert_all_verified(view)
 
 
-def test_compound_variables_are_not_considered() -> None:
-    # the two tigers' doors are symmetric too, but their positions form one compound variable
-    assert reported(FlatView(factored(TWO_TIGERS_PBCP))) == {"TigerPosition(t1)*TigerPosition(t2)": [()][:0]}
+def test_a_compound_variable_gets_its_symmetries_from_the_tables() -> None:
+    """The two tigers' positions form one compound variable, which no renaming of names
+    relates; as the only state variable it is checked on the flat tables, and the swaps
+    found there (with their action maps) hold on every table."""
+    model = factored(TWO_TIGERS_PBCP)
+    planning = planning_model(model)
+    (classes,) = planning.symmetries()
+    assert classes
+    assert_symmetries_hold(flatten(model), np.random.default_rng(2), planning=planning)
+
+
+def test_a_tiger_whose_names_tell_nothing_is_symmetric_by_its_tables() -> None:
+    """SARSOP's Tiger.pomdpx names its doors tiger-left/tiger-right and its actions
+    open-left/open-right: here the actions are a0, a1, a2.  The doors are found
+    interchangeable from the tables, the policy acts through the tables' action map, and
+    the bounds agree with the plain search's."""
+    from pbcp_dd.solve import SolverOptions
+    from tests.solve.models import worst_shortfall
+
+    tiger = factored(TIGER_PBCP)
+    model = dataclasses.replace(tiger, actions=tuple(f"a{k}" for k in range(len(tiger.actions))))
+    planning = planning_model(model)
+    assert planning.symmetries() == (((0, 1),),)
+    assert_symmetries_hold(flatten(model), np.random.default_rng(3), planning=planning)
+    with_symmetries = solve(model, options=SolverOptions(precision=0.01))
+    without = solve(model, options=SolverOptions(precision=0.01, symmetries=False))
+    assert with_symmetries.lower <= without.upper + 1e-9 and without.lower <= with_symmetries.upper + 1e-9
+    assert worst_shortfall(with_symmetries) <= 1e-9 * max(1.0, abs(with_symmetries.lower))
 
 
 def test_a_reward_that_favours_one_item_breaks_the_item_symmetry(tmp_path: Path) -> None:
@@ -140,12 +167,20 @@ def test_values_alike_by_name_must_also_be_alike_in_every_table(model: FactoredP
     assert_all_verified(view)
 
 
-def test_an_action_named_after_one_value_only_is_no_symmetry() -> None:
+def test_an_action_named_after_one_value_only_is_no_symmetry_by_names() -> None:
+    """No renaming maps Deliver(coffee) to Serve(coke), so the names give no symmetry; the
+    tables do (the model has one state variable), with the two deliveries swapped."""
+    from pbcp_dd.model.access.symmetries import block_symmetries
+
     model = deliveries(rewards=(10, 10))
     renamed = FactoredPomdp(model.discount, ("Ask", "Deliver(coffee)", "Serve(coke)"), model.state_variables,
                             model.observation_variables, model.initial, model.transitions, model.observations,
                             model.rewards)
-    assert reported(FlatView(renamed)) == {"Item": []}
+    planning = planning_model(renamed)
+    assert block_symmetries(renamed, planning.hidden, planning.blocks) == ((),)
+    assert planning.symmetries() == (((0, 1),),)
+    assert list(planning.action_permutation((np.array([1, 0]),))) == [0, 2, 1]
+    assert_symmetries_hold(flatten(renamed), np.random.default_rng(4), planning=planning)
 
 
 def test_symmetries_do_not_change_the_bounds() -> None:

@@ -33,7 +33,7 @@ from .data import (
     Successor,
 )
 from .source import Source
-from .symmetries import block_symmetries
+from .symmetries import FlatSymmetries, block_symmetries
 from .tables import (
     Factor,
     effective,
@@ -43,6 +43,10 @@ from .tables import (
     restrict,
     strides,
 )
+
+TABLE_SYMMETRY_STATES = 2000
+"""Factored models of one hidden variable up to this many values are flattened to find
+symmetries from the tables when their names give none (flattening goes state by state)."""
 
 
 class FactoredSource(Source):
@@ -349,5 +353,31 @@ class FactoredSource(Source):
 
     # --- symmetries ----------------------------------------------------------------------
 
+    _table_symmetries: FlatSymmetries | None = None
+    _found: tuple[tuple[tuple[int, ...], ...], ...] | None = None
+
     def symmetries(self) -> tuple[tuple[tuple[int, ...], ...], ...]:
-        return block_symmetries(self.model, self.hidden, self.blocks)
+        """By the names of the values (:func:`block_symmetries`); where that finds none and
+        the model is flat in all but form (one state variable, hidden, of at most
+        `TABLE_SYMMETRY_STATES` values), from the tables as for a `.pomdp` file: SARSOP's Tiger.pomdpx names its doors `tiger-left` and its actions
+        `open-left`, which no renaming of whole words relates."""
+        if self._found is None:
+            found = block_symmetries(self.model, self.hidden, self.blocks)
+            if (not any(found) and len(self.model.state_variables) == 1 and len(self.hidden) == 1
+                    and not self.observed and 2 <= self.blocks[0].size <= TABLE_SYMMETRY_STATES):
+                # one state variable: the flat states are its values, in the hidden index's order
+                from ..factored import flatten
+                from .flat_source import FlatSource
+
+                table = FlatSource(flatten(self.model))._found_symmetries()
+                if table.classes:
+                    self._table_symmetries = table
+                    found = (table.classes,)
+            self._found = found
+        return self._found
+
+    def action_permutation(self, perms: Sequence[IntArray | None]) -> IntArray:
+        self.symmetries()
+        if self._table_symmetries is not None:
+            return self._table_symmetries.action_permutation(perms[0])
+        return super().action_permutation(perms)
