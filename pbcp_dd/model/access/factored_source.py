@@ -359,8 +359,9 @@ class FactoredSource(Source):
     def symmetries(self) -> tuple[tuple[tuple[int, ...], ...], ...]:
         """By the names of the values (:func:`block_symmetries`); where that finds none and
         the model is flat in all but form (one state variable, hidden, of at most
-        `TABLE_SYMMETRY_STATES` values), from the tables as for a `.pomdp` file: SARSOP's Tiger.pomdpx names its doors `tiger-left` and its actions
-        `open-left`, which no renaming of whole words relates."""
+        `TABLE_SYMMETRY_STATES` values), from the tables as for a `.pomdp` file.  SARSOP's
+        Tiger.pomdpx names its doors `tiger-left` and its actions `open-left`, which no
+        renaming of whole words relates."""
         if self._found is None:
             found = block_symmetries(self.model, self.hidden, self.blocks)
             if (not any(found) and len(self.model.state_variables) == 1 and len(self.hidden) == 1
@@ -369,7 +370,7 @@ class FactoredSource(Source):
                 from ..factored import flatten
                 from .flat_source import FlatSource
 
-                table = FlatSource(flatten(self.model))._found_symmetries()
+                table = FlatSource(flatten(self.model)).table_symmetries()
                 if table.classes:
                     self._table_symmetries = table
                     found = (table.classes,)

@@ -71,16 +71,17 @@ class FlatSource(Source):
 
         self._symmetries: FlatSymmetries | None = None
 
-    def _found_symmetries(self) -> FlatSymmetries:
+    def table_symmetries(self) -> FlatSymmetries:
+        """The swaps of states found from the tables, with their action maps (computed once)."""
         if self._symmetries is None:
             self._symmetries = flat_symmetries(self._trans, self._obs, self._reward, self.initial[0].blocks[0])
         return self._symmetries
 
     def symmetries(self) -> tuple[tuple[tuple[int, ...], ...], ...]:
-        return (self._found_symmetries().classes,)
+        return (self.table_symmetries().classes,)
 
     def action_permutation(self, perms: Sequence[IntArray | None]) -> IntArray:
-        return self._found_symmetries().action_permutation(perms[0])
+        return self.table_symmetries().action_permutation(perms[0])
 
     def reward_bounds(self) -> tuple[float, float]:
         return float(self._reward.min()), float(self._reward.max())
