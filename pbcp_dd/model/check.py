@@ -17,6 +17,16 @@ from .sparse import SparseTensor3
 ROW_TOLERANCE = 1e-9
 
 
+class RowSumError(ModelError):
+    """A row of T or O that does not sum to one: which (`table` "T" or "O", `action` and
+    `state` indices), its sum and how many rows are off, for readers that locate it."""
+
+    def __init__(self, message: str, notes: list[str], *, table: str, action: int, state: int, total: float,
+                 count: int) -> None:
+        super().__init__(message, notes=notes)
+        self.table, self.action, self.state, self.total, self.count = table, action, state, total, count
+
+
 def check_model(model: FlatPomdp, tolerance: float = ROW_TOLERANCE) -> None:
     """Raise :class:`ModelError` unless `model` is a well-formed POMDP."""
     n_s, n_a, n_o = model.sizes
@@ -40,10 +50,11 @@ def check_model(model: FlatPomdp, tolerance: float = ROW_TOLERANCE) -> None:
         bad = np.argwhere(np.abs(sums - 1.0) > tolerance)
         if len(bad):
             a, s = (int(x) for x in bad[0])
-            raise ModelError(
+            raise RowSumError(
                 f"the {name} row of action {model.actions[a]} in {state_role} "
                 f"{{{model.state_name(s)}}} sums to {float(sums[a, s])!r}, not 1",
                 notes=[f"{len(bad)} row(s) of {name} are off by more than {tolerance}"],
+                table=name, action=a, state=s, total=float(sums[a, s]), count=len(bad),
             )
 
     initial = model.initial

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import FormatError, SourceLocation
-from ...model.check import check_model
+from ...model.check import RowSumError, check_model
 from ...model.flat import FlatPomdp
 from ...model.sparse import FloatArray
 from ..files import read_text
@@ -177,26 +177,23 @@ class _Reader:
             notes=("`values: cost`: the R entries are costs, read as negative rewards (SARSOP's pomdpsol "
                    "ignores the line and reads them as rewards)",) if self.cost else (),
         )
-        self._check_rows(model)
-        check_model(model, tolerance=1e-5)
+        try:
+            check_model(model, tolerance=1e-5)
+        except RowSumError as error:
+            raise self._located(error) from None
         return model
 
-    def _check_rows(self, model: FlatPomdp) -> None:
-        """Rows of T and O that do not sum to one (within 1e-5, as in SARSOP), reported at
+    def _located(self, error: RowSumError) -> FormatError:
+        """A row of T or O that does not sum to one (within 1e-5, as in SARSOP), reported at
         the last statement that sets an entry of the row."""
-        for kind, table, role in (("T", model.trans_a_s_s2, "state"), ("O", model.obs_a_s2_o, "next state")):
-            sums = table.sums_over_last()
-            bad = np.argwhere(np.abs(sums - 1.0) > 1e-5)
-            if not len(bad):
-                continue
-            a, s = (int(x) for x in bad[0])
-            notes = [f"{len(bad)} row(s) of {kind} are off by more than 1e-05",
-                     "pbcp-dd never renormalizes a distribution"]
-            where = self._last_statement(kind, a, s)
-            if where is not None:
-                notes.insert(0, f"this is the last `{kind}:` statement that sets an entry of that row")
-            raise FormatError(f"the {kind} row of action {self.actions[a]} in {role} {self.states[s]} sums to "
-                              f"{float(sums[a, s]):.10g}, not 1", where, notes=notes)
+        notes = [f"{error.count} row(s) of {error.table} are off by more than 1e-05",
+                 "pbcp-dd never renormalizes a distribution"]
+        where = self._last_statement(error.table, error.action, error.state)
+        if where is not None:
+            notes.insert(0, f"this is the last `{error.table}:` statement that sets an entry of that row")
+        role = "state" if error.table == "T" else "next state"
+        return FormatError(f"the {error.table} row of action {self.actions[error.action]} in {role} "
+                           f"{self.states[error.state]} sums to {error.total:.10g}, not 1", where, notes=notes)
 
     def _last_statement(self, kind: str, a: int, s: int) -> SourceLocation | None:
         """The last `kind:` statement (T or O) whose action and first state selector cover

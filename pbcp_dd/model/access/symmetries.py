@@ -84,8 +84,11 @@ def _value_signatures(model: FactoredPomdp, variable: Variable) -> list[bytes]:
                 if parent.slice is not Slice.ACTION and parent.variable == variable.name]
         if table.child == variable.name:
             axes.append(table.values.ndim - 1)
+        if not axes:
+            continue
+        rounded = np.round(np.asarray(table.values, dtype=np.float64), 9)
         for axis in axes:
-            slices = np.moveaxis(np.round(np.asarray(table.values, dtype=np.float64), 9), axis, 0)
+            slices = np.moveaxis(rounded, axis, 0)
             rows = np.sort(slices.reshape(slices.shape[0], -1), axis=1) + 0.0  # -0.0 as 0.0
             for v in range(variable.size):
                 digests[v].update(f"{number}:{axis}:".encode())

@@ -264,6 +264,16 @@ class UpperBound:
             features.append(block)
         return tuple(features)
 
+    def _features_of(self, belief: Belief) -> tuple[FloatArray, ...]:
+        """:meth:`features` of the belief's canonical form, kept with the belief for these
+        classes (a belief is bounded again after every batch of new points; a run without
+        symmetries may meet the same belief object)."""
+        cached = belief.cache.get("features")
+        if cached is None or cached[0] != self.classes:  # type: ignore[index]
+            cached = (self.classes, self.features(self.canonical(belief)))
+            belief.cache["features"] = cached
+        return cached[1]  # type: ignore[index]
+
     def corner(self, x: int) -> Vector:
         c = self.corners.get(x)
         if c is None:
@@ -327,7 +337,7 @@ class UpperBound:
         if points.count <= since:
             return np.full(len(beliefs), np.inf)
         canonical = [self.canonical(b) for b in beliefs]
-        phi = points.ratios([self.features(c) for c in canonical], since)
+        phi = points.ratios([self._features_of(b) for b in beliefs], since)
         corner = self.corner(x)
         corner_values = np.stack([b.joint() for b in beliefs]) @ corner
         gains = phi * (points.values[since:points.count] - points.corner_values[since:points.count])[None, :]
@@ -371,7 +381,7 @@ class UpperBound:
         canonical = self.canonical(belief)
         worst_value = 0.0 if worst is None else float(product(canonical) @ worst)
         return points.add(canonical, value, float(self.corner(belief.x) @ belief.joint()), worst_value,
-                          self.features(canonical))
+                          self._features_of(belief))
 
     def count(self) -> int:
         return sum(int(p.alive[:p.count].sum()) for p in self.points.values())
