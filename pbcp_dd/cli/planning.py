@@ -119,12 +119,36 @@ def solve_command(arguments: argparse.Namespace) -> int:
     finally:
         if log_file is not None:
             log_file.close()
+    written = ""
     if arguments.output is not None:
-        policy.write(arguments.output, model_name=name)
+        # the expansion for SARSOP's tools gets a share of the solving time, at most a minute
+        seconds = EXPANSION_SECONDS if options.timeout is None else \
+            min(EXPANSION_SECONDS, max(EXPANSION_LEAST, EXPANSION_SHARE * options.timeout))
+        expansion = policy.write(arguments.output, model_name=name, seconds=seconds)
+        if policy.canonical is not None:
+            written = (f"; policy of {policy.size} canonical vectors and an expansion of {expansion.policy.size} "
+                       f"written to {arguments.output}")
+            if not expansion.complete and not quiet:
+                reach = "every belief" if expansion.exhausted else f"the first {expansion.beliefs:,} beliefs"
+                print(f"note: the policy is solved on canonical beliefs (interchangeable values sorted); for SARSOP's "
+                      f"tools {arguments.output} also holds vectors in the frames of {reach} that it reaches from b0 "
+                      f"with probability times discount at least 1e-6 ({expansion.seconds:.1f} s); beyond them "
+                      "pomdpsim and pomdpeval may earn less than the lower bound. pbcp-dd simulate and policy-graph "
+                      "use the canonical vectors, which keep it", file=sys.stderr)
+        else:
+            written = f"; policy of {policy.size} vectors written to {arguments.output}"
     print(f"stop: {stop}; lower {_bound(lower, -1)}, upper {_bound(final.upper, 1)}, gap {final.upper - lower:.4g} "
           f"after {final.seconds:.2f} s ({final.cpu_seconds:.2f} s CPU), {run.trials} trials, {run.backups} backups"
-          + (f"; policy of {policy.size} vectors written to {arguments.output}" if arguments.output else ""))
+          + written)
     return 0
+
+
+EXPANSION_SECONDS = 60.0
+EXPANSION_SHARE = 0.2
+EXPANSION_LEAST = 5.0
+"""`solve -o` gives the expansion of a canonical policy for SARSOP's tools (see
+:meth:`pbcp_dd.solve.AlphaVectorPolicy.expansion`) EXPANSION_SHARE of --timeout, at least
+EXPANSION_LEAST and at most EXPANSION_SECONDS seconds (60 without --timeout)."""
 
 
 def _bound(value: float, direction: int, digits: int = 6) -> str:
@@ -147,7 +171,11 @@ def _policy_for(arguments: argparse.Namespace) -> tuple[Any, Any]:
 
     model, _ = _load_model(arguments)
     planning = planning_model(model)
-    return planning, read_policy(arguments.policy, planning)
+    policy = read_policy(arguments.policy, planning)
+    if not getattr(arguments, "quiet", False):
+        for text in policy.notes:
+            print(f"note: {text}", file=sys.stderr)
+    return planning, policy
 
 
 def simulate_command(arguments: argparse.Namespace) -> int:

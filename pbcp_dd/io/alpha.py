@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, TextIO
 import numpy as np
 
 from ..errors import FormatError
-from .cassandra import format_number
+from .cassandra import format_numbers
 from .files import read_text
 
 if TYPE_CHECKING:
@@ -125,7 +125,7 @@ def write_alpha(policy: AlphaVectorPolicy, out: TextIO) -> None:
     order = model.declaration_order()
     for vector, action in zip(policy.rows(0), policy.actions.get(0, ()), strict=True):
         out.write(f"{int(action)}\n")
-        out.write(" ".join(format_number(float(v)) for v in vector[order]) + " \n\n")
+        out.write(format_numbers(np.asarray(vector, dtype=np.float64)[order]) + " \n\n")
 
 
 def save_alpha(policy: AlphaVectorPolicy, path: str | Path) -> None:

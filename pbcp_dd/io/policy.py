@@ -29,7 +29,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from ..errors import FormatError
-from .cassandra import format_number
+from .cassandra import format_numbers
 from .files import read_text
 
 if TYPE_CHECKING:
@@ -53,26 +53,48 @@ def check_policy_writable(model: PlanningModel) -> None:
                    "(pbcp_dd.solve.solve, then pbcp_dd.solve.simulate on solution.policy)"])
 
 
-def write_policy(policy: AlphaVectorPolicy, out: TextIO, *, model_name: str = "") -> None:
-    """Write `policy` in SARSOP's format (hidden states in declaration order)."""
+def write_policy(policy: AlphaVectorPolicy, out: TextIO, *, model_name: str = "",
+                 canonical: AlphaVectorPolicy | None = None) -> None:
+    """Write `policy` in SARSOP's format (hidden states in declaration order).
+
+    `canonical`, a policy over canonical beliefs that `policy` expands, is written first,
+    its vectors marked ``form="canonical"`` and its symmetries recorded in the attribute
+    ``symmetries`` of ``<AlphaVector>`` (SARSOP's reader skips attributes it does not know
+    and uses every vector; :func:`read_policy_text` uses the marked ones)."""
     model = policy.model
     order = model.declaration_order()
     check_policy_writable(model)
-    count = policy.size
+    kept: set[tuple[int, int, bytes]] = set()
+    marked = ""
+    if canonical is not None:
+        assert canonical.canonical is not None
+        for x in canonical.vectors:
+            kept.update((x, int(a), np.asarray(v).tobytes()) for v, a in zip(canonical.rows(x), canonical.actions[x],
+                                                                            strict=True))
+        marked = f" symmetries={quoteattr(canonical.canonical.signature())}"
+    rest = [(x, vector, int(action)) for x in sorted(policy.vectors)
+            for vector, action in zip(policy.rows(x), policy.actions[x], strict=True)
+            if (x, int(action), np.asarray(vector).tobytes()) not in kept]
+    count = len(rest) + (canonical.size if canonical is not None else 0)
     out.write('<?xml version="1.0" encoding="ISO-8859-1"?>\n')
     out.write(_HEADER.format(model=quoteattr(model_name or "pbcp-dd")) + "\n")
-    out.write(f'<AlphaVector vectorLength="{model.n_hidden}" numObsValue="{model.n_observed}" numVectors="{count}">\n')
-    for x in sorted(policy.vectors):
-        for vector, action in zip(policy.rows(x), policy.actions[x], strict=True):
-            numbers = " ".join(format_number(float(v)) for v in vector[order])
-            out.write(f'<Vector action="{int(action)}" obsValue="{x}">{numbers} </Vector>\n')
+    out.write(f'<AlphaVector vectorLength="{model.n_hidden}" numObsValue="{model.n_observed}" '
+              f'numVectors="{count}"{marked}>\n')
+    if canonical is not None:
+        for x in sorted(canonical.vectors):
+            for vector, action in zip(canonical.rows(x), canonical.actions[x], strict=True):
+                out.write(f'<Vector action="{int(action)}" obsValue="{x}" form="canonical">'
+                          f'{format_numbers(np.asarray(vector)[order])} </Vector>\n')
+    for x, vector, action in rest:
+        out.write(f'<Vector action="{action}" obsValue="{x}">{format_numbers(np.asarray(vector)[order])} </Vector>\n')
     out.write("</AlphaVector> </Policy>\n")
 
 
-def save_policy(policy: AlphaVectorPolicy, path: str | Path, *, model_name: str = "") -> None:
+def save_policy(policy: AlphaVectorPolicy, path: str | Path, *, model_name: str = "",
+                canonical: AlphaVectorPolicy | None = None) -> None:
     try:
         with open(path, "w", encoding="ISO-8859-1") as out:
-            write_policy(policy, out, model_name=model_name)
+            write_policy(policy, out, model_name=model_name, canonical=canonical)
     except OSError as error:
         raise FormatError(f"cannot write {str(path)!r}: {error.strerror or error}") from None
 
@@ -145,6 +167,8 @@ def read_policy_text(text: str, model: PlanningModel, path: str = "<policy>") ->
     order = model.declaration_order()
     vectors: dict[int, list[np.ndarray]] = {}
     actions: dict[int, list[int]] = {}
+    canonical_vectors: dict[int, list[np.ndarray]] = {}
+    canonical_actions: dict[int, list[int]] = {}
     for element in block.children:
         where = element.where(path)
         if element.tag not in ("Vector", "SparseVector"):
@@ -182,10 +206,30 @@ def read_policy_text(text: str, model: PlanningModel, path: str = "<policy>") ->
         vector[order] = declared
         vectors.setdefault(x, []).append(vector)
         actions.setdefault(x, []).append(action)
+        form = element.attributes.get("form")
+        if form == "canonical":
+            canonical_vectors.setdefault(x, []).append(vector)
+            canonical_actions.setdefault(x, []).append(action)
+        elif form is not None:
+            raise FormatError(f"{where}: a vector has form={form!r}; pbcp-dd writes only form=\"canonical\"")
     if not vectors:
         raise FormatError(f"{block.where(path)}: the policy has no vectors")
+    notes: tuple[str, ...] = ()
+    if canonical_vectors:
+        from ..solve.bounds import Canonical
+
+        symmetries = Canonical(model)
+        recorded = block.attributes.get("symmetries")
+        if recorded is not None and recorded == symmetries.signature() and symmetries.active:
+            # the policy as solved: it keeps its lower bound everywhere (the expansion, for
+            # SARSOP's tools, only at the beliefs it was made for)
+            return AlphaVectorPolicy(model, {x: _rows(v, length) for x, v in canonical_vectors.items()},
+                                     {x: np.array(a, dtype=np.int64) for x, a in canonical_actions.items()},
+                                     symmetries)
+        notes = (f"{path}: the policy's canonical vectors are for other interchangeable values than this model "
+                 "has; all of its vectors are used as they are, which may act worse than the policy as solved",)
     return AlphaVectorPolicy(model, {x: _rows(v, length) for x, v in vectors.items()},
-                             {x: np.array(a, dtype=np.int64) for x, a in actions.items()})
+                             {x: np.array(a, dtype=np.int64) for x, a in actions.items()}, notes=notes)
 
 
 def _rows(vectors: list[np.ndarray], length: int) -> np.ndarray | Rows:

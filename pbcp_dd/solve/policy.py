@@ -38,6 +38,8 @@ class AlphaVectorPolicy:
     canonical: Canonical | None = None
     """When set, the vectors are for beliefs in the canonical form of the model's symmetries:
     a belief is mapped to that form first, and the action mapped back."""
+    notes: tuple[str, ...] = ()
+    """What a reader noticed about the policy (shown by the CLI)."""
 
     def rows(self, x: int) -> Iterator[FloatArray]:
         """The vectors of observed value `x`, one by one."""
@@ -83,21 +85,29 @@ class AlphaVectorPolicy:
         """The number of alpha vectors."""
         return sum(len(a) for a in self.actions.values())
 
-    def write(self, path: str | Path, *, model_name: str = "") -> None:
+    def write(self, path: str | Path, *, model_name: str = "", seconds: float = 60.0) -> Expansion:
         """Write the policy as a SARSOP ``.policy`` file, or as pomdp-solve's ``.alpha``
-        vectors when the name ends so (a policy over canonical beliefs is expanded first:
-        see :meth:`expanded`)."""
-        policy = self.expanded() if self.canonical is not None else self
+        vectors when the name ends so.  A policy over canonical beliefs is expanded first
+        (see :meth:`expansion`, at most `seconds`); a ``.policy`` file then also keeps the
+        canonical vectors, marked, which :func:`read_policy` uses (SARSOP's tools read the
+        expansion).  Returns what was written."""
+        expansion = self.expansion(seconds=seconds)
         if str(path).lower().endswith(".alpha"):
             from ..io.alpha import save_alpha
 
-            save_alpha(policy, path)
-            return
+            save_alpha(expansion.policy, path)
+            return expansion
         from ..io.policy import save_policy
 
-        save_policy(policy, path, model_name=model_name)
+        save_policy(expansion.policy, path, model_name=model_name,
+                    canonical=self if self.canonical is not None else None)
+        return expansion
 
     def expanded(self, *, weight: float = 1e-6, limit: int = 200_000, seconds: float = 60.0) -> AlphaVectorPolicy:
+        """The policy of :meth:`expansion`."""
+        return self.expansion(weight=weight, limit=limit, seconds=seconds).policy
+
+    def expansion(self, *, weight: float = 1e-6, limit: int = 200_000, seconds: float = 60.0) -> Expansion:
         """The same policy without canonical forms, for tools that evaluate vectors directly.
 
         Where the symmetries are few (every vector times every permutation of the
@@ -109,10 +119,10 @@ class AlphaVectorPolicy:
         uses there mapped back to that belief's frame; beyond those beliefs the expanded
         policy may act worse."""
         if self.canonical is None:
-            return self
+            return Expansion(self, complete=True)
         frames = self._frames(max(1, limit // max(1, self.size)))
         if frames is not None:
-            return self._in_frames(frames)
+            return Expansion(self._in_frames(frames), complete=True)
         import time
         from collections import deque
 
@@ -125,7 +135,8 @@ class AlphaVectorPolicy:
                 chosen[x, k, b""] = (np.array(vector), int(action))
         queue: deque[tuple[Belief, float]] = deque((b, p) for p, b in initial_beliefs(model))
         seen: set[bytes] = set()
-        deadline = time.perf_counter() + seconds
+        started = time.perf_counter()
+        deadline = started + seconds
         while queue and len(chosen) < limit and time.perf_counter() < deadline:
             belief, mass = queue.popleft()
             if belief.key in seen:
@@ -133,23 +144,30 @@ class AlphaVectorPolicy:
             seen.add(belief.key)
             canonical, perms = self.canonical.canonical_belief(belief)
             _, k = self._best(canonical)
+            action = int(model.action_permutation(perms)[int(self.actions[belief.x][k])])
             key = (belief.x, k, b"".join(b"-" if p is None else p.tobytes() for p in perms))
             if key not in chosen:
-                vector = next(v for i, v in enumerate(self.rows(belief.x)) if i == k)
-                action = int(model.action_permutation(perms)[int(self.actions[belief.x][k])])
+                vector = self._vector(belief.x, k)
                 chosen[key] = (self.canonical.unpermute(np.asarray(vector), perms, model.block_shape), action)
-            action = self.action(belief)
             for outcome in successors(model, belief, action):
                 following = mass * outcome.probability * model.discount
                 if following >= weight:
                     queue.append((outcome.belief, following))
+        exhausted = not queue
         vectors: dict[int, list[FloatArray]] = {}
         actions: dict[int, list[int]] = {}
         for (x, _, _), (vector, action) in chosen.items():
             vectors.setdefault(x, []).append(vector)
             actions.setdefault(x, []).append(action)
-        return AlphaVectorPolicy(model, {x: np.stack(v) for x, v in vectors.items()},
+        flat = AlphaVectorPolicy(model, {x: np.stack(v) for x, v in vectors.items()},
                                  {x: np.array(a, dtype=np.int64) for x, a in actions.items()})
+        return Expansion(flat, complete=False, beliefs=len(seen), exhausted=exhausted,
+                         seconds=time.perf_counter() - started)
+
+    def _vector(self, x: int, k: int) -> FloatArray:
+        """The k-th vector of observed value x."""
+        vectors = self.vectors[x]
+        return vectors.row(k) if isinstance(vectors, Rows) else vectors[k]
 
     def _frames(self, most: int) -> list[tuple[IntArray | None, ...]] | None:
         """Every permutation of the interchangeable values (per block, as in
@@ -191,6 +209,22 @@ class AlphaVectorPolicy:
                         actions.setdefault(x, []).append(renamed)
         return AlphaVectorPolicy(model, {x: np.stack(v) for x, v in vectors.items()},
                                  {x: np.array(a, dtype=np.int64) for x, a in actions.items()})
+
+
+@dataclass(frozen=True, eq=False)
+class Expansion:
+    """A policy without canonical forms (:meth:`AlphaVectorPolicy.expansion`)."""
+
+    policy: AlphaVectorPolicy
+    complete: bool
+    """Whether it guarantees the canonical policy's value everywhere (every vector in every
+    frame); otherwise it acts as the canonical policy only at the beliefs it was made for,
+    those the policy reaches from b0 with probability times discount at least the weight."""
+    beliefs: int = 0
+    """The beliefs the policy was followed to (0 where every frame was taken)."""
+    exhausted: bool = False
+    """Whether those were all such beliefs (else the time or the vector limit ran out)."""
+    seconds: float = 0.0
 
 
 def read_policy(path: str | Path, model: PlanningModel) -> AlphaVectorPolicy:

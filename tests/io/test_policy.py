@@ -12,13 +12,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pbcp_dd.errors import FormatError
+from pbcp_dd.io.cassandra import format_number, format_numbers
 from pbcp_dd.io.policy import load_policy, read_policy_text, save_policy, write_policy
 from pbcp_dd.io.pomdpx import load_pomdpx
 from pbcp_dd.model.access import planning_model
-from pbcp_dd.solve import AlphaVectorPolicy, initial_beliefs, read_policy, solve
-from tests.solve.models import TIGER_PBCP, factored, tiny_momdp, two_questions
+from pbcp_dd.solve import AlphaVectorPolicy, Belief, initial_beliefs, read_policy, solve
+from tests.solve.models import BUSY, TIGER_PBCP, factored, tiny_momdp, two_questions
 
 GOLDEN = Path(__file__).parent / "golden"
 
@@ -191,3 +194,74 @@ def test_reading_sarsops_policy_for_its_tiger(tmp_path: Path) -> None:
     # SARSOP's lower bound is the value of its best vector at b0 (printed to 4 decimals)
     assert abs(policy.value(b0) - low) <= 1e-4 and policy.value(b0) <= high
     assert planning.actions[policy.action(b0)] == "listen"
+
+
+# --- policies over canonical beliefs ---------------------------------------------------------
+
+def busy_solution():
+    solution = solve(factored(*BUSY, discount=0.9), precision=0.5)
+    assert solution.policy.canonical is not None
+    return solution
+
+
+def test_a_canonical_policy_is_written_with_its_expansion_and_read_back_canonical(tmp_path: Path) -> None:
+    solution = busy_solution()
+    policy = solution.policy
+    # too few vectors for every frame: the vectors of the beliefs from b0, up to the limit
+    expansion = policy.expansion(limit=policy.size + 100)
+    assert not expansion.complete and expansion.beliefs > 0
+    save_policy(expansion.policy, tmp_path / "busy.policy", canonical=policy)
+    text = (tmp_path / "busy.policy").read_text(encoding="ISO-8859-1")
+    assert text.count('form="canonical"') == policy.size
+    assert f'symmetries="{policy.canonical.signature()}"' in text
+    assert int(re.search(r'numVectors="(\d+)"', text).group(1)) == text.count("<Vector ")
+    back = read_policy(tmp_path / "busy.policy", solution.model)
+    assert back.canonical is not None and back.notes == ()
+    for x in policy.vectors:
+        assert np.array_equal(back.vectors[x], policy.vectors[x]) and np.array_equal(back.actions[x], policy.actions[x])
+    # the same file without the marks is the expansion plus the canonical vectors as they are,
+    # which is what SARSOP's tools read
+    flat = read_policy_text(text.replace(' form="canonical"', ""), solution.model)
+    assert flat.canonical is None and flat.size == text.count("<Vector ")
+    as_they_are = AlphaVectorPolicy(solution.model, policy.vectors, policy.actions)
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        belief = Belief(0, tuple(rng.dirichlet(np.ones(b.size)) for b in solution.model.blocks))
+        assert back.action(belief) == policy.action(belief)
+        assert back.value(belief) == pytest.approx(policy.value(belief), abs=1e-12)
+        assert flat.value(belief) == pytest.approx(max(expansion.policy.value(belief), as_they_are.value(belief)),
+                                                   abs=1e-12)
+
+
+def test_canonical_vectors_for_other_symmetries_are_not_used(tmp_path: Path) -> None:
+    solution = busy_solution()
+    path = tmp_path / "busy.policy"
+    solution.policy.write(path)
+    text = path.read_text(encoding="ISO-8859-1")
+    signature = solution.policy.canonical.signature()
+    path.write_text(text.replace(f'symmetries="{signature}"', 'symmetries="0,1;0,1;"'), encoding="ISO-8859-1")
+    back = read_policy(path, solution.model)
+    assert back.canonical is None
+    assert back.notes == (f"{path}: the policy's canonical vectors are for other interchangeable values than this "
+                          "model has; all of its vectors are used as they are, which may act worse than the policy "
+                          "as solved",)
+    assert back.size == text.count("<Vector ")
+
+
+def test_an_unknown_vector_form_is_an_error(tmp_path: Path) -> None:
+    text = tiger_policy_text().replace('action="2" obsValue="0"', 'action="2" obsValue="0" form="sorted"')
+    with pytest.raises(FormatError) as caught:
+        read_policy_text(text, planning_model(factored(TIGER_PBCP)), "x.policy")
+    assert caught.value.message == "x.policy:5:1: a vector has form='sorted'; pbcp-dd writes only form=\"canonical\""
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.one_of(st.floats(allow_nan=False, allow_infinity=False), st.integers(-10**16, 10**16).map(float),
+                          st.sampled_from([0.0, -0.0, 1e15, -1e15, 999999999999999.0, 0.1, 1 / 3])), max_size=40))
+def test_numbers_are_written_as_format_number_writes_each(values: list[float]) -> None:
+    array = np.array(values, dtype=np.float64)
+    assert format_numbers(array) == " ".join(format_number(v) for v in values)
+    with np.errstate(over="ignore"):
+        single = array.astype(np.float32)
+    single = single[np.isfinite(single)]
+    assert format_numbers(single) == " ".join(format_number(float(v)) for v in single)

@@ -24,6 +24,6 @@ its last-writer-wins tables (:mod:`.cells`) and pbcp-dd's annotations (:mod:`.ma
 """
 
 from .reader import load_cassandra, read_cassandra
-from .writer import MARK, format_number, save_cassandra, write_cassandra
+from .writer import MARK, format_number, format_numbers, save_cassandra, write_cassandra
 
-__all__ = ["MARK", "format_number", "load_cassandra", "read_cassandra", "save_cassandra", "write_cassandra"]
+__all__ = ["MARK", "format_number", "format_numbers", "load_cassandra", "read_cassandra", "save_cassandra", "write_cassandra"]

@@ -12,6 +12,8 @@ import json
 from pathlib import Path
 from typing import TextIO
 
+import numpy as np
+
 from ... import __version__
 from ...model.check import check_model
 from ...model.flat import Assignment, FlatPomdp
@@ -25,6 +27,17 @@ def format_number(value: float) -> str:
     if value == int(value) and abs(value) < 1e15:
         return str(int(value)) if value != 0 else "0"
     return repr(float(value))
+
+
+def format_numbers(values: np.ndarray) -> str:
+    """``" ".join(format_number(v) for v in values)`` for an array, a few times faster: the shortest
+    text that reads back as the same double, integers without a fraction."""
+    values = np.asarray(values, dtype=np.float64)  # compared in double precision, as format_number does
+    texts = list(map(repr, values.tolist()))
+    integral = np.nonzero((values == np.trunc(values)) & (np.abs(values) < 1e15))[0]
+    for i in integral.tolist():
+        texts[i] = str(int(values[i]))
+    return " ".join(texts)
 
 
 def write_cassandra(model: FlatPomdp, out: TextIO, *, source: str | None = None) -> None:

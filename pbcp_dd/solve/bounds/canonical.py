@@ -25,6 +25,13 @@ class Canonical:
         self.classes = model.symmetries() if enabled else tuple(() for _ in model.blocks)
         self.active = any(self.classes)
 
+    def signature(self) -> str:
+        """The classes as text (blocks by ``;``, classes by ``/``, value indices by ``,``):
+        a policy file over canonical beliefs records them, so that a reader knows its
+        model has the same."""
+        return ";".join("/".join(",".join(str(v) for v in members) for members in classes)
+                        for classes in self.classes)
+
     def __call__(self, belief: Belief) -> tuple[FloatArray, ...]:
         return self.form(belief)[0]
 
