@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pbcp_dd.model.access import planning_model
 from pbcp_dd.model.factored import ACTION_PARENT, FactoredPomdp, Parent, Table, flatten
@@ -239,3 +241,37 @@ def test_the_digest_prefilter_finds_the_same_classes(name: str, monkeypatch) -> 
         found[limit] = planning_model(model).symmetries()
     assert found[0] == found[10**9]
     assert any(found[0])
+
+
+def _fully_permuted(values: np.ndarray, perms: dict[int, list[int]]) -> np.ndarray:
+    for axis, perm in perms.items():
+        values = np.take(values, perm, axis=axis)
+    return values
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.data())
+def test_the_invariance_check_on_moved_slices_agrees_with_the_full_permutation(data) -> None:
+    """`_invariant` reads only the slices at moved indices; a table is invariant exactly when
+    the whole permuted table equals it (swaps along some axes, tables made invariant by
+    averaging, then perturbed at one entry or not)."""
+    from pbcp_dd.model.access.symmetries import _invariant
+
+    shape = data.draw(st.lists(st.integers(1, 4), min_size=1, max_size=4))
+    axes = data.draw(st.lists(st.sampled_from(range(len(shape))), unique=True, max_size=len(shape)))
+    perms: dict[int, list[int]] = {}
+    for axis in axes:
+        perm = list(range(shape[axis]))
+        if shape[axis] >= 2:
+            i, j = data.draw(st.lists(st.integers(0, shape[axis] - 1), min_size=2, max_size=2, unique=True))
+            perm[i], perm[j] = j, i
+        perms[axis] = perm
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1)))
+    values = rng.integers(0, 3, size=shape).astype(np.float64)
+    if data.draw(st.booleans()):
+        values = (values + _fully_permuted(values, perms)) / 2  # the swaps are involutions
+    if data.draw(st.booleans()):
+        index = tuple(int(rng.integers(n)) for n in shape)
+        values[index] += data.draw(st.sampled_from([1e-13, 1e-9, 1.0]))
+    expected = bool(np.allclose(_fully_permuted(values, perms), values, rtol=0.0, atol=1e-12))
+    assert _invariant(values, perms) == expected

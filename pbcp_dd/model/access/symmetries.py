@@ -125,15 +125,38 @@ def swap_is_symmetry(model: FactoredPomdp, variable: Variable, i: int, j: int) -
             return False
         value_perms[other.name] = perm
     for table in (*model.initial, *model.transitions, *model.observations, *model.rewards):
-        permuted = table.values
+        perms: dict[int, list[int]] = {}
         for axis, parent in enumerate(table.parents):
             if parent.slice is Slice.ACTION:
-                permuted = np.take(permuted, action_perm, axis=axis)
+                perms[axis] = action_perm
             elif parent.variable == variable.name:
-                permuted = np.take(permuted, value_perms[variable.name], axis=axis)
+                perms[axis] = value_perms[variable.name]
         if table.child is not None and table.child in value_perms:
-            permuted = np.take(permuted, value_perms[table.child], axis=permuted.ndim - 1)
-        if not np.allclose(permuted, table.values, rtol=0.0, atol=1e-12):
+            perms[table.values.ndim - 1] = value_perms[table.child]
+        if not _invariant(np.asarray(table.values), perms):
+            return False
+    return True
+
+
+def _invariant(values: np.ndarray, perms: dict[int, list[int]]) -> bool:
+    """Whether ``values`` equals itself permuted along each axis k by ``perms[k]`` (to 1e-12).
+
+    Only entries with a moved index along some axis can differ, so each axis is checked on
+    the slices at its moved indices, the other axes permuted in full: a swap of two of ten
+    items moves a fifth of the dialog's actions and of its item values, and the check reads
+    that share of the tables instead of all of them (and compares exactly first: a symmetry
+    usually maps the tables onto themselves bit for bit)."""
+    for axis, perm in perms.items():
+        index = np.asarray(perm, dtype=np.intp)
+        moved = np.nonzero(index != np.arange(len(index)))[0]
+        if len(moved) == 0:
+            continue
+        permuted = np.take(values, index[moved], axis=axis)
+        for other, other_perm in perms.items():
+            if other != axis:
+                permuted = np.take(permuted, other_perm, axis=other)
+        original = np.take(values, moved, axis=axis)
+        if not np.array_equal(permuted, original) and not np.allclose(permuted, original, rtol=0.0, atol=1e-12):
             return False
     return True
 
