@@ -9,6 +9,7 @@ state's and observation's assignment as JSON (read back by :mod:`.marks`).
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import TextIO
 
@@ -30,14 +31,20 @@ def format_number(value: float) -> str:
 
 
 def format_numbers(values: np.ndarray) -> str:
-    """``" ".join(format_number(v) for v in values)`` for an array, a few times faster: the shortest
-    text that reads back as the same double, integers without a fraction."""
-    values = np.asarray(values, dtype=np.float64)  # compared in double precision, as format_number does
-    texts = list(map(repr, values.tolist()))
-    integral = np.nonzero((values == np.trunc(values)) & (np.abs(values) < 1e15))[0]
-    for i in integral.tolist():
-        texts[i] = str(int(values[i]))
-    return " ".join(texts)
+    """``" ".join(format_number(v) for v in values)`` for an array, without a Python call per
+    number but repr's: the shortest text that reads back as the same double, integers
+    without a fraction.  Only -0 and integers of 15 digits or more, which repr prints
+    otherwise, go number by number.  (repr itself, about 1.5 µs a number, is most of it.)"""
+    values = np.asarray(values, dtype=np.float64).reshape(-1)  # compared in double precision, as format_number
+    if not values.size:
+        return ""
+    if np.any((np.abs(values) >= 1e15) | ((values == 0) & np.signbit(values))):
+        return " ".join(format_number(v) for v in values.tolist())
+    return _INTEGRAL.sub("", " ".join(map(repr, values.tolist())))
+
+
+_INTEGRAL = re.compile(r"\.0(?= |$)")
+"""The fraction of an integral float's repr (below 10^15 repr prints them as 12.0)."""
 
 
 def write_cassandra(model: FlatPomdp, out: TextIO, *, source: str | None = None) -> None:
