@@ -7,6 +7,7 @@ import pytest
 from pbcp_dd.compile import compile_flat
 from pbcp_dd.lang.lpmln import load_lpmln
 from pbcp_dd.model.check import check_model
+from tests.compile.same_models import assert_same_flat_models
 from tests.conftest import DIALOG, TIGER, TWO_TIGERS
 
 # the paper's Table 1: (items, persons, rooms) -> (|S|, |A|, |Ω|)
@@ -36,24 +37,16 @@ def test_two_tigers_sizes() -> None:
     assert model.actions == ("none", "Listen", "OpenDoor(left)", "OpenDoor(middle)", "OpenDoor(right)")
 
 
-def _assert_same(a, b) -> None:
-    assert a.states == b.states and a.actions == b.actions and a.observations == b.observations
-    assert a.filled_observation_rows == b.filled_observation_rows
-    assert (a.initial == b.initial).all()
-    for name in ("trans_a_s_s2", "obs_a_s2_o", "reward_a_s_s2"):
-        assert getattr(a, name).max_abs_difference(getattr(b, name)) <= 1e-12, name
-
-
 @pytest.mark.parametrize("path", [TIGER, TWO_TIGERS])
 def test_enumerate_and_compositional_agree(path) -> None:
     program = load_lpmln([path])
-    _assert_same(compile_flat(program, 0.9, "enumerate"), compile_flat(program, 0.9, "compositional"))
+    assert_same_flat_models(compile_flat(program, 0.9, "enumerate"), compile_flat(program, 0.9, "compositional"))
 
 
 @pytest.mark.slow
 def test_enumerate_and_compositional_agree_on_dialog() -> None:
     program = dialog(2, 2, 2)
-    _assert_same(compile_flat(program, 0.9, "enumerate"), compile_flat(program, 0.9, "compositional"))
+    assert_same_flat_models(compile_flat(program, 0.9, "enumerate"), compile_flat(program, 0.9, "compositional"))
 
 
 def test_dialog_semantics() -> None:

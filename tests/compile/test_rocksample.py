@@ -25,7 +25,7 @@ from pbcp_dd.io.pomdpx import load_pomdpx, save_pomdpx
 from pbcp_dd.model.factored import FactoredPomdp, Parent, Slice, Table
 from pbcp_dd.solve import solve
 from tests.compile.rocksample_reference import MAP_3_2, MAP_7_8, accuracy, rocksample
-from tests.compile.test_encodings import _assert_same
+from tests.compile.same_models import assert_same_flat_models
 from tests.conftest import ENCODINGS
 
 ROCKSAMPLE = ENCODINGS / "rocksample" / "rocksample.pbcp"
@@ -166,7 +166,7 @@ def test_rocksample_3_2_symbolic_agrees_with_enumeration() -> None:
     program = load_program([ROCKSAMPLE, MAP_3_2_FILE])
     symbolic, enumerated = compile_flat(program, 0.95, "symbolic"), compile_flat(program, 0.95, "enumerate")
     assert symbolic.sizes == (40, 7, 3)
-    _assert_same(symbolic, enumerated)
+    assert_same_flat_models(symbolic, enumerated)
 
 
 def test_accuracy_is_rounded_as_in_sarsops_file() -> None:
