@@ -24,6 +24,9 @@ from ..model.access import FloatArray, IntArray, PlanningModel
 from .belief import Belief
 from .bounds import Canonical, Rows
 
+EXPANSION_LIMIT = 200_000
+"""The most vectors :meth:`AlphaVectorPolicy.expansion` makes by default."""
+
 
 @dataclass(frozen=True, eq=False)
 class AlphaVectorPolicy:
@@ -103,23 +106,25 @@ class AlphaVectorPolicy:
                     canonical=self if self.canonical is not None else None)
         return expansion
 
-    def expanded(self, *, weight: float = 1e-6, limit: int = 200_000, seconds: float = 60.0) -> AlphaVectorPolicy:
+    def expanded(self, *, weight: float = 1e-6, limit: int | None = None, seconds: float = 60.0) -> AlphaVectorPolicy:
         """The policy of :meth:`expansion`."""
         return self.expansion(weight=weight, limit=limit, seconds=seconds).policy
 
-    def expansion(self, *, weight: float = 1e-6, limit: int = 200_000, seconds: float = 60.0) -> Expansion:
+    def expansion(self, *, weight: float = 1e-6, limit: int | None = None, seconds: float = 60.0) -> Expansion:
         """The same policy without canonical forms, for tools that evaluate vectors directly.
 
         Where the symmetries are few (every vector times every permutation of the
-        interchangeable values at most `limit` vectors), each vector in every frame, with
+        interchangeable values at most `limit` vectors, :data:`EXPANSION_LIMIT` by default),
+        each vector in every frame, with
         its action renamed: the expanded policy then guarantees at least the canonical
         one's value everywhere (a vector is a lower bound in any frame, since V* is
         symmetric).  Otherwise every vector, and for each belief the policy reaches from b0
-        with probability times discount at least `weight` (within `seconds`), the vector it
-        uses there mapped back to that belief's frame; beyond those beliefs the expanded
-        policy may act worse."""
+        with probability times discount at least `weight` (within `seconds` and up to `limit`
+        vectors), the vector it uses there mapped back to that belief's frame; beyond those
+        beliefs the expanded policy may act worse."""
         if self.canonical is None:
             return Expansion(self, complete=True)
+        limit = EXPANSION_LIMIT if limit is None else limit
         frames = self._frames(max(1, limit // max(1, self.size)))
         if frames is not None:
             return Expansion(self._in_frames(frames), complete=True)

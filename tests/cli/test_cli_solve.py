@@ -7,6 +7,7 @@ import json
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pbcp_dd.cli import main
@@ -217,3 +218,29 @@ def test_user_errors(arguments: list[str], message: str, capsys, tmp_path: Path,
     assert errors[0] == message
     assert all(line.startswith("  note: ") for line in errors[1:])
     assert not (tmp_path / "x.policy").exists()
+
+
+def test_a_partly_expanded_policy_is_announced_and_simulated_as_solved(tmp_path: Path, capsys, monkeypatch) -> None:
+    """Where the frames of the symmetries are too many for the expansion, the file's
+    expansion covers the beliefs from b0 only: the note says so, and pbcp-dd's simulate runs
+    the canonical vectors the file marks, exactly as the Python API runs the solved policy."""
+    import pbcp_dd.solve.policy as policy_module
+    from pbcp_dd.solve import read_policy, simulate, solve
+
+    monkeypatch.setattr(policy_module, "EXPANSION_LIMIT", 60)  # 2i2p2r: 8 frames, so 8 x vectors > 60
+    policy = tmp_path / "busy.policy"
+    code, out, err = run(capsys, "solve", *BUSY_FILES, "--discount", "0.9", "--precision", "0.1", "-o", policy)
+    assert code == 0
+    assert re.search(r"policy of \d+ canonical vectors and an expansion of \d+ written to", out)
+    assert "note: the policy is solved on canonical beliefs" in err and "pbcp-dd simulate" in err
+    code, out, _ = run(capsys, "simulate", *BUSY_FILES, "--discount", "0.9", "--policy", policy, "--trials", "200",
+                       "--seed", "4", "-q")
+    assert code == 0
+    solution = solve(factored(*BUSY, discount=0.9), precision=0.1)
+    read = read_policy(policy, solution.model)
+    assert read.canonical is not None
+    for x in solution.policy.vectors:  # the same seed: the same run, its vectors in the file
+        assert np.array_equal(read.vectors[x], solution.policy.vectors[x])
+        assert np.array_equal(read.actions[x], solution.policy.actions[x])
+    expected = simulate(solution.model, read, trials=200, seed=4)
+    assert out.splitlines()[:len(expected.lines())] == expected.lines()
