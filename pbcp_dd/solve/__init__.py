@@ -28,7 +28,7 @@ from ..model.factored import FactoredPomdp
 from ..model.flat import FlatPomdp
 from .belief import Belief, Outcome, initial_belief, initial_beliefs, successors, update
 from .bounds import CHUNK_ENTRIES, Rows, column_argmax
-from .policy import AlphaVectorPolicy, read_policy
+from .policy import AlphaVectorPolicy, Expansion, read_policy
 from .search import JsonLog, Progress, SolverOptions, SolverRun
 from .simulate import Estimate, SimulationResult, simulate
 
@@ -150,6 +150,7 @@ __all__ = [
     "AlphaVectorPolicy",
     "Belief",
     "Estimate",
+    "Expansion",
     "JsonLog",
     "Outcome",
     "PlanningModel",
