@@ -147,7 +147,11 @@ def _parse(text: str, path: str) -> _Element:
 
 
 def read_policy_text(text: str, model: PlanningModel, path: str = "<policy>") -> AlphaVectorPolicy:
-    """Parse a SARSOP policy for `model`; errors name the line and column of the element."""
+    """Parse a SARSOP policy for `model`; errors name the line and column of the element.
+
+    A file that marks canonical vectors (:func:`write_policy`) for the symmetries `model`
+    has is read as that canonical policy, and the numbers of its other vectors (the
+    expansion for SARSOP's tools) are not read: half the time on 10i10p10r's 16,000."""
     from ..solve.policy import AlphaVectorPolicy
 
     root = _parse(text, path)
@@ -165,10 +169,7 @@ def read_policy_text(text: str, model: PlanningModel, path: str = "<policy>") ->
             f"value(s), this model has {model.n_hidden} and {model.n_observed}",
             notes=["a policy belongs to the model it was computed for (same variables, same fully observable ones)"])
     order = model.declaration_order()
-    vectors: dict[int, list[np.ndarray]] = {}
-    actions: dict[int, list[int]] = {}
-    canonical_vectors: dict[int, list[np.ndarray]] = {}
-    canonical_actions: dict[int, list[int]] = {}
+    headers: list[tuple[_Element, int, int, bool]] = []
     for element in block.children:
         where = element.where(path)
         if element.tag not in ("Vector", "SparseVector"):
@@ -179,57 +180,66 @@ def read_policy_text(text: str, model: PlanningModel, path: str = "<policy>") ->
             raise FormatError(f"{where}: a vector has action {action}, the model has {len(model.actions)} actions")
         if not 0 <= x < model.n_observed:
             raise FormatError(f"{where}: a vector has obsValue {x}, the model has {model.n_observed} observed values")
-        declared = np.zeros(length)
-        if element.tag == "Vector":
-            try:
-                numbers = [float(t) for t in "".join(element.text).split()]
-            except ValueError:
-                raise FormatError(f"{where}: a <Vector> holds something that is not a number") from None
-            if len(numbers) != length:
-                raise FormatError(f"{where}: a <Vector> has {len(numbers)} numbers, expected {length}")
-            declared[:] = numbers
-        else:
-            for entry in element.children:
-                parts = "".join(entry.text).split()
-                try:
-                    if entry.tag != "Entry" or len(parts) != 2:
-                        raise ValueError
-                    index, value = int(parts[0]), float(parts[1])
-                except ValueError:
-                    raise FormatError(f"{entry.where(path)}: an <Entry> is not 'index value'") from None
-                if not 0 <= index < length:
-                    raise FormatError(f"{entry.where(path)}: an <Entry> index {index} is out of range (0 to {length - 1})")
-                declared[index] = value
-        if not np.all(np.isfinite(declared)):
-            raise FormatError(f"{where}: a vector has a value that is not finite")
-        vector = np.zeros(length)
-        vector[order] = declared
-        vectors.setdefault(x, []).append(vector)
-        actions.setdefault(x, []).append(action)
         form = element.attributes.get("form")
-        if form == "canonical":
-            canonical_vectors.setdefault(x, []).append(vector)
-            canonical_actions.setdefault(x, []).append(action)
-        elif form is not None:
+        if form is not None and form != "canonical":
             raise FormatError(f"{where}: a vector has form={form!r}; pbcp-dd writes only form=\"canonical\"")
-    if not vectors:
+        headers.append((element, action, x, form == "canonical"))
+    if not headers:
         raise FormatError(f"{block.where(path)}: the policy has no vectors")
     notes: tuple[str, ...] = ()
-    if canonical_vectors:
+    symmetries = None
+    if any(marked for *_, marked in headers):
         from ..solve.bounds import Canonical
 
         symmetries = Canonical(model)
         recorded = block.attributes.get("symmetries")
-        if recorded is not None and recorded == symmetries.signature() and symmetries.active:
-            # the policy as solved: it keeps its lower bound everywhere (the expansion, for
-            # SARSOP's tools, only at the beliefs it was made for)
-            return AlphaVectorPolicy(model, {x: _rows(v, length) for x, v in canonical_vectors.items()},
-                                     {x: np.array(a, dtype=np.int64) for x, a in canonical_actions.items()},
-                                     symmetries)
-        notes = (f"{path}: the policy's canonical vectors are for other interchangeable values than this model "
-                 "has; all of its vectors are used as they are, which may act worse than the policy as solved",)
+        if recorded is None or recorded != symmetries.signature() or not symmetries.active:
+            symmetries = None
+            notes = (f"{path}: the policy's canonical vectors are for other interchangeable values than this model "
+                     "has; all of its vectors are used as they are, which may act worse than the policy as solved",)
+    # the policy as solved, where the file marks it: it keeps its lower bound everywhere (the
+    # expansion beside it, for SARSOP's tools, only at the beliefs it was made for); only the
+    # vectors used are read
+    vectors: dict[int, list[np.ndarray]] = {}
+    actions: dict[int, list[int]] = {}
+    for element, action, x, marked in headers:
+        if symmetries is not None and not marked:
+            continue
+        vector = np.zeros(length)
+        vector[order] = _numbers(element, length, path)
+        vectors.setdefault(x, []).append(vector)
+        actions.setdefault(x, []).append(action)
     return AlphaVectorPolicy(model, {x: _rows(v, length) for x, v in vectors.items()},
-                             {x: np.array(a, dtype=np.int64) for x, a in actions.items()}, notes=notes)
+                             {x: np.array(a, dtype=np.int64) for x, a in actions.items()}, symmetries, notes)
+
+
+def _numbers(element: _Element, length: int, path: str) -> np.ndarray:
+    """The entries of a <Vector> or <SparseVector>, in the file's order."""
+    where = element.where(path)
+    declared = np.zeros(length)
+    if element.tag == "Vector":
+        try:
+            numbers = [float(t) for t in "".join(element.text).split()]
+        except ValueError:
+            raise FormatError(f"{where}: a <Vector> holds something that is not a number") from None
+        if len(numbers) != length:
+            raise FormatError(f"{where}: a <Vector> has {len(numbers)} numbers, expected {length}")
+        declared[:] = numbers
+    else:
+        for entry in element.children:
+            parts = "".join(entry.text).split()
+            try:
+                if entry.tag != "Entry" or len(parts) != 2:
+                    raise ValueError
+                index, value = int(parts[0]), float(parts[1])
+            except ValueError:
+                raise FormatError(f"{entry.where(path)}: an <Entry> is not 'index value'") from None
+            if not 0 <= index < length:
+                raise FormatError(f"{entry.where(path)}: an <Entry> index {index} is out of range (0 to {length - 1})")
+            declared[index] = value
+    if not np.all(np.isfinite(declared)):
+        raise FormatError(f"{where}: a vector has a value that is not finite")
+    return declared
 
 
 def _rows(vectors: list[np.ndarray], length: int) -> np.ndarray | Rows:
