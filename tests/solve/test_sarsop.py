@@ -110,7 +110,10 @@ def test_pomdpsim_runs_our_momdp_policy(tmp_path: Path) -> None:
     solution = solve(model, precision=1e-3)
     assert sorted(solution.policy.vectors) == [0, 1]
     solution.policy.write(policy)
-    assert 'numObsValue="2"' in policy.read_text()
+    text = policy.read_text()
+    assert 'numObsValue="2"' in text
+    # solved on canonical beliefs: the file marks those vectors, and SARSOP skips the marks
+    assert solution.policy.canonical is not None and 'form="canonical"' in text and ' symmetries="' in text
     _, low, high = evaluation(POMDPSIM, path, policy, tmp_path, steps=80)
     assert low - solution.gap <= solution.lower <= high
 
