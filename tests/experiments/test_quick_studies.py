@@ -8,6 +8,7 @@ import csv
 import json
 import math
 import os
+import re
 import shutil
 from pathlib import Path
 
@@ -121,3 +122,14 @@ def test_without_idle_keeps_every_other_action() -> None:
     assert model.actions[0] == "none"
     assert same_model(elaborations.without_idle(model), busy)
     assert not same_model(model, busy)
+
+
+def test_the_gap_anatomy_splits_the_gap_over_the_greedy_graph(capsys) -> None:
+    """A short run on the busy 2i2p2r dialog: the report names b0's bounds, the unexpanded
+    beliefs by depth and the faces of b0."""
+    from experiments import gap_anatomy
+
+    assert gap_anatomy.main(["dialog:2i2p2r", "--discount", "0.9", "--seconds", "0.3"]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"^b0: lower -?\d+\.\d+, upper -?\d+\.\d+, gap \d+\.\d+;", out, re.M)
+    assert "unexpanded beliefs of the greedy graph" in out and "faces of b0" in out and "ItemReq known" in out
