@@ -130,18 +130,17 @@ def solve_command(arguments: argparse.Namespace) -> int:
                        f"written to {arguments.output}")
             if not expansion.complete and not quiet:
                 reach = "every belief" if expansion.exhausted else f"the first {expansion.beliefs:,} beliefs"
+                covered = (f"in the frames of {reach} that it reaches from b0 with probability times discount at "
+                           f"least 1e-6 ({expansion.seconds:.1f} s)")
                 if str(arguments.output).lower().endswith(".alpha"):
-                    print(f"note: the policy is solved on canonical beliefs (interchangeable values sorted); "
-                          f"{arguments.output} holds its vectors in the frames of {reach} that it reaches from b0 "
-                          f"with probability times discount at least 1e-6 ({expansion.seconds:.1f} s); beyond them "
-                          "it may earn less than the lower bound (a .policy file keeps the canonical vectors too)",
-                          file=sys.stderr)
+                    rest = (f"{arguments.output} holds its vectors {covered}; beyond them it may earn less than the "
+                            "lower bound (a .policy file keeps the canonical vectors too)")
                 else:
-                    print(f"note: the policy is solved on canonical beliefs (interchangeable values sorted); for "
-                          f"SARSOP's tools {arguments.output} also holds vectors in the frames of {reach} that it "
-                          f"reaches from b0 with probability times discount at least 1e-6 ({expansion.seconds:.1f} s); "
-                          "beyond them pomdpsim and pomdpeval may earn less than the lower bound. pbcp-dd simulate "
-                          "and policy-graph use the canonical vectors, which keep it", file=sys.stderr)
+                    rest = (f"for SARSOP's tools {arguments.output} also holds vectors {covered}; beyond them "
+                            "pomdpsim and pomdpeval may earn less than the lower bound. pbcp-dd simulate and "
+                            "policy-graph use the canonical vectors, which keep it")
+                print(f"note: the policy is solved on canonical beliefs (interchangeable values sorted); {rest}",
+                      file=sys.stderr)
         else:
             written = f"; policy of {policy.size} vectors written to {arguments.output}"
     print(f"stop: {stop}; lower {_bound(lower, -1)}, upper {_bound(final.upper, 1)}, gap {final.upper - lower:.4g} "
