@@ -125,14 +125,19 @@ def solve_command(arguments: argparse.Namespace) -> int:
         seconds = EXPANSION_SECONDS if options.timeout is None else \
             min(EXPANSION_SECONDS, max(EXPANSION_LEAST, EXPANSION_SHARE * options.timeout))
         expansion = policy.write(arguments.output, model_name=name, seconds=seconds)
+        alpha_file = str(arguments.output).lower().endswith(".alpha")
         if policy.canonical is not None:
-            written = (f"; policy of {policy.size} canonical vectors and an expansion of {expansion.policy.size} "
-                       f"written to {arguments.output}")
+            if alpha_file:
+                written = (f"; the expansion of a policy of {policy.size} canonical vectors, {expansion.policy.size} "
+                           f"vectors, written to {arguments.output}")
+            else:
+                written = (f"; policy of {policy.size} canonical vectors and an expansion of {expansion.policy.size} "
+                           f"written to {arguments.output}")
             if not expansion.complete and not quiet:
                 reach = "every belief" if expansion.exhausted else f"the first {expansion.beliefs:,} beliefs"
                 covered = (f"in the frames of {reach} that it reaches from b0 with probability times discount at "
                            f"least 1e-6 ({expansion.seconds:.1f} s)")
-                if str(arguments.output).lower().endswith(".alpha"):
+                if alpha_file:
                     rest = (f"{arguments.output} holds its vectors {covered}; beyond them it may earn less than the "
                             "lower bound (a .policy file keeps the canonical vectors too)")
                 else:

@@ -244,3 +244,19 @@ def test_a_partly_expanded_policy_is_announced_and_simulated_as_solved(tmp_path:
         assert np.array_equal(read.actions[x], solution.policy.actions[x])
     expected = simulate(solution.model, read, trials=200, seed=4)
     assert out.splitlines()[:len(expected.lines())] == expected.lines()
+
+
+def test_an_alpha_file_of_a_canonical_policy_is_called_its_expansion(tmp_path: Path, capsys, monkeypatch) -> None:
+    """A .alpha file holds the expansion only (the format has no place for the canonical
+    vectors): the stop line and the note say so, and name the .policy file as the keeper."""
+    import pbcp_dd.solve.policy as policy_module
+
+    monkeypatch.setattr(policy_module, "EXPANSION_LIMIT", 3)  # the tiger's 2 frames x 4 vectors > 3
+    path = tmp_path / "tiger.pomdp"
+    save_cassandra(flat(TIGER_PBCP), path)
+    alpha = tmp_path / "tiger.alpha"
+    code, out, err = run(capsys, "solve", path, "--precision", "0.01", "-o", alpha)
+    assert code == 0 and "interchangeable values" in err
+    assert re.search(r"the expansion of a policy of \d+ canonical vectors, \d+ vectors, written to .*tiger\.alpha$", out)
+    assert "canonical vectors and an expansion" not in out
+    assert "a .policy file keeps the canonical vectors too" in err
