@@ -49,6 +49,10 @@ def _load_model(arguments: argparse.Namespace) -> tuple[Any, str]:
         if not arguments.quiet:
             for note in model.notes:
                 print(f"note: {note}", file=sys.stderr)
+        if discount is None and model.discount >= 1.0:
+            raise UsageError(f"the discount {model.discount:g} is not below 1: the solver needs a "
+                             "discounted model", _discount_location(path),
+                             notes=["give --discount G with G < 1, for example --discount 0.95"])
         if discount is not None and discount != model.discount:
             if not arguments.quiet:
                 print(f"note: --discount {discount} replaces the discount {model.discount} of {path}", file=sys.stderr)
@@ -160,6 +164,24 @@ EXPANSION_LEAST = 5.0
 """`solve -o` gives the expansion of a canonical policy for SARSOP's tools (see
 :meth:`pbcp_dd.solve.AlphaVectorPolicy.expansion`) EXPANSION_SHARE of --timeout, at least
 EXPANSION_LEAST and at most EXPANSION_SECONDS seconds (60 without --timeout)."""
+
+
+def _discount_location(path: str) -> Any:
+    """Where a model file states its discount (`<Discount>` or `discount:`), if it can be found."""
+    import re
+
+    from ..errors import SourceLocation
+
+    pattern = re.compile(r"<Discount>|^\s*discount\s*:", re.IGNORECASE)
+    try:
+        with open(path, encoding="utf-8", errors="replace") as lines:
+            for number, line in enumerate(lines, 1):
+                match = pattern.search(line)
+                if match:
+                    return SourceLocation(path, number, len(line) - len(line.lstrip()) + 1)
+    except OSError:
+        pass
+    return None
 
 
 def _bound(value: float, direction: int, digits: int = 6) -> str:

@@ -364,6 +364,9 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
                                      "need names of their own"])
         declared[name] = what
 
+    state_elements: dict[str, ET.Element] = {}
+    obs_elements: dict[str, ET.Element] = {}
+    reward_elements: dict[str, ET.Element] = {}
     for element in variable_element.findall("StateVar"):
         values = _values(element, at, "s")
         if element.get("vnamePrev", "") == element.get("vnameCurr", ""):
@@ -381,11 +384,13 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
         name = previous[:-2] if previous.endswith("_0") and current == previous[:-2] + "_1" else previous
         prev_name[previous] = name
         curr_name[current] = name
+        state_elements[name] = element
         state_vars.append(Variable(name, tuple(values), (name,), tuple((v,) for v in values),
                                    element.get("fullyObs") == "true"))
     obs_vars = []
     for e in variable_element.findall("ObsVar"):
         declare(e.get("vname", ""), "an observation variable", e)
+        obs_elements[e.get("vname", "")] = e
         obs_values = tuple(_values(e, at, "o"))
         obs_vars.append(Variable(e.get("vname", ""), obs_values, (e.get("vname", ""),), tuple((v,) for v in obs_values)))
     action_elements = variable_element.findall("ActionVar")
@@ -396,6 +401,7 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
     declare(action_var, "the action variable", action_elements[0])
     for e in variable_element.findall("RewardVar"):
         declare(e.get("vname", ""), "a reward variable", e)
+        reward_elements[e.get("vname", "")] = e
     actions = tuple(_values(action_elements[0], at, "a"))
     domains: dict[str, tuple[str, ...]] = {action_var: actions}
     for v in state_vars:
@@ -438,7 +444,12 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
                                       notes=["each reward variable has one function (SARSOP refuses this too); "
                                              "declare another <RewardVar> for a reward to be added"])
                 rewarded.add(var)
-            table_at.setdefault((section, curr_name.get(var, prev_name.get(var, var))), at(item))
+            key = (section, curr_name.get(var, prev_name.get(var, var)))
+            if child_kind != "reward" and key in table_at:
+                raise FormatError(f"a second <{tag}> for {var!r} in <{section}>", at(item),
+                                  notes=[f"each variable has one <{tag}> there (the first is at {table_at[key]}); "
+                                         "SARSOP refuses this too"])
+            table_at.setdefault(key, at(item))
             parameter = need(item, "Parameter")
             kind = parameter.get("type", "TBL")
             if kind != "TBL":
@@ -462,7 +473,8 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
             for entry in parameter.findall("Entry"):
                 instance = (need(entry, "Instance").text or "").split()
                 table_text = (need(entry, value_tag).text or "").split()
-                _fill(values, axes, instance, table_text, at(entry), var)
+                _fill(values, axes, instance, table_text, at(entry), var,
+                      [*parent_tokens, *([var] if child_values is not None else [])])
             if observed_tokens:
                 result.append(expected_over_observations(values, parent_tokens, parents, observed_tokens,
                                                          observation_cpts, at(parent_element)))
@@ -473,6 +485,10 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
     observation_tables = tuple(tables("ObsFunction", "CondProb", "ProbTable", "observation"))
     observation_cpts = {t.child: t for t in observation_tables}
 
+    initial_tables = tuple(tables("InitialStateBelief", "CondProb", "ProbTable", "state"))
+    transition_tables = tuple(tables("StateTransitionFunction", "CondProb", "ProbTable", "state"))
+    reward_tables = tuple(tables("RewardFunction", "Func", "ValueTable", "reward"))
+    _check_sections(root, at, state_elements, obs_elements, reward_elements, table_at)
     terminal = root.find("TerminalStateRewardFunction")
     if terminal is not None:
         notes.append(f"{at(terminal)}: <TerminalStateRewardFunction> is ignored (SARSOP ignores it too: "
@@ -482,10 +498,10 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
         actions=actions,
         state_variables=tuple(state_vars),
         observation_variables=tuple(obs_vars),
-        initial=tuple(tables("InitialStateBelief", "CondProb", "ProbTable", "state")),
-        transitions=tuple(tables("StateTransitionFunction", "CondProb", "ProbTable", "state")),
+        initial=initial_tables,
+        transitions=transition_tables,
         observations=observation_tables,
-        rewards=tuple(tables("RewardFunction", "Func", "ValueTable", "reward")),
+        rewards=reward_tables,
         notes=tuple(notes),
     )
     try:
@@ -503,6 +519,38 @@ def read_pomdpx(text: str, path: str = "<input>") -> FactoredPomdp:
             raise ModelError(error.message, named[0][1], error.notes) from None
         raise
     return model
+
+
+def _check_sections(root: ET.Element, at: Callable[[ET.Element], SourceLocation],
+                    state_elements: Mapping[str, ET.Element], obs_elements: Mapping[str, ET.Element],
+                    reward_elements: Mapping[str, ET.Element], table_at: Mapping[tuple[str, str], SourceLocation]) -> None:
+    """Every section the model needs is there, with a table for each variable it declares
+    (SARSOP's parser refuses a file without them too): a reward function left out would
+    otherwise make every reward 0, a plausible-looking value."""
+    sections = [("InitialStateBelief", "CondProb", "state variable", state_elements, "its distribution at the start"),
+                ("StateTransitionFunction", "CondProb", "state variable", state_elements,
+                 "its distribution after each action"),
+                ("ObsFunction", "CondProb", "observation variable", obs_elements,
+                 "its distribution given the action and the next state")]
+    for section, tag, kind, declared, what in sections:
+        if declared and root.find(section) is None:
+            raise FormatError(f"missing <{section}> in <pomdpx>", at(root),
+                              notes=[f"give a <{tag}> for each {kind} there: {what}"])
+        for name, element in declared.items():
+            if (section, name) not in table_at:
+                var = element.get("vnameCurr") or element.get("vname") or name
+                raise FormatError(f"the {kind} {name!r} has no <{tag}> in <{section}>", at(element),
+                                  notes=[f"add <{tag}><Var>{var}</Var>... with {what} (SARSOP refuses the file "
+                                         "too)"])
+    if root.find("RewardFunction") is None:
+        raise FormatError("missing <RewardFunction> in <pomdpx>: every reward would be 0", at(root),
+                          notes=["give a <Func> for each <RewardVar> in <RewardFunction> (SARSOP refuses the file "
+                                 "too); a model with no reward at all needs one <Func> of value 0"])
+    for name, element in reward_elements.items():
+        if ("RewardFunction", name) not in table_at:
+            raise FormatError(f"the reward variable {name!r} has no <Func> in <RewardFunction>", at(element),
+                              notes=[f"add <Func><Var>{name}</Var>... or remove the <RewardVar> (SARSOP refuses "
+                                     "the file too)"])
 
 
 def expected_over_observations(values: npt.NDArray[np.float64], tokens: Sequence[str], parents: Sequence[Parent],
@@ -574,7 +622,7 @@ def _values(element: ET.Element, at: Callable[[ET.Element], SourceLocation], pre
 
 
 def _fill(values: npt.NDArray[np.float64], axes: Sequence[Sequence[str]], instance: Sequence[str],
-          table: Sequence[str], where_entry: SourceLocation, var: str) -> None:
+          table: Sequence[str], where_entry: SourceLocation, var: str, names: Sequence[str]) -> None:
     if len(instance) != len(axes):
         raise FormatError(f"the instance {' '.join(instance)!r} of {var} does not match its parents "
                           f"({len(instance)} tokens for {len(axes)} variables)", where_entry)
@@ -588,7 +636,9 @@ def _fill(values: npt.NDArray[np.float64], axes: Sequence[Sequence[str]], instan
             index.append(slice(None))
         else:
             if token not in domain:
-                raise FormatError(f"{token!r} is not a value of the parent {k + 1} of {var}", where_entry,
+                place = f"{var}, the variable of the table" if k == len(instance) - 1 and names[k] == var and \
+                    len(names) == len(instance) else f"{names[k]}, the parent {k + 1} of {var}"
+                raise FormatError(f"{token!r} is not a value of {place}", where_entry,
                                   notes=[f"its values: {' '.join(domain)}"] if len(domain) <= 20 else [])
             index.append(list(domain).index(token))
     where = tuple(index)

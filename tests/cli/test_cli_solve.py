@@ -172,7 +172,7 @@ ERRORS = [
     (["solve", TIGER, "--timeout", "-1"], "error: the timeout must be a non-negative number of seconds, not -1.0"),
     (["solve", TIGER, "--discount", "1"], "error: --discount 1.0 is not in [0, 1)"),
     (["solve", TIGER, "--discount", "-0.5"], "error: --discount -0.5 is not in [0, 1)"),
-    (["solve", "undiscounted.pomdp"], "error: the discount 1.0 is not below 1: the solver needs a discounted model"),
+    (["solve", "undiscounted.pomdp"], "undiscounted.pomdp:11:1: error: the discount 1 is not below 1: the solver needs a discounted model"),
     (["solve", "undiscounted.pomdp", "-c", "n=1"], "error: -c, --init and --at-most-one-action apply to descriptions, not to model files"),
     (["solve", "undiscounted.pomdp", TIGER], "error: give one model file (.pomdpx or .pomdp), or the files of a description"),
     (["solve", TIGER, "-o", "no/such/dir/x.policy"],

@@ -35,6 +35,9 @@ def test_a_sign_apart_from_its_number() -> None:
      "sign.pomdp:3:9: error: 100000000 is more than a flat model can hold"),
     # a second number after the discount: said where, not "missing `states:`" at 1:1
     (HEAD.replace("discount: 0.9", "discount: 0.9 0.8"), "error: unexpected '0.8' in the preamble"),
+    # a row one number too long: the number that is left over is named as such
+    (HEAD + "T: x\n1 0\n0 1 0.5\nO: * uniform\n",
+     "sign.pomdp:9:5: error: unexpected number '0.5': expected start:, T:, O: or R:"),
     # two discounts: the last one won, silently (SARSOP asserts)
     (HEAD.replace("discount: 0.9", "discount: 0.9\ndiscount: 0.8"),
      "sign.pomdp:2:1: error: discount: is given twice in the preamble"),

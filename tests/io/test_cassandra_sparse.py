@@ -160,6 +160,11 @@ ROWS = "discount: 0.9\nstates: a b\nactions: go stay\nobservations: x y\nT: stay
      r"x.pomdp:6:1: error: the T row of action go in state b sums to 0.9, not 1"),
     ("T: go identity\nO: * : a : x 0.3\nO: go : b uniform\nO: stay : b : y 1\n",
      r"x.pomdp:7:1: error: the O row of action go in next state a sums to 0.3, not 1"),
+    # a negative entry that the row's other entries make up for: the row sums to 1
+    ("T: go identity\nO: * uniform\nO: go\n0.5 0.5\n1.25 -0.25\n",
+     r"x.pomdp:8:1: error: the O entry of action go, next state b, observation x is 1.25, not a probability"),
+    ("T: go\n1 0\n-0.5 1.5\nO: * uniform\n",
+     r"x.pomdp:6:1: error: the T entry of action go, state b, next state a is -0.5, not a probability"),
 ])
 def test_a_row_that_does_not_sum_to_one_is_located(entries: str, expected: str) -> None:
     with pytest.raises(FormatError, match=expected) as error:

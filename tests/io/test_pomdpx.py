@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -145,11 +146,26 @@ READER_ERRORS = [
      r"general.pomdpx:3:1: error: the discount -0.1 is not in \[0, 1\]"),
     (GENERAL.replace("<Discount>0.95</Discount>", "<Discount>nan</Discount>"), FormatError,
      r"the discount nan is not in \[0, 1\]"),
-    (GENERAL.replace("listen s0 -", "listen s7 -"), FormatError, "'s7' is not a value of the parent 2 of obs"),
+    (GENERAL.replace("listen s0 -", "listen s7 -"), FormatError, "'s7' is not a value of tiger_1, the parent 2 of obs"),
     (GENERAL.replace("0.85 0.15", "0.85"), FormatError, "a table of obs has 1 entries, expected 2"),
     (GENERAL.replace("<Parent>act tiger_1</Parent>", "<Parent>act weather_1</Parent>"), FormatError,
      "unknown parent variable 'weather_1'"),
     (GENERAL.replace("0.5 0.5 0.5 0.5", "0.5 0.5 0.5 0.25"), ModelError, "sums to 0.75"),
+    # sections and tables left out: located, naming what is missing (SARSOP refuses them too)
+    (re.sub(r"<StateTransitionFunction>.*</StateTransitionFunction>", "", GENERAL, flags=re.S), FormatError,
+     r"general.pomdpx:2:1: error: missing <StateTransitionFunction> in <pomdpx>"),
+    (re.sub(r"<ObsFunction>.*</ObsFunction>", "<ObsFunction></ObsFunction>", GENERAL, flags=re.S), FormatError,
+     r"general.pomdpx:6:1: error: the observation variable 'obs' has no <CondProb> in <ObsFunction>"),
+    (re.sub(r"<InitialStateBelief>.*</InitialStateBelief>", "<InitialStateBelief/>", GENERAL, flags=re.S),
+     FormatError, r"general.pomdpx:5:1: error: the state variable 'tiger' has no <CondProb> in <InitialStateBelief>"),
+    (GENERAL.replace("</CondProb></StateTransitionFunction>", "</CondProb><CondProb><Var>tiger_1</Var><Parent>act"
+                     "</Parent><Parameter type=\"TBL\"><Entry><Instance>* -</Instance><ProbTable>uniform</ProbTable>"
+                     "</Entry></Parameter></CondProb></StateTransitionFunction>"), FormatError,
+     r"general.pomdpx:16:24: error: a second <CondProb> for 'tiger_1' in <StateTransitionFunction>"),
+    (re.sub(r"<RewardFunction>.*</RewardFunction>", "", GENERAL, flags=re.S), FormatError,
+     r"general.pomdpx:2:1: error: missing <RewardFunction> in <pomdpx>: every reward would be 0"),
+    (re.sub(r"<RewardFunction>.*</RewardFunction>", "<RewardFunction></RewardFunction>", GENERAL, flags=re.S),
+     FormatError, r"general.pomdpx:8:1: error: the reward variable 'r' has no <Func> in <RewardFunction>"),
 ]
 
 

@@ -61,7 +61,7 @@ BASE = TEMPLATE.format(discount="0.9", actions="x y", parents="st_0 act", instan
 @pytest.mark.parametrize(("old", "new", "message"), [
     ("<Discount>0.9</Discount>", "<Discount>0.9</Discount>\n<Discount>x</Discount>", None),
     ("<Parent>act st_1</Parent>", "<Parent>act st_9</Parent>", "hand.pomdpx:19:25: error: unknown parent variable 'st_9'"),
-    ("<Instance>* a</Instance>", "<Instance>* q</Instance>", "hand.pomdpx:24:23: error: 'q' is not a value of the parent 2 of r"),
+    ("<Instance>* a</Instance>", "<Instance>* q</Instance>", "hand.pomdpx:24:23: error: 'q' is not a value of st_0, the parent 2 of r"),
     ("1 0 0 0 1 0 0 0 1", "1 0 0 0 1 0 0 0", "hand.pomdpx:20:23: error: a table of obs has 8 entries, expected 9"),
     ("1 0 0 0 1 0 0 0 1", "1 0 0 0 0.5 0 0 0 1", "hand.pomdpx:19:1: error: the observation row of obs"),
     ('<ActionVar vname="act"><ValueEnum>x y</ValueEnum></ActionVar>', "", "hand.pomdpx:4:1: error: pbcp-dd reads models with exactly one action variable, not 0"),

@@ -19,7 +19,7 @@ import numpy as np
 from ...errors import FormatError, SourceLocation
 from ...model.check import RowSumError, check_model
 from ...model.flat import FlatPomdp
-from ...model.sparse import FloatArray
+from ...model.sparse import FloatArray, SparseTensor3
 from ..files import read_text
 from .cells import Writes, expected_rewards, index_product
 from .marks import action_names, assignments, filled_rows
@@ -177,6 +177,8 @@ class _Reader:
             notes=("`values: cost`: the R entries are costs, read as negative rewards (SARSOP's pomdpsol "
                    "ignores the line and reads them as rewards)",) if self.cost else (),
         )
+        self._check_probabilities("T", trans)
+        self._check_probabilities("O", obs)
         try:
             check_model(model, tolerance=1e-5)
         except RowSumError as error:
@@ -194,6 +196,22 @@ class _Reader:
         role = "state" if error.table == "T" else "next state"
         return FormatError(f"the {error.table} row of action {self.actions[error.action]} in {role} "
                            f"{self.states[error.state]} sums to {error.total:.10g}, not 1", where, notes=notes)
+
+    def _check_probabilities(self, kind: str, table: SparseTensor3) -> None:
+        """Every entry of T or O is a probability, reported at the last statement that sets
+        an entry of its row (the row check would only say that the row's sum is off, or
+        nothing, where another entry makes up for it)."""
+        values = table.values
+        bad = ~np.isfinite(values) | (values < 0) | (values > 1.0 + 1e-5)
+        if not np.any(bad):
+            return
+        a, s, x = (int(v) for v in table.index[int(np.argmax(bad))])
+        last = self.states[x] if kind == "T" else self.observations[x]
+        role, what = ("state", "next state") if kind == "T" else ("next state", "observation")
+        raise FormatError(f"the {kind} entry of action {self.actions[a]}, {role} {self.states[s]}, {what} {last} is "
+                          f"{float(values[int(np.argmax(bad))])!r}, not a probability",
+                          self._last_statement(kind, a, s),
+                          notes=["probabilities lie between 0 and 1 (pbcp-dd never renormalizes a distribution)"])
 
     def _last_statement(self, kind: str, a: int, s: int) -> SourceLocation | None:
         """The last `kind:` statement (T or O) whose action and first state selector cover
@@ -265,6 +283,10 @@ class _Reader:
         elif token == "R":
             self.expect_colon()
             self._reward_entry()
+        elif _is_number(token):
+            raise FormatError(f"unexpected number {token!r}: expected start:, T:, O: or R:", self.here(),
+                              notes=["the entry before it has more numbers than it needs (a row or a matrix "
+                                     "too long), or a `T:`, `O:` or `R:` is missing before this one"])
         elif not token[0].isalpha():
             raise FormatError(f"unexpected {token!r}", self.here())
         else:
