@@ -55,8 +55,10 @@ class AlphaVectorPolicy:
         else:
             yield from vectors
 
-    def _best(self, belief: Belief) -> tuple[float, int]:
-        if self.canonical is not None:
+    def _best(self, belief: Belief, *, canonical: bool = False) -> tuple[float, int]:
+        """The value and index of the best vector at `belief` (already in canonical form
+        where `canonical`)."""
+        if self.canonical is not None and not canonical:
             belief = self.canonical.canonical_belief(belief)[0]
         vectors = self.vectors.get(belief.x)
         if vectors is None or len(self.actions.get(belief.x, ())) == 0:
@@ -69,12 +71,12 @@ class AlphaVectorPolicy:
 
     def action(self, belief: Belief) -> int:
         """The action of the best vector at `belief` (an index into ``model.actions``)."""
-        _, k = self._best(belief)
-        action = int(self.actions[belief.x][k])
-        if self.canonical is not None:
-            _, perms = self.canonical.canonical_belief(belief)
-            action = int(self.model.action_permutation(perms)[action])
-        return action
+        if self.canonical is None:
+            _, k = self._best(belief)
+            return int(self.actions[belief.x][k])
+        form, perms = self.canonical.canonical_belief(belief)
+        _, k = self._best(form, canonical=True)
+        return int(self.model.action_permutation(perms)[int(self.actions[form.x][k])])
 
     def action_name(self, belief: Belief) -> str:
         return self.model.actions[self.action(belief)]
