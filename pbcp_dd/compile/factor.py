@@ -78,6 +78,14 @@ def independent_groups(manager: AddManager, joint: Node, variables: Sequence[int
         return manager.sum_out(joint, [variables[i] for i in range(n) if i not in keep])
 
     singles = [marginal([i]) for i in range(n)]
+    # independent variables (sensors of their own, each fluent's own successor) are the
+    # common case: one product of the n marginals settles it, where the pairwise tests
+    # below take n (n - 1) / 2 marginals of the joint
+    product = manager.one
+    for single in singles:
+        product = manager.multiply(product, single)
+    if manager.max_abs_difference(product, joint) <= TOLERANCE:
+        return [[i] for i in range(n)]
     dependent = []
     for i, j in itertools.combinations(range(n), 2):
         pair = marginal([i, j])

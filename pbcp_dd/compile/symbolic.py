@@ -229,10 +229,10 @@ class _DiagramBuilder:
         underflow = manager.multiply(states, manager.subtract(manager.one, manager.threshold(w_sa)))
         for key, _ in manager.items(underflow, [action_var, *now]):
             raise weights_underflow(action_name(self.actions[key[0]]), self.fluents.describe(tuple(key[1:])))
-        transition = manager.divide(weight, w_sa)
+        transition = snap_probabilities(manager, manager.divide(weight, w_sa))
         indirect_reward = manager.divide(value, weight)
         w_as2 = manager.sum_out(obs_weight, obs_next)
-        observation = manager.divide(obs_weight, w_as2)
+        observation = snap_probabilities(manager, manager.divide(obs_weight, w_as2))
         reward_terms = direct_reward_terms(self.direct, self.d1.signature, self.fluents, self.actions, manager.sizes,
                                            action_var, now, nxt, constant_reward)
         return Diagrams(
@@ -587,6 +587,23 @@ class _DiagramBuilder:
         return {var: [compiled.answer_sets.cube(cube) for cube in block] for var, block in zip(variables, cubes, strict=True)}
 
     # --- rewards ---------------------------------------------------------------------------
+
+
+SNAP_DIGITS = 14
+"""Significant digits the probabilities of D1's ratios keep (see :func:`snap_probabilities`)."""
+
+
+def snap_probabilities(manager: AddManager, f: Node) -> Node:
+    """`f` with each terminal rounded to :data:`SNAP_DIGITS` significant digits.
+
+    The ratios of Definition 1 are products and quotients of pf weights taken in the order
+    the counting meets them, so one probability comes out as several floats a few ulps apart
+    (0.1^5 * 0.9 as 9.000000000000002e-06 and 9.000000000000004e-06).  Leaves that differ
+    keep equal sub-diagrams apart: with n independent noisy sensors the observation diagram
+    grew as 2.4^n (88,170 nodes for 10 sensors, 727 after rounding).  The rounding
+    moves a value by at most 5e-15 of itself, far inside every tolerance downstream (rows
+    sum to 1 within 1e-9); it never renormalizes a distribution."""
+    return manager.map_terminals(f, lambda v: float(f"{v:.{SNAP_DIGITS}g}"), f"snap{SNAP_DIGITS}")
 
 
 def _add_name(constant: Constant, step: int) -> str:

@@ -83,3 +83,44 @@ def test_generated_programs_flatten_to_the_flat_model(text: str) -> None:
     flat, factored = both(parse_lpmln(text, "generated.lpmln"))
     assert_flattens_to(factored, flat)
     assert factored.state_space_size == len(flat.states)
+
+
+COINS = """:- sorts k.
+:- parameters n = 6.
+:- objects 1..n :: k.
+:- constants C(k) :: inertialFluent; Flip(k) :: exogenousAction; P(k) :: pf; Eye(k) :: observation; Q(k) :: pf.
+:- variables x :: k.
+noconcurrency.
+caused P(x) = {true: 0.3, false: 0.7}.
+caused Q(x) = {true: 0.9, false: 0.1}.
+caused C(x) after Flip(x) & P(x).
+caused ~C(x) after Flip(x) & ~P(x).
+observed Eye(x) if C(x) after Q(x).
+observed ~Eye(x) if C(x) after ~Q(x).
+observed ~Eye(x) if ~C(x).
+reward 1 if C(x).
+"""
+
+
+def test_independent_noisy_sensors_keep_the_observation_diagram_small(tmp_path) -> None:
+    """Each coin's sensor is noisy through a pf constant of its own: O(o | a, s') is the
+    product of the coins' factors.  The ratios of Definition 1 made one probability several
+    floats a few ulps apart, which kept equal sub-diagrams apart: 2408 nodes for 6 coins,
+    15,228 for 8 (the factoring took seconds per coin more).  Rounded, the diagram grows
+    polynomially in the coins, and the model is exact."""
+    from pbcp_dd.frontend import load_program
+
+    path = tmp_path / "coins.pbcp"
+    path.write_text(COINS)
+    sizes = []
+    for n in (4, 6, 8):
+        compilation = SymbolicCompilation(load_program([path], {"n": str(n)}))
+        diagrams = compilation.diagrams()
+        sizes.append(diagrams.manager.size(diagrams.observation))
+        assert diagrams.action not in diagrams.manager.support(diagrams.observation)  # no action in O
+    # the partial products of the coins' factors take polynomially many values: the
+    # growth from 6 to 8 coins is below that from 4 to 6 (it was 6.3 times, exponential)
+    assert sizes[2] / sizes[1] < sizes[1] / sizes[0] and sizes[2] < 1000, sizes
+    flat, factored = both(load_program([path], {"n": "4"}))
+    assert_flattens_to(factored, flat)
+    assert len(factored.observations) == 4 and all(len(t.parents) == 1 for t in factored.observations)

@@ -187,3 +187,20 @@ def test_a_reward_at_the_end_of_clingos_integers_is_reported(tmp_path: Path) -> 
         model = compile_flat(load_program([path]), 0.9)
     assert not caught
     assert model.reward_a_s_s2.to_dense().max() == 3e9
+
+
+def test_a_sum_off_by_rounding_is_warned_with_its_value(tmp_path: Path) -> None:
+    """A distribution within 1e-9 of 1 is taken as rounding, and the warning gives the sum
+    itself (printed to 12 digits it read `sum to 1, not exactly 1`)."""
+    path = tmp_path / "coin.pbcp"
+    path.write_text(":- constants F :: inertialFluent; A :: exogenousAction; P :: pf.\ncaused F after A & P.\n"
+                    "caused P = {true: 0.9, false: 0.1 + 1/1000000000000}.\n")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", PbcpWarning)
+        compile_flat(load_program([path]), 0.9)
+    messages = [str(w.message) for w in caught if "sum to" in str(w.message)]
+    assert len(messages) == 1 and f"{path}:3:8:" in messages[0]
+    assert "sum to 1.000000000001, not exactly 1" in messages[0]
+    with pytest.raises(PbcpError, match=r"sum to .* not 1"):  # beyond 1e-9: an error
+        path.write_text(path.read_text().replace("1/1000000000000", "1/100000000"))
+        compile_flat(load_program([path]), 0.9)

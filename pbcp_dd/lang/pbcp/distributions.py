@@ -165,8 +165,9 @@ class Distributions:
                 span = distribution.span
                 where = f"{span.location()}: " if span is not None and span.line else ""
                 warnings.warn(PbcpWarning(
-                    f"{where}the probabilities of {instance} sum to {float(total):.12g}, not exactly 1 (within "
-                    "1e-9, taken as rounding); LPMLN normalizes them; write fractions such as 1/3 to be exact"),
+                    f"{where}the probabilities of {instance} sum to {float(total)!r}, not exactly 1 (within "
+                    "1e-9, taken as rounding, so LPMLN's normalization moves each by at most 1e-9 of itself); "
+                    "write fractions such as 1/3 to be exact"),
                     stacklevel=2)
         return by_binding
 
