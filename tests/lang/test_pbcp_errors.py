@@ -32,6 +32,11 @@ noconcurrency.
 """
 
 CASES = [
+    ('empty-value-sort', '!:- parameters n = 0.\n:- sorts c.\n:- objects 1..n :: c.\n'
+     ':- constants F :: inertialFluent(c); Go :: exogenousAction.\nnoconcurrency.', {},
+     "{path}:4:14: error: the sort c of the values of F has no objects, so F can have no value\n"
+     "  note: declare objects of c with `:- objects ... :: c.` (the sort is declared at {path}:2:10); an interval "
+     "such as 1..n is empty where n < 1"),
     ('interval-arithmetic', '!:- parameters n = 3.\n:- sorts cell.\n:- objects c(0..n-1) :: cell.', {},
      "{path}:3:18: error: unexpected '-'\n  note: expected one of `)`, `,`\n  note: an interval bound with arithmetic goes in parentheses, e.g. `..(n - 1)`"),
     ('pf-two-declarations', 'caused Pf_L = {true: 0.9, false: 0.1} if Level = Left.', {},

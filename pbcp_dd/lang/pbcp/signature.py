@@ -148,9 +148,16 @@ def collect_symbols(programs: Sequence[Program], constants: Mapping[str, str]) -
                                             f"(before: {symbols.variables[name]})", group.span,
                                             "give each variable one sort; declare another name, e.g. " + name + "'")
                     symbols.variables[name] = group.sort
-    for name in symbols.constants:
+    for name, constant in symbols.constants.items():
         if name in symbols.object_names:
-            raise located_error(f"{name} is declared both as a constant and as an object", symbols.constants[name].span)
+            raise located_error(f"{name} is declared both as a constant and as an object", constant.span)
+        if not constant.boolean and constant.sort in symbols.sorts and not symbols.sorts[constant.sort]:
+            sort_at = symbols.sort_spans.get(constant.sort)
+            raise located_error(f"the sort {constant.sort} of the values of {name} has no objects, so {name} can "
+                                "have no value", constant.span,
+                                f"declare objects of {constant.sort} with `:- objects ... :: {constant.sort}.`"
+                                + (f" (the sort is declared at {sort_at.location()})" if sort_at is not None else "")
+                                + "; an interval such as 1..n is empty where n < 1")
     return symbols
 
 
