@@ -32,6 +32,16 @@ noconcurrency.
 """
 
 CASES = [
+    ('reward-without-value', 'reward after Open(d).', {},
+     "{path}:12:14: error: unexpected name 'Open'\n"
+     "  note: expected one of * or /, **, + or -, `(`, `.` (the end of the statement), `after`, `if`, `where`\n"
+     "  note: `reward` needs a value before `after` (here `after` is read as the value), e.g. `reward 1 after ...`"),
+    ('constant-not-equal', 'observed Heard = Left if Pos != Right.', {},
+     "{path}:12:26: error: `Pos != Right` compares the constant Pos: the value of a constant is tested with `=`\n"
+     "  note: write `not Pos = Right`"),
+    ('constant-less-than', 'observed Heard = Left if Left < Pos.', {},
+     "{path}:12:26: error: `Left < Pos` compares the constant Pos: the value of a constant is tested with `=`\n"
+     "  note: compare its value through a variable: `Pos = X & Left < X` (X a variable of its sort)"),
     ('empty-value-sort', '!:- parameters n = 0.\n:- sorts c.\n:- objects 1..n :: c.\n'
      ':- constants F :: inertialFluent(c); Go :: exogenousAction.\nnoconcurrency.', {},
      "{path}:4:14: error: the sort c of the values of F has no objects, so F can have no value\n"

@@ -317,6 +317,7 @@ class Formulas:
                 return result
             return [c for alternatives in parts for c in alternatives]
         if isinstance(formula, syntax.Comparison):
+            self._constant_compared(formula)
             left = self.term(formula.left, context, None, "a comparison")
             right = self.term(formula.right, context, None, "a comparison")
             operator = negated(formula.operator) if depth == 1 else formula.operator
@@ -326,6 +327,21 @@ class Formulas:
             return [[comparison if depth != 1 else rules.Comparison("!=", comparison.left, comparison.right)]]
         assert atom is not None
         return [[rules.Literal(atom, depth)]]
+
+    def _constant_compared(self, formula: syntax.Comparison) -> None:
+        """`c != v` or `c < v` with a constant c: a constant's value is tested with `=` (the
+        comparison operators compare objects, variables and numbers)."""
+        for side, other in ((formula.left, formula.right), (formula.right, formula.left)):
+            if isinstance(side, syntax.Name) and side.name in self.symbols.constants:
+                constant, value = written_name(side), written_name(other)
+                if formula.operator == "!=":
+                    hint = f"write `not {constant} = {value}`"
+                else:
+                    compared = f"X {formula.operator} {value}" if side is formula.left else f"{value} {formula.operator} X"
+                    hint = f"compare its value through a variable: `{constant} = X & {compared}` (X a variable of its sort)"
+                shown = f"{written_name(formula.left)} {formula.operator} {written_name(formula.right)}"
+                raise located_error(f"`{shown}` compares the constant {side.name}: the value of a constant is tested "
+                                    "with `=`", formula.span if formula.span.line else side.span, hint)
 
     def where(self, conditions: Sequence[syntax.Condition], context: Context) -> list[rules.BodyElement]:
         """The conditions as clingo comparisons; one that clingo cannot compute is evaluated

@@ -185,6 +185,11 @@ def _syntax_error(error: UnexpectedInput, text: str, path: str) -> InputError:
         law, word = missing_head.groups()
         notes.append(f"`{law}` needs a head before `{word}` (here `{word}` is read as the name of a constant), "
                      f"e.g. `{law} c {word} ...`")
+    missing_value = re.search(r"\breward\s+(after|if|unless|where)\s*$", source_line[: max(0, (token.column or 1) - 1)])
+    if missing_value:
+        word = missing_value.group(1)
+        notes.append(f"`reward` needs a value before `{word}` (here `{word}` is read as the value), "
+                     f"e.g. `reward 1 {word} ...`")
     before = source_line[: max(0, (token.column or 1) - 1)]
     if str(token) in ("+", "-", "*", "/") and re.search(r"\.\.\s*[\w']+\s*$", before):
         notes.append(f"an interval bound with arithmetic goes in parentheses, e.g. `..(n {token} 1)`")
