@@ -636,8 +636,7 @@ def _fill(values: npt.NDArray[np.float64], axes: Sequence[Sequence[str]], instan
             index.append(slice(None))
         else:
             if token not in domain:
-                place = f"{var}, the variable of the table" if k == len(instance) - 1 and names[k] == var and \
-                    len(names) == len(instance) else f"{names[k]}, the parent {k + 1} of {var}"
+                place = f"{var}, the variable of the table" if names[k] == var else f"{names[k]}, the parent {k + 1} of {var}"
                 raise FormatError(f"{token!r} is not a value of {place}", where_entry,
                                   notes=[f"its values: {' '.join(domain)}"] if len(domain) <= 20 else [])
             index.append(list(domain).index(token))
