@@ -201,6 +201,6 @@ def test_a_sum_off_by_rounding_is_warned_with_its_value(tmp_path: Path) -> None:
     messages = [str(w.message) for w in caught if "sum to" in str(w.message)]
     assert len(messages) == 1 and f"{path}:3:8:" in messages[0]
     assert "sum to 1.000000000001, not exactly 1" in messages[0]
+    path.write_text(path.read_text().replace("1/1000000000000", "1/100000000"))
     with pytest.raises(PbcpError, match=r"sum to .* not 1"):  # beyond 1e-9: an error
-        path.write_text(path.read_text().replace("1/1000000000000", "1/100000000"))
         compile_flat(load_program([path]), 0.9)
